@@ -1,0 +1,79 @@
+"""Terrain barriers: the inequalities that describe a robot's accessible domain."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from terracover.control.barriers.base import Barrier
+from terracover.world.species import Constraint
+
+__all__ = ["MinBarrier", "TerrainBarrier"]
+
+
+class TerrainBarrier(Barrier):
+    """``h = c(p)`` for one smooth constraint ``c >= 0`` of the accessible domain.
+
+    Gradient and Hessian are the parsed expression's exact symbolic derivatives.
+
+    Examples
+    --------
+    >>> from terracover.expr import parse_inequality
+    >>> b = TerrainBarrier(Constraint(parse_inequality("x + y**2 - 1 >= 0")))
+    >>> b.value(np.array([[1.0, 1.0]])).tolist(), b.gradient(np.array([[1.0, 1.0]])).tolist()
+    ([1.0], [[1.0, 2.0]])
+    """
+
+    def __init__(self, constraint: Constraint) -> None:
+        self.constraint = constraint
+        self.name = f"terrain: {constraint.text}"
+        degree = constraint.polynomial_degree
+        self._exact = degree is not None and degree <= 2
+
+    @property
+    def exact_curvature(self) -> bool:
+        return self._exact
+
+    def value(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.constraint.value(points)
+
+    def gradient(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.constraint.gradient(points)
+
+    def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        hess = self.constraint.hessian(points)
+        return np.maximum(0.0, -np.linalg.eigvalsh(hess)[:, 0])
+
+
+class MinBarrier(Barrier):
+    """The paper's combination ``h = min_z h_z`` (Section IV), with the active one's gradient.
+
+    ``min`` is not differentiable where two constraints tie; the gradient there is that of the
+    first minimiser. This is why the filter imposes one row per constraint by default.
+    """
+
+    def __init__(self, parts: list[Barrier]) -> None:
+        if not parts:
+            raise ValueError("MinBarrier needs at least one barrier")
+        self.parts = parts
+        self.name = "min(" + ", ".join(p.name for p in parts) + ")"
+
+    @property
+    def exact_curvature(self) -> bool:
+        return all(p.exact_curvature for p in self.parts)
+
+    def _active(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        values = np.stack([p.value(points) for p in self.parts])
+        return values, np.argmin(values, axis=0)
+
+    def value(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self._active(points)[0].min(axis=0)
+
+    def gradient(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        _, k = self._active(points)
+        grads = np.stack([p.gradient(points) for p in self.parts])
+        return grads[k, np.arange(len(points))]
+
+    def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        # A min of functions curves down no more than its worst part.
+        return np.stack([p.curvature(points) for p in self.parts]).max(axis=0)

@@ -1,0 +1,65 @@
+"""The package's exceptions: every error terracover raises is a :class:`TerracoverError`.
+
+The hierarchy is small on purpose (like qpsolvers'): callers catch one base class, the CLI maps
+each kind to an exit code, and no backend's own exception leaks out raw.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class TerracoverError(Exception):
+    """Base class of every error raised by terracover."""
+
+
+class ExpressionError(TerracoverError, ValueError):
+    """An inequality or expression string that the whitelisted parser refuses."""
+
+
+class ScenarioError(TerracoverError, ValueError):
+    """A scenario, team file or configuration value that is malformed or inconsistent.
+
+    ``where`` names the location (``file:line:col`` and/or a key path such as
+    ``team[3].position``) so that the message can point at the problem.
+    """
+
+    def __init__(self, message: str, where: str | None = None) -> None:
+        self.message = message
+        self.where = where
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class TerrainError(TerracoverError, ValueError):
+    """Terrains that overlap, leave a hole, are empty, or cannot give a barrier."""
+
+
+class PlacementError(TerracoverError, ValueError):
+    """A robot outside the arena, on a terrain its species cannot use, or of an unknown species.
+
+    ``robot`` is the row of the offending robot in the team.
+    """
+
+    def __init__(self, message: str, robot: int | None = None) -> None:
+        self.robot = robot
+        super().__init__(message)
+
+
+class PartitionError(TerracoverError, RuntimeError):
+    """The partition could not be computed (a geometry backend failed)."""
+
+
+class SafetyFilterError(TerracoverError, RuntimeError):
+    """The safety-filter QP is infeasible or its solver failed.
+
+    ``problem`` carries the QP that failed (a :class:`terracover.control.qp.QP` or a dict of
+    arrays) so that it can be inspected or re-solved.
+    """
+
+    def __init__(self, message: str, problem: Any = None) -> None:
+        self.problem = problem
+        super().__init__(message)
+
+
+class OutputError(TerracoverError, OSError):
+    """An output folder that would be overwritten, or a write that failed."""

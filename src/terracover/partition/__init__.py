@@ -1,0 +1,62 @@
+"""Mobility-constrained Voronoi partitions (paper, Sections II-III) behind one interface."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from numpy.typing import ArrayLike
+
+from terracover.partition.base import (
+    BACKENDS,
+    DEFINITIONS,
+    MERGE_DISTANCE,
+    Partition,
+    Partitioner,
+    check_choice,
+)
+from terracover.partition.exact import ExactPartitioner
+from terracover.partition.grid import GridPartitioner
+from terracover.world.world import World
+
+__all__ = [
+    "BACKENDS",
+    "DEFINITIONS",
+    "MERGE_DISTANCE",
+    "ExactPartitioner",
+    "GridPartitioner",
+    "Partition",
+    "Partitioner",
+    "make_partitioner",
+    "partition",
+]
+
+
+def make_partitioner(
+    world: World, backend: str = "exact", definition: str = "capable", **options: object
+) -> Partitioner:
+    """A partitioner of ``world`` for the named backend and cell definition.
+
+    ``options`` go to the backend: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``.
+    """
+    check_choice(backend, BACKENDS, "partition backend")
+    if backend == "exact":
+        return ExactPartitioner(world, definition, **options)  # type: ignore[arg-type]
+    return GridPartitioner(world, definition, **options)  # type: ignore[arg-type]
+
+
+def partition(
+    world: World,
+    species: Sequence[str],
+    positions: ArrayLike,
+    *,
+    definition: str = "capable",
+    backend: str = "exact",
+    **options: object,
+) -> Partition:
+    """Locate each robot's accessible domain and partition the team (one-off use).
+
+    For repeated partitions of one world, keep a :func:`make_partitioner` and call it with the
+    positions and accessible domains (``world.locate``), so that its caches are reused.
+    """
+    access = world.locate(species, positions)
+    return make_partitioner(world, backend, definition, **options)(positions, access)

@@ -1,0 +1,363 @@
+"""Mass, first and second moments of a density over many polygons at once.
+
+The coverage controller needs, for every cell ``V_i`` of a partition, ``∫ phi``, ``∫ q phi``
+and ``∫ q q^T phi`` (the mass, the unnormalised centroid and the second moment). Two methods:
+
+* **Green's theorem** when the density has closed-form x-primitives
+  (:meth:`~terracover.world.density.Density.x_primitives`): ``∫_V w_k phi dA = ∮_{∂V} F_k dy``
+  for ``w = [1, x, y, x x, x y, y y]``. Every ring's edges are split into sub-edges no longer than
+  ``max_edge`` and integrated with ``order``-point Gauss-Legendre. Since ``F_k`` is smooth on the
+  scale of :attr:`~terracover.world.density.Density.length_scale`, the default sub-edge
+  (a fifth of it) makes the result exact to rounding.
+* **Triangles** otherwise: each polygon is cut into triangles (``shapely``'s constrained Delaunay
+  triangulation, which respects holes), triangles longer than ``max_edge`` are split uniformly,
+  and each piece gets a collapsed (Duffy) ``triangle_order x triangle_order`` Gauss-Legendre rule,
+  exact for polynomials of degree ``2 triangle_order - 2``.
+
+Both are vectorised over all polygons: a handful of shapely calls extract every coordinate at
+once and ``numpy.bincount`` sums the contributions per polygon.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import shapely
+import shapely.errors
+from numpy.typing import NDArray
+
+from terracover.errors import PartitionError
+from terracover.world.density import Density
+
+__all__ = ["Moments", "polygon_moments"]
+
+#: Largest default sub-edge / triangle edge (m), and its fraction of the density's length scale.
+_MAX_EDGE = 0.1
+_EDGE_PER_LENGTH_SCALE = 0.2
+
+_POLYGON = 3
+_COLLECTIONS = (6, 7)  # MultiPolygon and GeometryCollection may hold polygons
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+@dataclass(frozen=True, eq=False)
+class Moments:
+    """Raw moments of a density over ``k`` regions (about the origin, not the centroid).
+
+    Attributes
+    ----------
+    mass
+        ``(k,)``: ``∫ phi``.
+    first
+        ``(k, 2)``: ``∫ q phi``.
+    second
+        ``(k, 2, 2)``: ``∫ q q^T phi`` (symmetric).
+
+    Examples
+    --------
+    >>> from terracover.world.density import Uniform
+    >>> m = polygon_moments([shapely.box(0.0, 0.0, 2.0, 1.0)], Uniform())
+    >>> np.round(m.mass, 12).tolist(), np.round(m.first, 12).tolist()
+    ([2.0], [[2.0, 1.0]])
+    >>> len(m), m.second.shape
+    (1, (1, 2, 2))
+    """
+
+    mass: FloatArray
+    first: FloatArray
+    second: FloatArray
+
+    def __len__(self) -> int:
+        return len(self.mass)
+
+
+def polygon_moments(
+    geoms: Sequence[Any] | NDArray[np.object_],
+    density: Density,
+    *,
+    max_edge: float | None = None,
+    order: int = 4,
+    triangle_order: int = 8,
+) -> Moments:
+    """Mass, first and second moments of ``density`` over each geometry.
+
+    Parameters
+    ----------
+    geoms
+        A sequence or 1-D object array of shapely geometries or ``None``. Polygons and
+        MultiPolygons (and the polygons in a GeometryCollection) are integrated; ``None``,
+        empty geometries, points and lines (zero area) give zeros. Polygons must be valid
+        (no self-intersections); they may have holes and either orientation.
+    density
+        The density ``phi``.
+    max_edge
+        Longest sub-edge (Green path) or triangle edge (triangle path), in metres. Default
+        ``min(0.1, 0.2 * density.length_scale)``.
+    order
+        Gauss-Legendre points per sub-edge on the Green path.
+    triangle_order
+        Gauss-Legendre points per direction of the collapsed rule on the triangle path.
+
+    Returns
+    -------
+    Moments
+        Row ``j`` belongs to ``geoms[j]``.
+
+    Raises
+    ------
+    ValueError
+        If ``geoms`` is not 1-D, holds something that is not a geometry, or has a non-finite
+        coordinate; if ``order``, ``triangle_order`` or ``max_edge`` is out of range.
+    TypeError
+        If ``density`` is not a :class:`~terracover.world.density.Density`.
+    PartitionError
+        If a shapely (GEOS) operation fails.
+
+    Examples
+    --------
+    >>> from terracover.world.density import Gaussian
+    >>> g = Gaussian([0.0, 0.0], [[0.3, 0.0], [0.0, 0.3]])
+    >>> m = polygon_moments([shapely.box(-10, -10, 10, 10), None], g)
+    >>> np.round(m.mass, 12).tolist()
+    [1.0, 0.0]
+    >>> np.round(m.second[0], 12).tolist()  # Sigma + mu mu^T
+    [[0.3, 0.0], [0.0, 0.3]]
+    """
+    arr = _geometry_array(geoms)
+    if not isinstance(density, Density):
+        raise TypeError(f"density must be a terracover Density, got {type(density).__name__}")
+    order = _positive_int(order, "order")
+    triangle_order = _positive_int(triangle_order, "triangle_order")
+    if max_edge is None:
+        edge = min(_MAX_EDGE, _EDGE_PER_LENGTH_SCALE * float(density.length_scale))
+    else:
+        if isinstance(max_edge, bool) or not isinstance(max_edge, int | float | np.number):
+            raise ValueError(f"max_edge must be a number, got {max_edge!r}")
+        edge = float(max_edge)
+    if not (math.isfinite(edge) and edge > 0.0):
+        raise ValueError(f"max_edge must be positive and finite, got {edge!r}")
+
+    k = len(arr)
+    polys, owner = _polygons(arr)
+    if density.x_primitives(np.zeros(1), np.zeros(1)) is not None:
+        sums = _green(polys, owner, k, density, edge, order)
+    else:
+        sums = _triangles(polys, owner, k, density, edge, triangle_order)
+    second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
+    return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
+
+
+def _positive_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _geometry_array(geoms: Any) -> NDArray[np.object_]:
+    """``geoms`` as a 1-D object array of geometries or ``None``, or a ValueError."""
+    if isinstance(geoms, shapely.Geometry):
+        raise ValueError("geoms must be a sequence of geometries; wrap a single one in a list")
+    try:
+        arr = np.asarray(geoms, dtype=object)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"geoms must be a 1-D sequence of geometries: {exc}") from exc
+    if arr.ndim != 1:
+        raise ValueError(f"geoms must be a 1-D sequence of geometries, got shape {arr.shape}")
+    ok = shapely.is_valid_input(arr)
+    if not ok.all():
+        j = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"geoms[{j}] is not a shapely geometry or None: {arr[j]!r}")
+    return arr
+
+
+def _polygons(arr: NDArray[np.object_]) -> tuple[NDArray[np.object_], IntArray]:
+    """The non-empty polygons in ``arr`` (parts of multi-geometries too) and their row."""
+    polys: list[NDArray[np.object_]] = []
+    owners: list[IntArray] = []
+    cur, idx = arr, np.arange(len(arr), dtype=np.intp)
+    try:
+        # One pass per level of nesting (MultiPolygon, GeometryCollection), not per polygon.
+        while len(cur):
+            tid = shapely.get_type_id(cur)
+            full = ~shapely.is_empty(cur) & (tid >= 0)
+            keep = full & (tid == _POLYGON)
+            polys.append(cur[keep])
+            owners.append(idx[keep])
+            multi = full & np.isin(tid, _COLLECTIONS)
+            if not multi.any():
+                break
+            parts, j = shapely.get_parts(cur[multi], return_index=True)
+            cur, idx = parts, idx[multi][j]
+    except shapely.errors.ShapelyError as exc:
+        raise PartitionError(f"could not split the geometries into polygons: {exc}") from exc
+    if len(polys) == 1:
+        return polys[0], owners[0]
+    return np.concatenate(polys), np.concatenate(owners)
+
+
+def _check_finite(coords: FloatArray, owner: IntArray) -> None:
+    if not np.isfinite(coords).all():
+        j = int(owner[np.flatnonzero(~np.isfinite(coords).all(axis=1))[0]])
+        raise ValueError(f"geoms[{j}] has a coordinate that is not finite")
+
+
+@lru_cache(maxsize=32)
+def _gauss_legendre01(order: int) -> tuple[FloatArray, FloatArray]:
+    """``order``-point Gauss-Legendre nodes and weights on ``[0, 1]``."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    nodes, weights = 0.5 * (x + 1.0), 0.5 * w
+    nodes.flags.writeable = False
+    weights.flags.writeable = False
+    return nodes, weights
+
+
+def _green(
+    polys: NDArray[np.object_],
+    owner: IntArray,
+    k: int,
+    density: Density,
+    max_edge: float,
+    order: int,
+) -> FloatArray:
+    """``(6, k)`` sums of ``∮ F_j dy`` over every ring of every polygon."""
+    try:
+        simple = shapely.get_num_interior_rings(polys) == 0
+        # A polygon without holes is its own ring (its coordinates are its exterior's); only
+        # polygons with holes are split into rings. get_rings lists the exterior first.
+        rings, j = shapely.get_rings(polys[~simple], return_index=True)
+        coords, rid = shapely.get_coordinates(
+            np.concatenate([polys[simple], rings]), return_index=True
+        )
+    except shapely.errors.ShapelyError as exc:
+        raise PartitionError(f"could not extract the polygons' rings: {exc}") from exc
+    ring_owner = np.concatenate([owner[simple], owner[~simple][j]])
+    hole = np.zeros(len(ring_owner), dtype=bool)
+    if len(j):
+        hole[int(simple.sum()) + 1 :] = j[1:] == j[:-1]
+    if not np.isfinite(coords).all():
+        _check_finite(coords, ring_owner[rid])
+
+    # Consecutive coordinates of one ring are its edges (rings are closed); pairs that straddle
+    # two rings are not. Horizontal edges add nothing to ∮ F dy (nor to the area ∮ x dy).
+    step = np.diff(coords, axis=0)
+    edge = np.flatnonzero((rid[1:] == rid[:-1]) & (step[:, 1] != 0.0))
+    seg_ring = rid[edge]
+    # Anchor every ring at its first vertex: the density's choice of integration constant is
+    # then per ring, and the signed area is computed with numbers of the ring's size.
+    anchor = coords[np.searchsorted(rid, seg_ring)]
+    seg = np.concatenate([coords[edge], step[edge], anchor], axis=1)  # x0 y0 dx dy ax ay
+    area = np.bincount(
+        seg_ring, (seg[:, 0] - seg[:, 4] + 0.5 * seg[:, 2]) * seg[:, 3], len(ring_owner)
+    )
+    # A ring as given integrates to its orientation times the integral over its interior;
+    # holes subtract.
+    sign = np.where(area < 0.0, -1.0, 1.0) * np.where(hole, -1.0, 1.0)
+
+    n = np.maximum(np.ceil(np.hypot(seg[:, 2], seg[:, 3]) / max_edge), 1.0)
+    factor = seg[:, 3] * sign[seg_ring] / n  # dy of one sub-edge, orientation included
+    where = ring_owner[seg_ring]
+    u, wu = _gauss_legendre01(order)
+    if len(n) == 0 or n.max() == 1.0:
+        # Every edge is short enough (the usual case): no sub-edges to lay out.
+        t = np.broadcast_to(u, (len(n), order))
+    else:
+        counts = n.astype(np.intp)
+        sub = np.repeat(np.arange(len(n)), counts)
+        local = np.arange(len(sub)) - np.repeat(np.cumsum(counts) - counts, counts)
+        seg, factor, where = seg[sub], factor[sub], where[sub]
+        t = (local[:, None] + u[None, :]) / n[sub][:, None]
+    x = seg[:, 0:1] + t * seg[:, 2:3]
+    y = seg[:, 1:2] + t * seg[:, 3:4]
+    f = density.x_primitives(x, y, anchor=(seg[:, 4:5], seg[:, 5:6]))
+    if f is None or f.shape != (6, *x.shape):
+        got = None if f is None else f.shape
+        raise ValueError(f"{density!r}.x_primitives gave shape {got}, expected {(6, *x.shape)}")
+    contrib = (f @ wu) * factor
+    return np.stack([np.bincount(where, c, minlength=k) for c in contrib])
+
+
+@lru_cache(maxsize=64)
+def _triangle_rule(n: int, order: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Collapsed Gauss rule on the unit triangle cut into ``n * n`` similar pieces.
+
+    Returns coordinates ``(u, v)`` (the point is ``A + u (B - A) + v (C - A)``) and weights
+    summing to the unit triangle's area, ``1/2``.
+    """
+    g, w = _gauss_legendre01(order)
+    # Duffy: (xi, eta) in [0, 1]^2 -> (xi, eta (1 - xi)), Jacobian (1 - xi).
+    a = np.repeat(g, order)
+    b = np.tile(g, order) * (1.0 - a)
+    wab = np.repeat(w, order) * np.tile(w, order) * (1.0 - a)
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    up = i + j <= n - 1
+    down = i + j <= n - 2
+    # Pieces as (corner, edge vector 1, edge vector 2) in grid units.
+    corner = np.concatenate(
+        [np.stack([i[up], j[up]], -1), np.stack([i[down] + 1, j[down] + 1], -1)]
+    )
+    sgn = np.concatenate([np.ones(int(up.sum())), -np.ones(int(down.sum()))])[:, None]
+    uu = (corner[:, 0:1] + sgn * a[None, :]) / n
+    vv = (corner[:, 1:2] + sgn * b[None, :]) / n
+    ww = np.broadcast_to(wab / (n * n), uu.shape)
+    out = (uu.ravel(), vv.ravel(), np.ascontiguousarray(ww).ravel())
+    for o in out:
+        o.flags.writeable = False
+    return out
+
+
+def _triangles(
+    polys: NDArray[np.object_],
+    owner: IntArray,
+    k: int,
+    density: Density,
+    max_edge: float,
+    order: int,
+) -> FloatArray:
+    """``(6, k)`` sums of ``∫ w_j phi`` over a triangulation of every polygon."""
+    try:
+        tris = shapely.constrained_delaunay_triangles(polys)
+        coords, idx = shapely.get_coordinates(tris, return_index=True)
+    except shapely.errors.ShapelyError as exc:
+        raise PartitionError(f"could not triangulate the polygons: {exc}") from exc
+    if len(coords) % 4:
+        raise PartitionError("the triangulation returned pieces that are not triangles")
+    tri_owner = owner[idx[::4]]
+    _check_finite(coords, owner[idx])
+    corners = coords.reshape(-1, 4, 2)
+    a = corners[:, 0]
+    e1 = corners[:, 1] - a
+    e2 = corners[:, 2] - a
+    jac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    longest = np.max(np.hypot(*np.stack([e1, e2, e2 - e1], 0).transpose(2, 0, 1)), axis=0)
+    n = np.maximum(np.ceil(longest / max_edge), 1.0).astype(np.intp)
+
+    # One rule per distinct subdivision level (a handful), not per triangle.
+    pts: list[FloatArray] = []
+    wts: list[FloatArray] = []
+    own: list[IntArray] = []
+    for level in np.unique(n):
+        sel = np.flatnonzero(n == level)
+        u, v, w = _triangle_rule(int(level), order)
+        p = (
+            a[sel, None, :]
+            + u[None, :, None] * e1[sel, None, :]
+            + v[None, :, None] * e2[sel, None, :]
+        )
+        pts.append(p.reshape(-1, 2))
+        wts.append((jac[sel, None] * w[None, :]).ravel())
+        own.append(np.repeat(tri_owner[sel], len(w)))
+    if not pts:
+        return np.zeros((6, k))
+    q = np.concatenate(pts)
+    wq = np.concatenate(wts) * density(q)
+    where = np.concatenate(own)
+    x, y = q[:, 0], q[:, 1]
+    terms = (wq, wq * x, wq * y, wq * x * x, wq * x * y, wq * y * y)
+    return np.stack([np.bincount(where, c, minlength=k) for c in terms])

@@ -1,0 +1,46 @@
+# The paper's second Robotarium experiment (Section V, Fig. 7): two non-convex ground regions
+#   left:  2 x^2 - y^2 - 1 >= 0 with x < 0
+#   right: x + y^2 - 1 >= 0 and x + y - 0.7 >= 0
+# and water everywhere else. The paper gives no start positions; this team (3 rabbits on each
+# ground region, 4 turtles starting on the ground) is an assumption, see docs/scenarios.md.
+name: paper-exp2
+description: >-
+  Non-convex subdomains: two ground regions and water, Gaussian density mu = 0, Sigma = 0.3 I.
+arena: {xmin: -1.6, xmax: 1.6, ymin: -1.0, ymax: 1.0}
+terrains:
+  - name: ground
+    regions:
+      - ["2*x**2 - y**2 - 1 >= 0", "x < 0"]
+      - ["x + y**2 - 1 >= 0", "x + y - 0.7 >= 0"]
+  - name: water
+    rest: true
+species:
+  rabbit: {terrains: [ground]}
+  turtle: {terrains: [ground, water]}
+density:
+  kind: gaussian
+  mean: [0.0, 0.0]
+  covariance: [[0.3, 0.0], [0.0, 0.3]]
+team:
+  - {species: rabbit, position: [-1.3, 0.6]}
+  - {species: rabbit, position: [-1.4, 0.0]}
+  - {species: rabbit, position: [-1.3, -0.6]}
+  - {species: rabbit, position: [1.3, 0.5]}
+  - {species: rabbit, position: [1.4, -0.1]}
+  - {species: rabbit, position: [1.1, 0.8]}
+  - {species: turtle, position: [-1.0, 0.3]}
+  - {species: turtle, position: [-1.2, -0.3]}
+  - {species: turtle, position: [1.45, -0.5]}
+  - {species: turtle, position: [0.6, 0.85]}
+controller: {gain: 1.0}
+filter:
+  alpha: {kind: cubic, coefficient: 100.0}
+  speed_limit: 0.2
+  combine: each
+  walls: true
+simulation:
+  dt: 0.033
+  steps: 1500
+  tolerance: 0.001
+  partition: capable
+  backend: exact

@@ -1,0 +1,214 @@
+"""The closed loop: partition, coverage input, safety filter, one Euler step; pure, no I/O."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from terracover.control.coverage import coverage_input, gains
+from terracover.control.filter import FilterConfig, SafetyFilter
+from terracover.dynamics import SingleIntegrator
+from terracover.errors import ScenarioError
+from terracover.partition import DEFINITIONS, Partition, make_partitioner
+from terracover.partition.base import BACKENDS, check_choice
+from terracover.partition.grid import DEFAULT_SHAPE
+from terracover.world.arena import as_points
+from terracover.world.world import World
+
+__all__ = ["Result", "SimulationConfig", "simulate"]
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """How to run: step, length, stopping rule, and which partition drives the robots.
+
+    Attributes
+    ----------
+    dt : float
+        Integration step (s); the Robotarium's 0.033 by default.
+    steps : int
+        Most steps to run.
+    tolerance : float
+        Converged when ``max_i |p_i - c_i|`` falls below this (m).
+    definition, backend : str
+        The partition that drives the controller (``capable``/``paper``, ``exact``/``grid``).
+    record_both : bool
+        Also compute the other cell definition's cost at every sample.
+    grid_shape : (int, int)
+        Raster cells of the ``grid`` backend.
+    max_edge, order
+        Boundary quadrature of the ``exact`` backend (see ``polygon_moments``).
+    """
+
+    dt: float = 0.033
+    steps: int = 1000
+    tolerance: float = 1e-3
+    definition: str = "capable"
+    backend: str = "exact"
+    record_both: bool = True
+    grid_shape: tuple[int, int] = DEFAULT_SHAPE
+    max_edge: float | None = None
+    order: int = 4
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.dt, bool)
+            or not isinstance(self.dt, int | float)
+            or not (np.isfinite(self.dt) and self.dt > 0)
+        ):
+            raise ScenarioError(f"dt must be a positive finite number, got {self.dt!r}")
+        if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 0:
+            raise ScenarioError(f"steps must be a non-negative integer, got {self.steps!r}")
+        if not (np.isfinite(self.tolerance) and self.tolerance >= 0):
+            raise ScenarioError(f"tolerance must be finite and >= 0, got {self.tolerance!r}")
+        check_choice(self.definition, DEFINITIONS, "partition definition")
+        check_choice(self.backend, BACKENDS, "partition backend")
+
+    def partition_options(self) -> dict[str, object]:
+        """The keyword options of this backend's partitioner."""
+        if self.backend == "grid":
+            return {"shape": self.grid_shape}
+        return {"max_edge": self.max_edge, "order": self.order}
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """A run, as arrays over time (``T`` steps run, ``T + 1`` samples).
+
+    Attributes
+    ----------
+    times : (T+1,)            positions : (T+1, n, 2)        h : (T+1, n) smallest barrier value
+    u, nominal : (T, n, 2)    intervened, fallback, corrected : (T, n) bool
+    cost, robot_cost, unassigned : dict by cell definition of (T+1,), (T+1, n), (T+1,)
+    initial, final : the driving partition at the first and last sample
+    """
+
+    world: World
+    species: tuple[str, ...]
+    access: NDArray[np.intp]
+    config: SimulationConfig
+    filter_config: FilterConfig
+    times: NDArray[np.float64]
+    positions: NDArray[np.float64]
+    u: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    h: NDArray[np.float64]
+    intervened: NDArray[np.bool_]
+    fallback: NDArray[np.bool_]
+    corrected: NDArray[np.bool_]
+    cost: dict[str, NDArray[np.float64]]
+    robot_cost: dict[str, NDArray[np.float64]]
+    unassigned: dict[str, NDArray[np.float64]]
+    converged: bool
+    initial: Partition
+    final: Partition
+
+    @property
+    def n(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def steps(self) -> int:
+        return len(self.u)
+
+    @property
+    def definition(self) -> str:
+        return self.config.definition
+
+    @property
+    def final_cost(self) -> float:
+        return float(self.cost[self.config.definition][-1])
+
+
+def simulate(
+    world: World,
+    species: Sequence[str],
+    positions: ArrayLike,
+    *,
+    gain: ArrayLike = 1.0,
+    config: SimulationConfig | None = None,
+    filter_config: FilterConfig | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Result:
+    """Run the safe coverage controller (paper, eq. 4) from ``positions`` ``(n, 2)``.
+
+    Each step: partition (``definition``), ``u_hat = -k (p - c)`` (eq. 3), the safety filter
+    (eq. 4), and ``p += dt u``. It stops after ``config.steps`` steps or once every robot is
+    within ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called after each
+    step. The accessible domains are located once, at the start: the barriers keep every robot
+    in its own.
+    """
+    config = config if config is not None else SimulationConfig()
+    filter_config = filter_config if filter_config is not None else FilterConfig()
+    p = as_points(positions, "positions").copy()
+    species = tuple(species)
+    access = world.locate(species, p)
+    k = gains(gain, len(p))
+    drive = make_partitioner(world, config.backend, config.definition, **config.partition_options())
+    others = [d for d in DEFINITIONS if d != config.definition] if config.record_both else []
+    watch = {
+        d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
+    }
+    safety = SafetyFilter(world, access, filter_config, config.dt)
+    dynamics = SingleIntegrator()
+
+    traj, hs, us, nominals = [p.copy()], [], [], []
+    flags: dict[str, list[NDArray[np.bool_]]] = {"intervened": [], "fallback": [], "corrected": []}
+    cost: dict[str, list[float]] = {d: [] for d in [config.definition, *others]}
+    robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
+    unassigned: dict[str, list[float]] = {d: [] for d in cost}
+    initial: Partition | None = None
+    converged = False
+    for step in range(config.steps + 1):
+        part = drive(p, access)
+        initial = initial if initial is not None else part
+        hs.append(safety.barrier_values(p))
+        for d, pt in [(config.definition, part), *((d, w(p, access)) for d, w in watch.items())]:
+            cost[d].append(pt.total_cost)
+            robot_cost[d].append(pt.cost)
+            unassigned[d].append(pt.unassigned_mass)
+        if len(p) == 0 or np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance:
+            converged = True
+            break
+        if step == config.steps:
+            break
+        out = safety(p, coverage_input(part, k))
+        us.append(out.u)
+        nominals.append(out.nominal)
+        flags["intervened"].append(out.intervened)
+        flags["fallback"].append(out.fallback)
+        flags["corrected"].append(out.corrected)
+        p = dynamics.step(p, out.u, config.dt)
+        traj.append(p.copy())
+        if progress is not None:
+            progress(step + 1, config.steps)
+    n = len(p)
+
+    def stack(rows: list[NDArray[np.float64]], shape: tuple[int, ...]) -> NDArray[np.float64]:
+        return np.array(rows) if rows else np.zeros((0, *shape))
+
+    steps_run = len(us)
+    return Result(
+        world=world,
+        species=species,
+        access=access,
+        config=config,
+        filter_config=filter_config,
+        times=config.dt * np.arange(steps_run + 1),
+        positions=np.array(traj),
+        u=stack(us, (n, 2)),
+        nominal=stack(nominals, (n, 2)),
+        h=np.array(hs),
+        intervened=stack(flags["intervened"], (n,)).astype(bool),  # type: ignore[arg-type]
+        fallback=stack(flags["fallback"], (n,)).astype(bool),  # type: ignore[arg-type]
+        corrected=stack(flags["corrected"], (n,)).astype(bool),  # type: ignore[arg-type]
+        cost={d: np.array(v) for d, v in cost.items()},
+        robot_cost={d: np.array(v) for d, v in robot_cost.items()},
+        unassigned={d: np.array(v) for d, v in unassigned.items()},
+        converged=converged,
+        initial=initial if initial is not None else part,
+        final=part,
+    )

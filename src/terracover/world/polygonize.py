@@ -1,0 +1,159 @@
+"""Turn inequalities ``g(x, y) >= 0`` into polygons inside the arena.
+
+A region of the paper (one connected piece of a terrain, e.g. ``2*x**2 - y**2 - 1 >= 0`` and
+``x < 0`` of experiment 2) is an intersection of superlevel sets. Each set's boundary ``g = 0`` is
+traced once on a coarse grid (contourpy's marching squares), every vertex is projected onto the
+true curve by Newton's method, and chords are split until their sagitta is below ``tolerance``:
+the polyline is then within ``tolerance`` of the curve everywhere (up to the curvature varying
+within a chord). The curves are noded with the arena's edges and ``shapely.polygonize`` gives
+the faces; a face belongs to the set when ``g`` is non-negative at its representative point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import contourpy
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from terracover.world.arena import Arena
+
+__all__ = ["DEFAULT_RESOLUTION", "DEFAULT_TOLERANCE", "inequality_set", "intersection_set"]
+
+#: Largest distance (m) between a boundary polyline and the true curve.
+DEFAULT_TOLERANCE = 2e-6
+#: Grid cells along the arena's longer side used to find the curves' topology.
+DEFAULT_RESOLUTION = 400
+
+_MAX_REFINEMENTS = 40
+_NEWTON_STEPS = 30
+
+
+class _Function(Protocol):
+    def value(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+    def gradient(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+def _project(g: _Function, pts: NDArray[np.float64], max_move: float) -> NDArray[np.float64]:
+    """Newton-project points onto ``g = 0``; a point whose iteration wanders off keeps its place.
+
+    Wandering happens only near critical points of ``g`` (zero gradient), where the curve is not
+    a smooth curve anyway; the grid vertex is then the best we have.
+    """
+    x = pts.copy()
+    done = np.zeros(len(x), dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        todo = ~done
+        if not todo.any():
+            break
+        v = g.value(x[todo])
+        d = g.gradient(x[todo])
+        n2 = np.einsum("ij,ij->i", d, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = (v / n2)[:, None] * d
+        step[~np.isfinite(step).all(axis=1)] = 0.0
+        x[todo] -= step
+        idx = np.flatnonzero(todo)
+        done[idx[np.linalg.norm(step, axis=1) < 1e-15]] = True
+    bad = ~np.isfinite(x).all(axis=1) | (np.linalg.norm(x - pts, axis=1) > max_move)
+    x[bad] = pts[bad]
+    return x
+
+
+def _refine(g: _Function, line: NDArray[np.float64], tol: float, h: float) -> NDArray[np.float64]:
+    """Project a polyline onto ``g = 0`` and split chords until each sagitta is <= ``tol``."""
+    line = _project(g, line, 2.0 * h)
+    for _ in range(_MAX_REFINEMENTS):
+        mid = 0.5 * (line[:-1] + line[1:])
+        on_curve = _project(g, mid, h)
+        split = np.linalg.norm(on_curve - mid, axis=1) > tol
+        if not split.any():
+            break
+        # Interleave the new midpoints after the vertices that start the split chords.
+        out = np.empty((len(line) + int(split.sum()), 2))
+        pos = np.arange(len(line)) + np.concatenate(([0], np.cumsum(split)))
+        out[pos] = line
+        out[pos[:-1][split] + 1] = on_curve[split]
+        line = out
+    return line
+
+
+def _grid(arena: Arena, resolution: int) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    # The grid overhangs the arena by two cells so that curves leave it cleanly; the faces are
+    # cut back to the arena exactly by noding with its edges.
+    h = max(arena.width, arena.height) / resolution
+    xs = np.arange(arena.xmin - 2 * h, arena.xmax + 2.5 * h, h)
+    ys = np.arange(arena.ymin - 2 * h, arena.ymax + 2.5 * h, h)
+    return xs, ys, h
+
+
+def inequality_set(
+    g: _Function,
+    arena: Arena,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
+    resolution: int = DEFAULT_RESOLUTION,
+) -> BaseGeometry:
+    """The part of the arena where ``g >= 0``, as a (multi)polygon; empty if there is none.
+
+    Parameters
+    ----------
+    g : object with ``value(points)`` and ``gradient(points)``
+        Typically a :class:`terracover.expr.Inequality`.
+    arena : Arena
+        The set is clipped to it.
+    tolerance : float
+        Largest distance (m) between the polygon's curved edges and the true curve.
+    resolution : int
+        Grid cells along the arena's longer side used to find the curves; features smaller than
+        one cell (``max(width, height) / resolution``) may be missed.
+    """
+    xs, ys, h = _grid(arena, resolution)
+    X, Y = np.meshgrid(xs, ys)
+    Z = g.value(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+    box = arena.polygon
+    if not np.any(Z < 0):
+        return box
+    if not np.any(Z >= 0):
+        return shapely.Polygon()
+    lines = contourpy.contour_generator(xs, ys, Z, line_type="Separate").lines(0.0)
+    curves = [shapely.LineString(_refine(g, np.asarray(line), tolerance, h)) for line in lines]
+    noded = shapely.unary_union([box.exterior, *curves])
+    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
+    if len(faces) == 0:
+        return shapely.Polygon()
+    inside = shapely.within(shapely.point_on_surface(faces), box.buffer(tolerance))
+    faces = faces[inside]
+    probe = shapely.get_coordinates(shapely.point_on_surface(faces))
+    keep = g.value(probe) >= 0.0
+    return shapely.make_valid(shapely.unary_union(faces[keep]))
+
+
+def intersection_set(
+    functions: Sequence[_Function],
+    arena: Arena,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
+    resolution: int = DEFAULT_RESOLUTION,
+) -> BaseGeometry:
+    """The part of the arena where every ``g >= 0`` (an empty sequence gives the whole arena)."""
+    geom: BaseGeometry = arena.polygon
+    for g in functions:
+        geom = shapely.intersection(
+            geom, inequality_set(g, arena, tolerance=tolerance, resolution=resolution)
+        )
+    return _polygonal(geom)
+
+
+def _polygonal(geom: BaseGeometry) -> BaseGeometry:
+    """Keep only the polygons of a geometry (intersections can leave stray lines and points)."""
+    parts = shapely.get_parts(geom)
+    polys = [p for p in parts if p.geom_type in ("Polygon", "MultiPolygon") and not p.is_empty]
+    if not polys:
+        return shapely.Polygon()
+    return shapely.unary_union(polys)

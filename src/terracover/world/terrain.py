@@ -1,0 +1,219 @@
+"""Terrain types (the paper's subdomains D_w) and their connected components D_{w,c}.
+
+A terrain is a union of regions; a region is an intersection of inequalities such as
+``2*x**2 - y**2 - 1 >= 0`` and ``x < 0``. One terrain may instead be *the rest of the arena*.
+Terrains must tile the arena: no two overlap and together they leave no hole (paper, Section II:
+``D = ∪ D_w`` with disjoint interiors).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from terracover.errors import TerrainError
+from terracover.expr import Inequality
+from terracover.world.arena import Arena
+from terracover.world.polygonize import (
+    DEFAULT_RESOLUTION,
+    DEFAULT_TOLERANCE,
+    _polygonal,
+    intersection_set,
+)
+
+__all__ = ["Region", "Terrain", "TerrainComponent", "TerrainSpec", "build_terrains"]
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """What a user says of one terrain: a name and either regions or ``rest=True``.
+
+    Examples
+    --------
+    >>> from terracover.expr import parse_inequality
+    >>> TerrainSpec("ground", regions=((parse_inequality("x >= 0"),),)).rest
+    False
+    """
+
+    name: str
+    regions: tuple[tuple[Inequality, ...], ...] = ()
+    rest: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise TerrainError(f"a terrain needs a non-empty name, got {self.name!r}")
+        if self.rest and self.regions:
+            raise TerrainError(f"terrain {self.name!r} is 'the rest of the arena' and has regions")
+        if not self.rest and not self.regions:
+            raise TerrainError(f"terrain {self.name!r} has no regions (and is not 'rest')")
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """One intersection of inequalities, as given, and its polygon inside the arena."""
+
+    terrain: str
+    index: int
+    inequalities: tuple[Inequality, ...]
+    geometry: BaseGeometry
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainComponent:
+    """A connected component ``D_{w,c}`` of a terrain.
+
+    ``name`` is ``"<terrain>.<c>"`` with ``c`` counted from 1 in order of the component's
+    representative point (left to right, then bottom to top): stable across runs and readable.
+    ``region`` is the index of the terrain's region that holds the component, or ``None`` when the
+    component is 'the rest of the arena' or straddles several regions.
+    """
+
+    name: str
+    terrain: str
+    index: int
+    geometry: shapely.Polygon
+    region: int | None
+
+    @property
+    def area(self) -> float:
+        return float(self.geometry.area)
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """A terrain type: its regions, its geometry in the arena and its components."""
+
+    name: str
+    rest: bool
+    regions: tuple[Region, ...]
+    geometry: BaseGeometry
+    components: tuple[TerrainComponent, ...] = field(default=())
+
+    @property
+    def area(self) -> float:
+        return float(self.geometry.area)
+
+
+def _components(
+    name: str, geom: BaseGeometry, regions: Sequence[Region], tol: float
+) -> tuple[TerrainComponent, ...]:
+    parts = [p for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and p.area > 0]
+    keys = []
+    for p in parts:
+        rp = p.representative_point()
+        keys.append((round(rp.x, 9), round(rp.y, 9)))
+    order = sorted(range(len(parts)), key=lambda k: keys[k])
+    out = []
+    for c, k in enumerate(order, start=1):
+        poly = parts[k]
+        holders = [r.index for r in regions if _covers(r.geometry, poly, tol)]
+        out.append(
+            TerrainComponent(
+                name=f"{name}.{c}",
+                terrain=name,
+                index=c - 1,
+                geometry=poly,
+                region=holders[0] if len(holders) == 1 else None,
+            )
+        )
+    return tuple(out)
+
+
+def _covers(a: BaseGeometry, b: BaseGeometry, tol: float) -> bool:
+    return bool(shapely.difference(b, a).area <= tol * max(b.length, 1.0))
+
+
+def _point(geom: BaseGeometry) -> str:
+    p = shapely.point_on_surface(geom)
+    return f"({p.x:.4g}, {p.y:.4g})"
+
+
+def _solid(geom: BaseGeometry, tol: float) -> BaseGeometry:
+    """What is left of a geometry once slivers thinner than ``tol`` are eroded away."""
+    return _polygonal(shapely.buffer(geom, -tol, join_style="mitre"))
+
+
+def build_terrains(
+    specs: Sequence[TerrainSpec],
+    arena: Arena,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
+    resolution: int = DEFAULT_RESOLUTION,
+) -> tuple[Terrain, ...]:
+    """Build every terrain's geometry and components, and check that they tile the arena.
+
+    Raises
+    ------
+    TerrainError
+        Duplicate names; more than one 'rest' terrain; a terrain or region with no area in the
+        arena; two terrains that overlap; or a part of the arena covered by none (each names the
+        terrains and a point where it happens).
+    """
+    if not specs:
+        raise TerrainError("at least one terrain is needed")
+    names = [s.name for s in specs]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise TerrainError(f"terrain names must be unique; repeated: {', '.join(dupes)}")
+    rests = [s.name for s in specs if s.rest]
+    if len(rests) > 1:
+        raise TerrainError(f"only one terrain can be 'the rest of the arena'; got {rests}")
+    # Slivers below this width come from the polylines' tolerance, not from the user.
+    sliver = 10.0 * tolerance + 1e-9
+
+    regions: dict[str, tuple[Region, ...]] = {}
+    geoms: dict[str, BaseGeometry] = {}
+    for spec in specs:
+        if spec.rest:
+            continue
+        rs = []
+        for k, ineqs in enumerate(spec.regions):
+            g = intersection_set(ineqs, arena, tolerance=tolerance, resolution=resolution)
+            if _solid(g, sliver).is_empty:
+                text = " and ".join(i.text for i in ineqs)
+                raise TerrainError(
+                    f"terrain {spec.name!r}, region {k} ({text}) has no area in the arena"
+                )
+            rs.append(Region(spec.name, k, tuple(ineqs), g))
+        regions[spec.name] = tuple(rs)
+        geoms[spec.name] = _polygonal(shapely.unary_union([r.geometry for r in rs]))
+
+    explicit = list(geoms)
+    for i, a in enumerate(explicit):
+        for b in explicit[i + 1 :]:
+            overlap = _solid(shapely.intersection(geoms[a], geoms[b]), sliver)
+            if not overlap.is_empty:
+                raise TerrainError(
+                    f"terrains {a!r} and {b!r} overlap, for example at {_point(overlap)}"
+                    f" (area {overlap.area:.3g} m^2)"
+                )
+    union = shapely.unary_union(list(geoms.values())) if geoms else shapely.Polygon()
+    left = _polygonal(shapely.difference(arena.polygon, union))
+    if rests:
+        if _solid(left, sliver).is_empty:
+            raise TerrainError(f"terrain {rests[0]!r} ('the rest') has no area in the arena")
+        geoms[rests[0]] = left
+        regions[rests[0]] = ()
+    else:
+        hole = _solid(left, sliver)
+        if not hole.is_empty:
+            raise TerrainError(
+                f"terrains {', '.join(map(repr, names))} leave part of the arena uncovered, "
+                f"for example at {_point(hole)} (area {hole.area:.3g} m^2); "
+                "add a terrain with 'rest: true'"
+            )
+
+    out = []
+    for spec in specs:
+        geom = geoms[spec.name]
+        comps = _components(spec.name, geom, regions[spec.name], sliver)
+        out.append(Terrain(spec.name, spec.rest, regions[spec.name], geom, comps))
+    return tuple(out)
+
+
+def component_table(terrains: Sequence[Terrain]) -> tuple[TerrainComponent, ...]:
+    """Every terrain component of every terrain, in terrain order then component order."""
+    return tuple(c for t in terrains for c in t.components)
