@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -369,13 +370,28 @@ REFUSED: list[tuple[Any, str]] = [
 ]
 
 
+def assert_fast(parse: Any, text: Any, budget: float = 0.1) -> None:
+    """``parse(text)`` returns or raises ExpressionError within ``budget`` seconds.
+
+    The best of three tries is taken, so that one pause of a busy machine does not fail.
+    """
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        with contextlib.suppress(ExpressionError):
+            parse(text)
+        best = min(best, time.perf_counter() - start)
+        if best < budget:
+            return
+    pytest.fail(f"parsing {text!r:.60} took {best:.3f} s")
+
+
 @pytest.mark.parametrize(("payload", "fragment"), REFUSED)
 def test_refused(payload: Any, fragment: str) -> None:
-    start = time.perf_counter()
     with pytest.raises(ExpressionError) as info:
         parse_inequality(payload)
-    assert time.perf_counter() - start < 0.1
     assert fragment in str(info.value)
+    assert_fast(parse_inequality, payload)
 
 
 def test_refused_table_is_large() -> None:
@@ -494,13 +510,15 @@ def test_derivatives_match_finite_differences(tree: Expr, x: float, y: float) ->
 
 EXPRESSIONISH = "xyepi0123456789.+-*/()<>=!^%@,;_[]{}'\" \tsincoxptlgqrabh"
 TOKENS = st.sampled_from(
-    ["x", "y", "pi", "e", "sin(", "exp(", "log(", "sqrt(", "abs(", "tanh(", "(", ")", "+", "-"]
-    + ["*", "/", "**", "0", "2", "9", "0.5", "1e308", "64", " ", ">=", "<", "<=", ">", ","]
+    [
+        *("x", "y", "pi", "e", "sin(", "exp(", "log(", "sqrt(", "abs(", "tanh(", "(", ")"),
+        *("+", "-", "*", "/", "**", "0", "2", "9", "0.5", "1e308", "64", " ", ",", "."),
+        *(">=", "<", "<=", ">"),
+    ]
 )
 
 
 def _fuzz(text: str) -> None:
-    start = time.perf_counter()
     try:
         q = parse_inequality(text)
     except ExpressionError:
@@ -508,7 +526,7 @@ def _fuzz(text: str) -> None:
     else:
         assert isinstance(q, Inequality)
         assert parse_inequality(str(q)).function == q.function
-    assert time.perf_counter() - start < 0.1
+    assert_fast(parse_inequality, text)
 
 
 @settings(max_examples=500, deadline=None)
@@ -535,3 +553,16 @@ def test_fuzz_non_strings(value: object) -> None:
     for parse in (parse_expression, parse_inequality):
         with pytest.raises(ExpressionError, match="must be a string"):
             parse(value)  # type: ignore[arg-type]
+
+
+COMPARISON = st.sampled_from([">=", ">", "<=", "<"])
+VALID = st.builds(lambda a, op, b: f"{a} {op} {b}", CANONICAL.map(str), COMPARISON, LEAVES.map(str))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(VALID, st.integers(0, 10**4), st.integers(0, 10**4), st.one_of(TOKENS, st.characters()))
+def test_fuzz_mutated_inequalities(text: str, at: int, length: int, insert: str) -> None:
+    # Valid text parses; with a slice replaced by a token it parses or is refused cleanly.
+    parse_inequality(text)
+    at %= len(text) + 1
+    _fuzz(text[:at] + insert + text[at + length % 4 :])

@@ -1,0 +1,66 @@
+"""terracover: heterogeneous multi-robot coverage control on multi-terrain domains.
+
+Implements "Heterogeneous Coverage Control with Mobility-Based Operating Regions": terrains and
+accessible domains (Section II), mobility-constrained Voronoi partitions and the coverage
+controller (Section III, eq. 1-3), and the control-barrier-function safety filter (Section IV,
+eq. 4). The numerics never import matplotlib; plotting lives in :mod:`terracover.viz`.
+"""
+
+__version__ = "0.1.0"
+
+from terracover.control.alpha import Cubic, Linear
+from terracover.control.filter import FilterConfig, SafetyFilter
+from terracover.errors import (
+    ExpressionError,
+    OutputError,
+    PartitionError,
+    PlacementError,
+    SafetyFilterError,
+    ScenarioError,
+    TerracoverError,
+    TerrainError,
+)
+from terracover.expr import parse_expression, parse_inequality
+from terracover.partition import Partition, make_partitioner, partition
+from terracover.scenario.load import builtin_names, load_scenario
+from terracover.simulate import Result, SimulationConfig, simulate
+from terracover.world.arena import Arena
+from terracover.world.density import CallableDensity, Gaussian, GaussianMixture, Uniform
+from terracover.world.species import Species
+from terracover.world.terrain import TerrainSpec
+from terracover.world.world import World, build_world
+
+__all__ = [
+    "Arena",
+    "CallableDensity",
+    "Cubic",
+    "ExpressionError",
+    "FilterConfig",
+    "Gaussian",
+    "GaussianMixture",
+    "Linear",
+    "OutputError",
+    "Partition",
+    "PartitionError",
+    "PlacementError",
+    "Result",
+    "SafetyFilter",
+    "SafetyFilterError",
+    "ScenarioError",
+    "SimulationConfig",
+    "Species",
+    "TerracoverError",
+    "TerrainError",
+    "TerrainSpec",
+    "Uniform",
+    "World",
+    "__version__",
+    "build_world",
+    "builtin_names",
+    "load_scenario",
+    "make_partitioner",
+    "parse_expression",
+    "parse_inequality",
+    "partition",
+    "simulate",
+]

@@ -33,7 +33,9 @@ INF = np.inf
 def one(target: Any, A: Any, b: Any, speed_limit: float = INF) -> BatchSolution:
     """Solve a single problem given without the batch axis."""
     A = np.asarray(A, dtype=float).reshape(-1, 2)
-    qp = build_batch_qp([target], A[None], np.asarray(b, dtype=float).reshape(1, -1), None, speed_limit)
+    qp = build_batch_qp(
+        [target], A[None], np.asarray(b, dtype=float).reshape(1, -1), None, speed_limit
+    )
     return solve_batch(qp)
 
 
@@ -170,8 +172,9 @@ def test_zero_target_with_disc_and_row() -> None:
 
 
 def test_mixed_speed_limits_in_one_batch() -> None:
-    qp = build_batch_qp([[1.0, 0.0], [1.0, 0.0]], np.zeros((2, 0, 2)), np.zeros((2, 0)),
-                        speed_limit=[0.5, INF])  # fmt: skip
+    qp = build_batch_qp(
+        [[1.0, 0.0], [1.0, 0.0]], np.zeros((2, 0, 2)), np.zeros((2, 0)), speed_limit=[0.5, INF]
+    )
     sol = solve_batch(qp)
     np.testing.assert_allclose(sol.u, [[0.5, 0.0], [1.0, 0.0]])
     assert sol.speed_active.tolist() == [True, False]
@@ -203,8 +206,9 @@ def test_error_message_elides_long_index_lists() -> None:
 
 def test_empty_batches() -> None:
     # K = 0: every problem is just the disc.
-    qp = build_batch_qp([[0.3, 0.4], [0.01, 0.0]], np.zeros((2, 0, 2)), np.zeros((2, 0)),
-                        speed_limit=0.2)  # fmt: skip
+    qp = build_batch_qp(
+        [[0.3, 0.4], [0.01, 0.0]], np.zeros((2, 0, 2)), np.zeros((2, 0)), speed_limit=0.2
+    )
     sol = solve_batch(qp)
     np.testing.assert_allclose(sol.u, [[0.12, 0.16], [0.01, 0.0]], rtol=1e-15)
     assert sol.active.shape == (2, 0)
@@ -220,8 +224,13 @@ def test_results_do_not_depend_on_chunking() -> None:
     rng = np.random.default_rng(7)
     n, K = 3000, 6  # several chunks
     A = rng.normal(size=(n, K, 2))
-    qp = build_batch_qp(rng.normal(size=(n, 2)), A, rng.normal(size=(n, K)) * 0.3,
-                        mask=rng.random((n, K)) < 0.8, speed_limit=rng.uniform(0.1, 1.0, n))  # fmt: skip
+    qp = build_batch_qp(
+        rng.normal(size=(n, 2)),
+        A,
+        rng.normal(size=(n, K)) * 0.3,
+        mask=rng.random((n, K)) < 0.8,
+        speed_limit=rng.uniform(0.1, 1.0, n),
+    )
     whole = solve_batch(qp)
     for i in rng.choice(n, 40, replace=False):
         part = solve_batch(qp.subset(i))
@@ -284,8 +293,9 @@ def test_build_batch_qp_rejects_bad_input(kwargs: dict[str, Any], message: str) 
 
 def test_dataclass_constructor_validates_too() -> None:
     with pytest.raises(ValueError, match="mask must have shape"):
-        BatchQP(np.zeros((1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1)), np.ones(1, bool),
-                np.ones(1))  # fmt: skip
+        BatchQP(
+            np.zeros((1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1)), np.ones(1, bool), np.ones(1)
+        )
 
 
 def test_subset_accepts_int_mask_and_slice() -> None:
@@ -363,7 +373,7 @@ def test_solution_is_feasible(qp: BatchQP) -> None:
 def test_solution_satisfies_kkt(qp: BatchQP) -> None:
     sol = solve_batch(qp)
     s = scale_of(qp, sol)
-    for i in np.flatnonzero(sol.feasible):
+    for i in np.flatnonzero(sol.feasible).tolist():
         assert _nnls_kkt_residual(qp, sol, i) <= 1e-8 * s[i]
 
 
@@ -387,7 +397,7 @@ def test_agrees_with_daqp_where_the_disc_is_inactive(qp: BatchQP) -> None:
 @given(batches(speed="finite", max_n=3, max_k=4))
 def test_disc_active_problems_match_slsqp(qp: BatchQP) -> None:
     sol = solve_batch(qp)
-    for i in np.flatnonzero(sol.feasible & sol.speed_active):
+    for i in np.flatnonzero(sol.feasible & sol.speed_active).tolist():
         t, r = qp.target[i], qp.speed_limit[i]
         A, b = unit_rows(qp, i)  # a zero row of a feasible problem is 0 >= b <= 0: no constraint
         start = t * min(1.0, r / max(np.linalg.norm(t), 1e-300))

@@ -421,9 +421,11 @@ def _solve_enumerated(
     # numpy reduces a short trailing axis slowly, and this keeps temporaries at (m, M).
     worst = np.full_like(cx, np.inf)
     slack = np.empty_like(cx)
+    term = np.empty_like(cx)
     for k in range(K):
         np.multiply(cx, ax[:, k : k + 1], out=slack)
-        slack += cy * ay[:, k : k + 1]
+        np.multiply(cy, ay[:, k : k + 1], out=term)
+        slack += term
         slack -= beta[:, k : k + 1]
         np.minimum(worst, slack, out=worst)
     feas &= worst >= -ctol

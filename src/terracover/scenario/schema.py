@@ -29,7 +29,7 @@ from terracover.errors import (
     TerrainError,
 )
 from terracover.expr import Inequality, parse_inequality
-from terracover.scenario.yamlsource import Located, Path
+from terracover.scenario.yamlsource import Located, Path, path_text
 from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
@@ -69,6 +69,8 @@ class RobotSpec:
     species: str
     position: tuple[float, float]
     gain: float | None = None
+    #: Where the robot was given (``team.csv:4``), for error messages; not part of its value.
+    where: str | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,11 +125,38 @@ class Scenario:
         try:
             return self.world.locate(self.species_of_team, self.positions)
         except PlacementError as exc:
+            if exc.robot is not None and self.team[exc.robot].where is not None:
+                raise ScenarioError(str(exc), where=self.team[exc.robot].where) from None
             path: Path = ("team", exc.robot, "position") if exc.robot is not None else ("team",)
             raise self._error(path, str(exc)) from None
 
     def with_team(self, team: Sequence[RobotSpec]) -> Scenario:
-        """The same scenario with another team (e.g. from a team CSV)."""
+        """The same scenario with another team (e.g. from a team CSV).
+
+        Raises
+        ------
+        ScenarioError
+            An empty team, an unknown species or two robots on top of each other.
+        """
+        team = tuple(team)
+        if not team:
+            raise ScenarioError("the team is empty")
+        known = [s.name for s in self.species]
+        for i, robot in enumerate(team):
+            if robot.species not in known:
+                hint = difflib.get_close_matches(robot.species, known, n=1, cutoff=0.6)
+                extra = f"; did you mean {hint[0]!r}?" if hint else ""
+                raise ScenarioError(
+                    f"robot {i} has unknown species {robot.species!r} (species: "
+                    f"{', '.join(known)}){extra}",
+                    where=robot.where,
+                )
+        check_separation(
+            np.array([r.position for r in team]),
+            lambda i, j, d: ScenarioError(
+                f"robot {j} is on top of robot {i} ({d:.3g} m apart)", where=team[j].where
+            ),
+        )
         return Scenario(
             self.name,
             self.description,
@@ -148,7 +177,7 @@ class Scenario:
     def _error(self, path: Path, message: str) -> ScenarioError:
         if self.located is not None:
             return self.located.error(path, message)
-        return ScenarioError(message, where=f"{self.source}: {'.'.join(map(str, path))}")
+        return ScenarioError(message, where=f"{self.source}: {path_text(path)}")
 
     def to_data(self) -> dict[str, Any]:
         """Plain data that :func:`parse_scenario` turns back into an equal scenario."""
@@ -532,7 +561,7 @@ def _team(r: _Reader, value: Any, species: list[str]) -> tuple[RobotSpec, ...]:
             )
         pos = r.vector((*p, "position"), t["position"])
         gain = r.number((*p, "gain"), t["gain"], low=0.0) if "gain" in t else None
-        out.append(RobotSpec(sp, pos, gain))
+        out.append(RobotSpec(sp, pos, gain, where=located_where(r, (*p, "position"))))
     check_separation(
         np.array([o.position for o in out]),
         lambda i, j, d: r.fail(
@@ -542,6 +571,10 @@ def _team(r: _Reader, value: Any, species: list[str]) -> tuple[RobotSpec, ...]:
         ),
     )
     return tuple(out)
+
+
+def located_where(r: _Reader, path: Path) -> str:
+    return r.loc.where(path)
 
 
 def check_separation(

@@ -69,8 +69,17 @@ def _broadcast(
     ya = np.asarray(y, dtype=np.float64)
     axa = np.asarray(ax, dtype=np.float64)
     aya = np.asarray(ay, dtype=np.float64)
-    shape = np.broadcast_shapes(xa.shape, ya.shape)
-    if np.broadcast_shapes(shape, axa.shape, aya.shape) != shape:
+    try:
+        shape = np.broadcast_shapes(xa.shape, ya.shape)
+    except ValueError:
+        raise ValueError(
+            f"x of shape {xa.shape} and y of shape {ya.shape} do not broadcast"
+        ) from None
+    try:
+        fits = np.broadcast_shapes(shape, axa.shape, aya.shape) == shape
+    except ValueError:
+        fits = False
+    if not fits:
         raise ValueError(
             f"anchor of shapes {axa.shape}, {aya.shape} does not broadcast to the points' "
             f"shape {shape}"

@@ -1,0 +1,240 @@
+"""The ``terracover`` command: parse arguments, call the API, map errors to exit codes.
+
+Exit codes: 0 success; 2 bad input (scenario, team, terrain, output folder, ...), with one line
+on stderr; 3 a numerical failure (an infeasible safety filter with ``on_infeasible: raise``, a
+failed geometry); 130 interrupted (Ctrl-C; nothing is left half-written); 1 an internal error.
+``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from terracover import __version__
+from terracover.errors import PartitionError, SafetyFilterError, TerracoverError
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+EXIT_NUMERIC = 3
+EXIT_INTERRUPTED = 130
+
+
+def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from terracover.io.team import read_team_csv
+    from terracover.scenario.load import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if getattr(args, "team", None):
+        scenario = scenario.with_team(read_team_csv(args.team))
+    return scenario
+
+
+def _progress_factory(quiet: bool) -> Callable[[str, int], Callable[[int, int], None] | None]:
+    def factory(label: str, total: int) -> Callable[[int, int], None] | None:
+        if quiet or not sys.stderr.isatty():
+            return None
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=label, unit="step", leave=True, file=sys.stderr)
+
+        def update(step: int, _total: int) -> None:
+            bar.update(step - bar.n)
+            if step >= total:
+                bar.close()
+
+        return update
+
+    return factory
+
+
+def cmd_cells(args: argparse.Namespace) -> int:
+    from terracover.partition import make_partitioner
+
+    scenario = _scenario(args)
+    access = scenario.locate_team()
+    world = scenario.world
+    part = make_partitioner(world, args.backend, args.partition)(scenario.positions, access)
+    out = {
+        "partition": part.definition,
+        "backend": part.backend,
+        "cost": part.total_cost,
+        "unassigned_mass": part.unassigned_mass,
+        "robots": [
+            {
+                "robot": i,
+                "species": scenario.team[i].species,
+                "region": world.domains[int(access[i])].name,
+                "mass": float(part.mass[i]),
+                "centroid": [float(part.centroid[i, 0]), float(part.centroid[i, 1])],
+                "cost": float(part.cost[i]),
+            }
+            for i in range(part.n)
+        ],
+    }
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from terracover.io.output import check_target, staged_folder
+    from terracover.jobs import run_scenario, write_run
+
+    out = Path(args.out)
+    check_target(out, args.force)  # refuse before spending minutes on the run
+    scenario = _scenario(args)
+    steps = args.steps if args.steps is not None else scenario.simulation.steps
+    progress = _progress_factory(args.quiet)(scenario.name, steps)
+    result = run_scenario(
+        scenario, steps=args.steps, definition=args.partition, backend=args.backend,
+        progress=progress,
+    )
+    with staged_folder(out, force=args.force) as stage:
+        summary = write_run(
+            result, stage, scenario.name, figures=not args.no_figures, animation=args.animation
+        )
+    if not args.quiet:
+        print(
+            f"{scenario.name}: {summary.steps} steps, "
+            f"{'converged' if summary.converged else 'not converged'}, final cost "
+            f"{result.final_cost:.6g}; results in {out}",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from terracover.io.output import check_target
+    from terracover.jobs import reproduce
+
+    out = Path(args.out)
+    check_target(out, args.force)
+    reproduce(
+        out,
+        force=args.force,
+        steps=args.steps,
+        figures=not args.no_figures,
+        animation=not args.no_animation,
+        progress=_progress_factory(args.quiet),
+    )
+    if not args.quiet:
+        print(f"report: {out / 'report.md'}", file=sys.stderr)
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from terracover.scenario.summary import describe
+
+    scenario = _scenario(args)
+    print(describe(scenario))
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from terracover.scenario.jsonschema import scenario_json_schema
+
+    print(json.dumps(scenario_json_schema(), indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="terracover",
+        description="Heterogeneous multi-robot coverage control on multi-terrain domains.",
+    )
+    parser.add_argument("--version", action="version", version=f"terracover {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def scenario_args(p: argparse.ArgumentParser, team: bool = True) -> None:
+        p.add_argument("scenario", help="scenario file (YAML) or built-in name, e.g. paper-exp2")
+        if team:
+            p.add_argument("--team", help="CSV with header species,x,y replacing the team")
+
+    def partition_args(p: argparse.ArgumentParser, default: str | None) -> None:
+        p.add_argument("--partition", choices=("capable", "paper"), default=default,
+                       help="cell definition" + (f" (default {default})" if default else ""))
+        p.add_argument("--backend", choices=("exact", "grid"), default=default and "exact",
+                       help="geometry backend" + (" (default exact)" if default else ""))
+
+    p = sub.add_parser("cells", help="print the partition of a scenario's team as JSON")
+    scenario_args(p)
+    partition_args(p, "capable")
+    p.set_defaults(func=cmd_cells)
+
+    p = sub.add_parser("run", help="simulate a scenario and write data and figures")
+    scenario_args(p)
+    partition_args(p, None)
+    p.add_argument("--out", required=True, help="output folder (must be new or empty)")
+    p.add_argument("--steps", type=int, help="most steps (default: the scenario's)")
+    p.add_argument("--no-figures", action="store_true", help="write data files only")
+    p.add_argument("--animation", action="store_true", help="also write animation.gif")
+    p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("reproduce", help="reproduce the paper's two experiments")
+    p.add_argument("--out", required=True, help="output folder (must be new or empty)")
+    p.add_argument("--steps", type=int, help="most steps per run (default: the scenarios')")
+    p.add_argument("--no-figures", action="store_true", help="write data files only")
+    p.add_argument("--no-animation", action="store_true", help="skip the GIF animations")
+    p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("check", help="validate a scenario and summarise its world")
+    scenario_args(p)
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("schema", help="print the scenario JSON Schema")
+    p.set_defaults(func=cmd_schema)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``terracover`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "steps", None) is not None and args.steps < 0:
+        parser.error("--steps must be >= 0")
+    try:
+        return int(args.func(args))
+    except BrokenPipeError:  # the reader (e.g. `| head`) left; not an error of ours
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
+        return 0
+    except KeyboardInterrupt:
+        print("terracover: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (SafetyFilterError, PartitionError) as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"terracover: error: {exc}", file=sys.stderr)
+        return EXIT_NUMERIC
+    except TerracoverError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"terracover: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as exc:  # an internal error: say so, and how to learn more
+        if args.debug:
+            traceback.print_exc()
+        print(
+            f"terracover: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+            "(rerun with --debug and report it)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

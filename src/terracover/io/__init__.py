@@ -1,0 +1,1 @@
+"""Files at the edge: team CSVs, result files, staged output folders."""

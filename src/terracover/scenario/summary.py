@@ -1,0 +1,58 @@
+"""The one-screen summary printed by ``terracover check``."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from terracover.scenario.schema import Scenario
+
+__all__ = ["describe"]
+
+
+def describe(scenario: Scenario) -> str:
+    """Validate the scenario's world and team and describe them in a few lines.
+
+    Raises
+    ------
+    ScenarioError
+        As loading the world or locating the team would.
+    """
+    world = scenario.world
+    access = scenario.locate_team()
+    a = world.arena
+    lines = [
+        f"scenario {scenario.name}: valid ({scenario.source})",
+        f"arena [{a.xmin:g}, {a.xmax:g}] x [{a.ymin:g}, {a.ymax:g}] m, "
+        f"boundary tolerance {world.tolerance:g} m",
+        "terrains:",
+    ]
+    for t in world.terrains:
+        kind = "rest of the arena" if t.rest else f"{len(t.regions)} region(s)"
+        comps = ", ".join(f"{c.name} ({c.area:.4f} m^2)" for c in t.components)
+        lines.append(f"  {t.name}: {kind}, area {t.area:.4f} m^2; components: {comps}")
+    lines.append("species and their accessible domains:")
+    for s in world.species:
+        doms = [d for d in world.domains if d.species == s.name]
+        parts = []
+        for d in doms:
+            if d.constraints is None:
+                barrier = "no closed-form barrier"
+            elif not d.constraints:
+                barrier = "walls only"
+            else:
+                barrier = "; ".join(c.text for c in d.constraints)
+            parts.append(f"{d.name} ({d.area:.4f} m^2; barrier: {barrier})")
+        lines.append(f"  {s.name} (terrains {', '.join(s.terrains)}): " + ", ".join(parts))
+    counts = Counter(zip(scenario.species_of_team, (world.domains[int(k)].name for k in access),
+                         strict=True))
+    lines.append(f"team: {len(scenario.team)} robots")
+    for (sp, dom), k in counts.items():
+        lines.append(f"  {k} x {sp} in {dom}")
+    sim = scenario.simulation
+    f = scenario.filter
+    lines.append(
+        f"simulation: {sim.steps} steps of {sim.dt:g} s, partition {sim.definition}, "
+        f"backend {sim.backend}; filter: speed limit {f.speed_limit:g} m/s, combine {f.combine}, "
+        f"walls {'on' if f.walls else 'off'}"
+    )
+    return "\n".join(lines)
