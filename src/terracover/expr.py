@@ -47,8 +47,8 @@ Bounds
   zero is refused too.
 
 Every refusal is an :class:`~terracover.errors.ExpressionError` (also for non-string input)
-and takes well under a millisecond; no other exception escapes :func:`parse_expression` or
-:func:`parse_inequality`.
+and takes at most a couple of milliseconds, as the text is read once, left to right; no other
+exception escapes :func:`parse_expression` or :func:`parse_inequality`.
 
 Evaluation follows numpy: outside a function's domain (``log(x)`` at ``x <= 0``) the value is
 ``nan`` or ``inf`` and no ``RuntimeWarning`` is emitted.  ``abs`` is not differentiable at 0;
@@ -60,7 +60,6 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar, Literal, NamedTuple, NoReturn
 
@@ -460,26 +459,32 @@ class Call(Expr):
 
     def _diff(self, var: str) -> Expr:
         u, du = self.arg, self.arg._diff(var)
-        if _is(du, 0.0) or self.func == "sign":  # sign' is 0 wherever it exists
+        if _is(du, 0.0):
             return Const(0.0)
-        quotients: dict[str, Callable[[], Expr]] = {
-            "tan": lambda: _pow(_call("cos", u), 2.0),
-            "log": lambda: u,
-            "sqrt": lambda: _mul(Const(2.0), self),
-            "arctan": lambda: _add(Const(1.0), _pow(u, 2.0)),
-        }
-        if self.func in quotients:  # f'(u) = 1/denominator: print du/denominator
-            return _div(du, quotients[self.func]())
-        outer: dict[str, Callable[[], Expr]] = {
-            "sin": lambda: _call("cos", u),
-            "cos": lambda: _neg(_call("sin", u)),
-            "exp": lambda: self,
-            "abs": lambda: _call("sign", u),
-            "tanh": lambda: _sub(Const(1.0), _pow(self, 2.0)),
-            "sinh": lambda: _call("cosh", u),
-            "cosh": lambda: _call("sinh", u),
-        }
-        return _mul(outer[self.func](), du)
+        match self.func:  # chain rule: f'(u) * du, written du/... where f' is a reciprocal
+            case "sin":
+                return _mul(_call("cos", u), du)
+            case "cos":
+                return _mul(_neg(_call("sin", u)), du)
+            case "tan":
+                return _div(du, _pow(_call("cos", u), 2.0))
+            case "exp":
+                return _mul(self, du)
+            case "log":
+                return _div(du, u)
+            case "sqrt":
+                return _div(du, _mul(Const(2.0), self))
+            case "abs":  # not differentiable at 0, where sign gives 0
+                return _mul(_call("sign", u), du)
+            case "tanh":
+                return _mul(_sub(Const(1.0), _pow(self, 2.0)), du)
+            case "sinh":
+                return _mul(_call("cosh", u), du)
+            case "cosh":
+                return _mul(_call("sinh", u), du)
+            case "arctan":
+                return _div(du, _add(Const(1.0), _pow(u, 2.0)))
+        return Const(0.0)  # sign: its derivative is 0 wherever it exists
 
     def _format(self) -> str:
         return f"{self.func}({self.arg._format()})"
@@ -497,9 +502,14 @@ def _is(node: Expr, value: float) -> bool:
     return isinstance(node, Const) and node.value == value
 
 
+def _foldable(node: Expr) -> bool:
+    """Whether all children are numbers (so, bottom-up, whether the node is constant)."""
+    return bool(node.children) and all(isinstance(child, Const) for child in node.children)
+
+
 def _fold(node: Expr) -> Expr:
     """Replace a node whose children are all constants by its value, if that is finite."""
-    if node.children and all(isinstance(child, Const) for child in node.children):
+    if _foldable(node):
         with np.errstate(all="ignore"):
             value = float(node._eval(_ZERO, _ZERO))
         if math.isfinite(value):
@@ -523,7 +533,7 @@ def _neg(a: Expr) -> Expr:
     if isinstance(a, Neg):
         return a.operand
     if isinstance(a, Mul) and isinstance(a.left, Const):  # -(2*x) -> -2*x
-        return Mul(Const(-a.left.value), a.right)
+        return _mul(Const(-a.left.value), a.right)
     return _fold(Neg(a))
 
 
@@ -569,12 +579,14 @@ class _Token(NamedTuple):
     value: float = 0.0
 
 
-_NUMBER = re.compile(r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_TOKEN = re.compile(
+    r"(?P<number>(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)"
+    r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)"
+    r"|(?P<symbol>\*\*|//|==|!=|>=|<=|>>|<<|[-+*/()<>=^,.'\"\[{])"
+)
 _COMPARISONS = (">=", "<=", ">", "<")
-_OPERATORS = ("**", "+", "-", "*", "/", "(", ")")
 _ONE_COMPARISON = "an inequality has exactly one of >=, >, <=, <"
-_REFUSED = {  # longest first, so that '//' is reported rather than '/'
+_REFUSED = {  # symbols the tokenizer recognises only to explain why they are refused
     "//": "floor division '//' is not supported; use '/'",
     "==": f"'==' is not supported; {_ONE_COMPARISON}",
     "!=": f"'!=' is not supported; {_ONE_COMPARISON}",
@@ -627,25 +639,20 @@ class _Parser:
         if pos == len(text):
             self.pos = pos
             return _Token("end", "", column)
-        match = _NUMBER.match(text, pos) or _NAME.match(text, pos)
-        if match is not None:
-            self.pos = match.end()
-            word = match.group()
-            if word[0].isalpha() or word[0] == "_":
-                return _Token("name", word, column)
+        match = _TOKEN.match(text, pos)
+        if match is None:
+            self.fail(f"character {text[pos]!r} is not supported", column)
+        self.pos, word = match.end(), match.group()
+        if match.lastgroup == "name":
+            return _Token("name", word, column)
+        if match.lastgroup == "number":
             value = float(word)
             if not math.isfinite(value):
                 self.fail(f"number {word[:40]!r} is not finite", column)
             return _Token("number", word, column, value)
-        for symbol, reason in _REFUSED.items():
-            if text.startswith(symbol, pos):
-                self.fail(reason, column)
-        for symbol in _COMPARISONS + _OPERATORS:
-            if text.startswith(symbol, pos):
-                self.pos = pos + len(symbol)
-                kind: Literal["op", "compare"] = "compare" if symbol in _COMPARISONS else "op"
-                return _Token(kind, symbol, column)
-        self.fail(f"character {text[pos]!r} is not supported", column)
+        if word in _REFUSED:
+            self.fail(_REFUSED[word], column)
+        return _Token("compare" if word in _COMPARISONS else "op", word, column)
 
     def advance(self) -> _Token:
         token, self.token = self.token, self._lex()
@@ -654,11 +661,8 @@ class _Parser:
     def unexpected(self, expected: str = "") -> NoReturn:
         token = self.token
         self.check_name(token)
-        what = (
-            f"expected {expected} but found {_describe(token)}"
-            if expected
-            else (f"unexpected {_describe(token)}")
-        )
+        found = _describe(token)
+        what = f"expected {expected} but found {found}" if expected else f"unexpected {found}"
         hint = ""
         if token.kind in ("number", "name") or token.text == "(":
             hint = "implicit multiplication is not supported; write '*' between factors"
@@ -689,7 +693,7 @@ class _Parser:
         if isinstance(node, Div) and _is(node.right, 0.0):
             self.fail("division by zero", column)
         folded = _fold(node)
-        if folded is node and node.is_constant:  # _fold only declines a non-finite value
+        if folded is node and _foldable(node):  # _fold only declines a non-finite value
             self.fail(f"constant {str(node)[:60]!r} is not a finite number", column)
         return folded, depth if folded is node else 1
 

@@ -15,8 +15,8 @@ Method
 The objective is strictly convex, so the optimum ``u*`` is unique and satisfies the KKT
 conditions for some set of active constraints. By Carathéodory's theorem for cones, in the plane
 the multipliers can be carried by at most two constraints whose normals are linearly
-independent, so ``u*`` is the minimiser of the objective with *those* constraints held as
-equalities. That leaves five kinds of candidates:
+independent, and ``u*`` solves the KKT system with *those* constraints held as equalities.
+That pins ``u*`` to one of five kinds of candidates:
 
 1. ``u_hat`` itself (nothing active);
 2. the projection of ``u_hat`` onto one line ``a_k . u = b_k``;
@@ -27,11 +27,12 @@ equalities. That leaves five kinds of candidates:
 Every feasible candidate has an objective no smaller than that of ``u*`` and ``u*`` is itself a
 candidate, so ``u*`` is the feasible candidate of least objective. With ``K`` rows there are
 ``2 + 3K + K(K-1)/2`` candidates (35 for ``K = 6``); they are all built at once as an array of
-shape ``(n, M)``, tested against every row, and the best feasible one is kept. The answer is exact
-up to rounding; no iterations, no solver tolerances. A candidate that exists only by accident
-(for example from a parallel pair) is harmless as long as the feasibility test is exact, so the
-enumeration need not be careful about which candidates are "meaningful". Robots whose ``u_hat``
-is already admissible -- most of them, in coverage control -- take a fast path.
+shape ``(n, M)``, tested against every row, and the best feasible one is kept. The answer is
+exact up to rounding: no iterations, and no tolerance but the feasibility margin below. A
+candidate that exists only by accident (for example from a parallel pair) is harmless as long as
+the feasibility test is exact, so the enumeration need not be careful about which candidates are
+"meaningful". Robots whose ``u_hat`` is already admissible -- most of them, in coverage control
+-- take a fast path.
 
 Tolerances
 ----------
@@ -55,7 +56,8 @@ Pairwise collision barriers couple robots; those QPs are built as a :class:`QP` 
 
 Examples
 --------
-A robot driving into the wall ``x <= 1`` (written ``-x >= -1``) at twice its speed limit:
+A robot heading for the wall ``x <= 1`` (written ``-x >= -1``) far too fast: only the speed
+limit binds, so ``u_hat`` is scaled onto the disc.
 
 >>> qp = build_batch_qp([[2.0, 0.0]], [[[-1.0, 0.0]]], [[-1.0]], speed_limit=0.2)
 >>> sol = solve_batch(qp)
@@ -93,8 +95,8 @@ IntArray = NDArray[np.intp]
 # Two unit normals with |det| below this are treated as parallel: their intersection is skipped
 # (a projection onto either line then satisfies the other to within ~1e-14 * scale anyway).
 _PARALLEL_DET: Final = 64.0 * float(np.finfo(np.float64).eps)
-# Bound on the size of the (robots, candidates, rows) slack tensor of one chunk: keeps the
-# working set in cache and the memory flat for n = 10,000 robots with K = 10.
+# Robots x candidates x rows handled per chunk: keeps the (robots, candidates) temporaries in
+# cache and the memory flat for n = 10,000 robots (measured best between 2**15 and 2**17).
 _CHUNK_ELEMENTS: Final = 1 << 16
 # How many robot indices an error message lists before eliding the rest.
 _MAX_LISTED: Final = 20
@@ -447,7 +449,8 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
         The problems.
     tol : float, default 1e-10
         Relative feasibility tolerance (see the module docstring): rows may be violated by up to
-        ``tol * max(1, |u_hat_i|, v_max_i)`` in the units of ``u``. Keep it above ~1e-13.
+        ``tol * max(1, |u_hat_i|, v_max_i, |u_i|)`` in the units of ``u``, and rows this close
+        count as active. Keep it above ~1e-13 (the parallel-lines threshold).
 
     Returns
     -------
@@ -504,12 +507,12 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
         u[idx] = u_c
         feasible[idx] = ok_c
 
-    with np.errstate(invalid="ignore"):  # NaN rows of infeasible robots compare False anyway
-        resid = ax * u[:, :1] + ay * u[:, 1:] - beta
-        unorm = np.hypot(u[:, 0], u[:, 1])
-        utol = tol * np.maximum(s, unorm)
-        active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
-        speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)
+    # NaN rows of infeasible robots compare False here, without warnings.
+    resid = ax * u[:, :1] + ay * u[:, 1:] - beta
+    unorm = np.hypot(u[:, 0], u[:, 1])
+    utol = tol * np.maximum(s, unorm)
+    active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
+    speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)
     return BatchSolution(u=u, feasible=feasible, active=active, speed_active=speed_active)
 
 

@@ -28,6 +28,17 @@ __all__ = ["DEFAULT_SHAPE", "GridPartitioner"]
 DEFAULT_SHAPE = (800, 500)
 
 
+def _nearest(sites: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Index of the site nearest to each point; ties go the same way whatever the sites' order.
+
+    The KD-tree breaks exact ties (raster centres on a bisector, common for symmetric teams) by
+    input order, so it is built on the sites sorted by coordinates and mapped back.
+    """
+    order = np.lexsort((sites[:, 1], sites[:, 0]))
+    _, nearest = cKDTree(sites[order]).query(points)
+    return order[nearest].astype(np.intp)
+
+
 class GridPartitioner(Partitioner):
     """Raster partitions; see the module docstring.
 
@@ -119,8 +130,7 @@ class GridPartitioner(Partitioner):
         for atoms, robots in access_groups(reach):
             sites, site_of = merge_sites(positions[robots])
             cells = self._cells_of(atoms)
-            _, nearest = cKDTree(sites).query(self.points[cells])
-            owner[cells] = offset + nearest
+            owner[cells] = offset + _nearest(sites, self.points[cells])
             count = np.bincount(site_of, minlength=len(sites))
             rows.append(np.column_stack([offset + site_of, robots, 1.0 / count[site_of]]))
             offset += len(sites)
@@ -132,8 +142,7 @@ class GridPartitioner(Partitioner):
         # A fragment per (site, atom): the raster cells of that atom the site is nearest to.
         n_atoms = reach.shape[1]
         sites, site_of = merge_sites(positions)
-        _, nearest = cKDTree(sites).query(self.points)
-        owner[:] = nearest * n_atoms + self.atom
+        owner[:] = _nearest(sites, self.points) * n_atoms + self.atom
         # Robot i owns fragment (site_of[i], a) for each atom a it reaches, shared with the other
         # robots at its site that reach a too.
         robot, atom = np.nonzero(reach)

@@ -40,6 +40,10 @@ __all__ = ["Moments", "polygon_moments"]
 _MAX_EDGE = 0.1
 _EDGE_PER_LENGTH_SCALE = 0.2
 
+#: Most quadrature points the triangle path evaluates at once: bounds memory (~100 bytes per
+#: point) and keeps the temporaries small enough to be reused rather than paged in.
+_MAX_POINTS = 1 << 18
+
 _POLYGON = 3
 _COLLECTIONS = (6, 7)  # MultiPolygon and GeometryCollection may hold polygons
 
@@ -138,7 +142,9 @@ def polygon_moments(
     if max_edge is None:
         edge = min(_MAX_EDGE, _EDGE_PER_LENGTH_SCALE * float(density.length_scale))
     else:
-        if isinstance(max_edge, bool) or not isinstance(max_edge, int | float | np.number):
+        if isinstance(max_edge, bool) or not isinstance(
+            max_edge, int | float | np.integer | np.floating
+        ):
             raise ValueError(f"max_edge must be a number, got {max_edge!r}")
         edge = float(max_edge)
     if not (math.isfinite(edge) and edge > 0.0):
@@ -179,8 +185,8 @@ def _geometry_array(geoms: Any) -> NDArray[np.object_]:
 
 def _polygons(arr: NDArray[np.object_]) -> tuple[NDArray[np.object_], IntArray]:
     """The non-empty polygons in ``arr`` (parts of multi-geometries too) and their row."""
-    polys: list[NDArray[np.object_]] = []
-    owners: list[IntArray] = []
+    polys: list[NDArray[np.object_]] = [np.empty(0, dtype=object)]
+    owners: list[IntArray] = [np.empty(0, dtype=np.intp)]
     cur, idx = arr, np.arange(len(arr), dtype=np.intp)
     try:
         # One pass per level of nesting (MultiPolygon, GeometryCollection), not per polygon.
@@ -197,8 +203,8 @@ def _polygons(arr: NDArray[np.object_]) -> tuple[NDArray[np.object_], IntArray]:
             cur, idx = parts, idx[multi][j]
     except shapely.errors.ShapelyError as exc:
         raise PartitionError(f"could not split the geometries into polygons: {exc}") from exc
-    if len(polys) == 1:
-        return polys[0], owners[0]
+    if len(polys) == 2:
+        return polys[1], owners[1]
     return np.concatenate(polys), np.concatenate(owners)
 
 
@@ -283,33 +289,36 @@ def _green(
     return np.stack([np.bincount(where, c, minlength=k) for c in contrib])
 
 
-@lru_cache(maxsize=64)
-def _triangle_rule(n: int, order: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Collapsed Gauss rule on the unit triangle cut into ``n * n`` similar pieces.
+@lru_cache(maxsize=32)
+def _duffy(order: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Collapsed ``order x order`` Gauss rule on the unit triangle: ``(u, v, weight)``.
 
-    Returns coordinates ``(u, v)`` (the point is ``A + u (B - A) + v (C - A)``) and weights
-    summing to the unit triangle's area, ``1/2``.
+    ``(xi, eta)`` in ``[0, 1]^2`` maps to ``(xi, eta (1 - xi))`` with Jacobian ``1 - xi``; the
+    weights sum to the triangle's area ``1/2`` and the rule is exact to degree ``2 order - 2``.
     """
     g, w = _gauss_legendre01(order)
-    # Duffy: (xi, eta) in [0, 1]^2 -> (xi, eta (1 - xi)), Jacobian (1 - xi).
-    a = np.repeat(g, order)
-    b = np.tile(g, order) * (1.0 - a)
-    wab = np.repeat(w, order) * np.tile(w, order) * (1.0 - a)
+    u = np.repeat(g, order)
+    v = np.tile(g, order) * (1.0 - u)
+    wuv = np.repeat(w, order) * np.tile(w, order) * (1.0 - u)
+    for o in (u, v, wuv):
+        o.flags.writeable = False
+    return u, v, wuv
+
+
+def _pieces(n: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The unit triangle cut into ``n * n`` similar pieces: ``(ci, cj, sign)`` per piece.
+
+    Piece ``p`` has the corner ``(ci, cj) / n`` and edges ``sign (1, 0) / n``, ``sign (0, 1) / n``
+    (in the triangle's ``(u, v)`` coordinates): the upward pieces at grid corners ``(i, j)``,
+    ``i + j <= n - 1``, and the downward ones at ``(i + 1, j + 1)``, ``i + j <= n - 2``.
+    """
     i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     up = i + j <= n - 1
     down = i + j <= n - 2
-    # Pieces as (corner, edge vector 1, edge vector 2) in grid units.
-    corner = np.concatenate(
-        [np.stack([i[up], j[up]], -1), np.stack([i[down] + 1, j[down] + 1], -1)]
-    )
-    sgn = np.concatenate([np.ones(int(up.sum())), -np.ones(int(down.sum()))])[:, None]
-    uu = (corner[:, 0:1] + sgn * a[None, :]) / n
-    vv = (corner[:, 1:2] + sgn * b[None, :]) / n
-    ww = np.broadcast_to(wab / (n * n), uu.shape)
-    out = (uu.ravel(), vv.ravel(), np.ascontiguousarray(ww).ravel())
-    for o in out:
-        o.flags.writeable = False
-    return out
+    ci = np.concatenate([i[up], i[down] + 1]).astype(np.float64)
+    cj = np.concatenate([j[up], j[down] + 1]).astype(np.float64)
+    sgn = np.concatenate([np.ones(int(up.sum())), -np.ones(int(down.sum()))])
+    return ci, cj, sgn
 
 
 def _triangles(
@@ -325,11 +334,15 @@ def _triangles(
         tris = shapely.constrained_delaunay_triangles(polys)
         coords, idx = shapely.get_coordinates(tris, return_index=True)
     except shapely.errors.ShapelyError as exc:
+        # GEOS refuses NaN/inf; say which geometry has them rather than what GEOS tripped on.
+        raw, raw_idx = shapely.get_coordinates(polys, return_index=True)
+        _check_finite(raw, owner[raw_idx])
         raise PartitionError(f"could not triangulate the polygons: {exc}") from exc
     if len(coords) % 4:
         raise PartitionError("the triangulation returned pieces that are not triangles")
+    if not np.isfinite(coords).all():
+        _check_finite(coords, owner[idx])
     tri_owner = owner[idx[::4]]
-    _check_finite(coords, owner[idx])
     corners = coords.reshape(-1, 4, 2)
     a = corners[:, 0]
     e1 = corners[:, 1] - a
@@ -338,26 +351,36 @@ def _triangles(
     longest = np.max(np.hypot(*np.stack([e1, e2, e2 - e1], 0).transpose(2, 0, 1)), axis=0)
     n = np.maximum(np.ceil(longest / max_edge), 1.0).astype(np.intp)
 
-    # One rule per distinct subdivision level (a handful), not per triangle.
-    pts: list[FloatArray] = []
-    wts: list[FloatArray] = []
-    own: list[IntArray] = []
+    du, dv, dw = _duffy(order)
+    chunk = max(1, _MAX_POINTS // len(dw))  # pieces per density call: bounded memory
+    out = np.zeros((6, k))
+    # One pass per distinct subdivision level (a handful), not per triangle.
     for level in np.unique(n):
-        sel = np.flatnonzero(n == level)
-        u, v, w = _triangle_rule(int(level), order)
-        p = (
-            a[sel, None, :]
-            + u[None, :, None] * e1[sel, None, :]
-            + v[None, :, None] * e2[sel, None, :]
-        )
-        pts.append(p.reshape(-1, 2))
-        wts.append((jac[sel, None] * w[None, :]).ravel())
-        own.append(np.repeat(tri_owner[sel], len(w)))
-    if not pts:
-        return np.zeros((6, k))
-    q = np.concatenate(pts)
-    wq = np.concatenate(wts) * density(q)
-    where = np.concatenate(own)
-    x, y = q[:, 0], q[:, 1]
-    terms = (wq, wq * x, wq * y, wq * x * x, wq * x * y, wq * y * y)
-    return np.stack([np.bincount(where, c, minlength=k) for c in terms])
+        tri = np.flatnonzero(n == level)
+        ci, cj, sgn = _pieces(int(level))
+        count = len(tri) * len(ci)
+        for lo in range(0, count, chunk):
+            flat = np.arange(lo, min(lo + chunk, count))
+            t, piece = tri[flat // len(ci)], flat % len(ci)
+            s = sgn[piece, None] / level
+            ua = ci[piece, None] / level + s * du  # (pieces, points) in the triangle's (u, v)
+            va = cj[piece, None] / level + s * dv
+            # x and y kept apart: contiguous (pieces, points) arrays are much faster than a
+            # trailing axis of 2.
+            x = a[t, 0:1] + ua * e1[t, 0:1] + va * e2[t, 0:1]
+            y = a[t, 1:2] + ua * e1[t, 1:2] + va * e2[t, 1:2]
+            phi = density(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
+            wq = phi * dw * (jac[t] / (level * level))[:, None]
+            wx, wy = wq * x, wq * y
+            # Sum each piece's points first, then pieces per polygon.
+            sums = (
+                wq.sum(axis=1),
+                wx.sum(axis=1),
+                wy.sum(axis=1),
+                np.einsum("pq,pq->p", wx, x),
+                np.einsum("pq,pq->p", wx, y),
+                np.einsum("pq,pq->p", wy, y),
+            )
+            for row, c in enumerate(sums):
+                out[row] += np.bincount(tri_owner[t], c, minlength=k)
+    return out

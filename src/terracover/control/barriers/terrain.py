@@ -60,7 +60,10 @@ class MinBarrier(Barrier):
 
     @property
     def exact_curvature(self) -> bool:
-        return all(p.exact_curvature for p in self.parts)
+        # Where the minimiser switches, h has a kink and no Hessian bounds the step: the
+        # filter's post-step check must run (measured: without it, rabbits pulled into
+        # experiment 2's corners ended up to 9 mm outside).
+        return False
 
     def _active(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
         values = np.stack([p.value(points) for p in self.parts])

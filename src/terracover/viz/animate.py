@@ -1,0 +1,171 @@
+"""An animation of a run: the robots of the paper's Fig. 6b/7b moving, frame by frame.
+
+matplotlib is imported inside :func:`animate` only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from terracover.errors import OutputError, ScenarioError
+from terracover.simulate import Result
+from terracover.viz.figures import (
+    draw_robots,
+    draw_world,
+    legend_above,
+    map_figsize,
+    new_figure,
+    species_colors,
+)
+
+__all__ = ["animate", "frame_indices"]
+
+_FORMATS = (".gif", ".mp4")
+
+
+def frame_indices(samples: int, max_frames: int) -> NDArray[np.intp]:
+    """Which of ``samples`` time samples to draw: at most ``max_frames``, evenly spread, always
+    the first and the last.
+
+    Examples
+    --------
+    >>> frame_indices(5, 10).tolist()
+    [0, 1, 2, 3, 4]
+    >>> frame_indices(1001, 3).tolist()
+    [0, 500, 1000]
+    """
+    if samples <= 0:
+        return np.zeros(0, dtype=np.intp)
+    count = min(samples, max_frames)
+    if count == 1:
+        return np.array([samples - 1], dtype=np.intp)
+    # Distinct because count <= samples: consecutive values differ by (samples-1)/(count-1) >= 1.
+    return np.round(np.linspace(0, samples - 1, count)).astype(np.intp)
+
+
+def _check(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ScenarioError(f"{what} must be a positive number, got {value!r}")
+    return float(value)
+
+
+def animate(
+    result: Result,
+    path: str | Path,
+    *,
+    fps: float = 20,
+    max_frames: int = 200,
+    dpi: float = 100,
+    trail: bool = True,
+    density: bool = True,
+    robot_colors: Mapping[str, str] | None = None,
+) -> Path:
+    """Write an animation of a run, on the world of the paper's Fig. 6a/7a.
+
+    The world (terrains and density) is drawn once; each frame moves the robots (discs coloured
+    by species) and extends their trails. Frames are spread evenly over the run, at most
+    ``max_frames`` of them, the first and last samples always included.
+
+    Parameters
+    ----------
+    result : Result
+    path : str or Path
+        ``.gif`` (Pillow, always available) or ``.mp4`` (needs ``ffmpeg`` on the ``PATH``). Its
+        folder must exist; an existing file is replaced.
+    fps : float
+        Frames per second of the output.
+    max_frames : int
+        Most frames to draw (the run's ``T + 1`` samples are subsampled).
+    dpi : float
+        Resolution of the frames.
+    trail : bool
+        Draw each robot's path so far.
+    density : bool
+        Overlay the density.
+    robot_colors : mapping, optional
+        Species name to colour, overriding the defaults.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        An unknown file type, ``.mp4`` without ffmpeg, a missing folder, or a failed write.
+    ScenarioError
+        ``fps``, ``max_frames`` or ``dpi`` not positive.
+    """
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in _FORMATS:
+        raise OutputError(
+            f"{out}: cannot write an animation of type {out.suffix or '(none)'!r}; "
+            "use .gif or .mp4"
+        )
+    fps = _check(fps, "fps")
+    dpi = _check(dpi, "dpi")
+    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
+        raise ScenarioError(f"max_frames must be a positive integer, got {max_frames!r}")
+    if not out.parent.is_dir():
+        raise OutputError(f"{out}: folder {out.parent} does not exist")
+    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
+        raise OutputError(
+            f"{out}: writing MP4 needs ffmpeg on the PATH, which was not found; "
+            "write a .gif instead (it needs nothing more than matplotlib)"
+        )
+
+    world = result.world
+    positions = result.positions
+    frames = frame_indices(len(positions), max_frames)
+    palette = species_colors(world.species_names, robot_colors)
+
+    fig, ax = new_figure(map_figsize(world))
+    handles = draw_world(ax, world, density=density)
+    trails = []
+    if trail:
+        for i in range(result.n):
+            (line,) = ax.plot(
+                [], [], color=palette[result.species[i]], lw=1.2, alpha=0.9, zorder=4
+            )
+            trails.append(line)
+    robots = draw_robots(ax, positions[0], result.species, palette)
+    rows = [np.flatnonzero(np.asarray(result.species, dtype=object) == s) for s in
+            dict.fromkeys(result.species)]
+    from terracover.viz.figures import _species_handles  # legend entries of the species
+
+    legend_above(ax, [*handles, *_species_handles(result.species, palette)])
+    title = ax.set_title("", fontsize=10, pad=22)
+
+    writer = (
+        FFMpegWriter(fps=fps) if suffix == ".mp4" else PillowWriter(fps=fps)
+    )
+    # Written beside the target and renamed at the end: no half-written file under its name.
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")
+    try:
+        with writer.saving(fig, str(partial), dpi):
+            for k in frames:
+                p = positions[k]
+                for coll, mine in zip(robots, rows, strict=True):
+                    coll.set_offsets(p[mine])
+                for i, line in enumerate(trails):
+                    line.set_data(positions[: k + 1, i, 0], positions[: k + 1, i, 1])
+                # The time changes in every frame, so no two frames are identical (a GIF writer
+                # may merge identical ones, and the frame count is part of the contract).
+                title.set_text(f"t = {result.times[k]:6.2f} s   (iteration {k})")
+                writer.grab_frame()
+        os.replace(partial, out)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            partial.unlink()
+        raise OutputError(f"{out}: cannot write the animation: {exc.strerror or exc}") from exc
+    return out
