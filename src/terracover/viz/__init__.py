@@ -1,0 +1,37 @@
+"""Figures and animations of worlds, partitions and runs (the paper's Fig. 6 and Fig. 7).
+
+Importing this package does not import matplotlib: every function imports it when called, so
+that the numerics and a headless CLI stay light. Figures are drawn on Agg canvases and returned,
+never shown.
+"""
+
+from __future__ import annotations
+
+from terracover.viz.animate import animate, frame_indices
+from terracover.viz.figures import (
+    SPECIES_COLORS,
+    TERRAIN_COLORS,
+    plot_cost,
+    plot_final,
+    plot_initial,
+    plot_partition,
+    plot_world,
+    save_figures,
+    species_colors,
+    terrain_colors,
+)
+
+__all__ = [
+    "SPECIES_COLORS",
+    "TERRAIN_COLORS",
+    "animate",
+    "frame_indices",
+    "plot_cost",
+    "plot_final",
+    "plot_initial",
+    "plot_partition",
+    "plot_world",
+    "save_figures",
+    "species_colors",
+    "terrain_colors",
+]

@@ -22,6 +22,7 @@ from terracover.viz.figures import (
     map_figsize,
     new_figure,
     species_colors,
+    species_handles,
 )
 
 __all__ = ["animate", "frame_indices"]
@@ -49,7 +50,13 @@ def frame_indices(samples: int, max_frames: int) -> NDArray[np.intp]:
     return np.round(np.linspace(0, samples - 1, count)).astype(np.intp)
 
 
-def _check(value: object, what: str) -> float:
+def _positive_int(value: object, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ScenarioError(f"{what} must be a positive integer, got {value!r}")
+    return value
+
+
+def _positive_number(value: object, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         raise ScenarioError(f"{what} must be a positive number, got {value!r}")
     return float(value)
@@ -59,7 +66,7 @@ def animate(
     result: Result,
     path: str | Path,
     *,
-    fps: float = 20,
+    fps: int = 20,
     max_frames: int = 200,
     dpi: float = 100,
     trail: bool = True,
@@ -78,7 +85,7 @@ def animate(
     path : str or Path
         ``.gif`` (Pillow, always available) or ``.mp4`` (needs ``ffmpeg`` on the ``PATH``). Its
         folder must exist; an existing file is replaced.
-    fps : float
+    fps : int
         Frames per second of the output.
     max_frames : int
         Most frames to draw (the run's ``T + 1`` samples are subsampled).
@@ -109,13 +116,11 @@ def animate(
     suffix = out.suffix.lower()
     if suffix not in _FORMATS:
         raise OutputError(
-            f"{out}: cannot write an animation of type {out.suffix or '(none)'!r}; "
-            "use .gif or .mp4"
+            f"{out}: cannot write an animation of type {out.suffix or '(none)'!r}; use .gif or .mp4"
         )
-    fps = _check(fps, "fps")
-    dpi = _check(dpi, "dpi")
-    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
-        raise ScenarioError(f"max_frames must be a positive integer, got {max_frames!r}")
+    fps = _positive_int(fps, "fps")
+    dpi = _positive_number(dpi, "dpi")
+    max_frames = _positive_int(max_frames, "max_frames")
     if not out.parent.is_dir():
         raise OutputError(f"{out}: folder {out.parent} does not exist")
     if suffix == ".mp4" and not FFMpegWriter.isAvailable():
@@ -134,21 +139,19 @@ def animate(
     trails = []
     if trail:
         for i in range(result.n):
-            (line,) = ax.plot(
-                [], [], color=palette[result.species[i]], lw=1.2, alpha=0.9, zorder=4
-            )
+            (line,) = ax.plot([], [], color=palette[result.species[i]], lw=1.2, alpha=0.9, zorder=4)
             trails.append(line)
     robots = draw_robots(ax, positions[0], result.species, palette)
-    rows = [np.flatnonzero(np.asarray(result.species, dtype=object) == s) for s in
-            dict.fromkeys(result.species)]
-    from terracover.viz.figures import _species_handles  # legend entries of the species
+    # draw_robots makes one scatter per species, in order of first appearance.
+    sp = np.asarray(result.species, dtype=object)
+    rows = [np.flatnonzero(sp == s) for s in dict.fromkeys(result.species)]
+    legend_above(ax, [*handles, *species_handles(result.species, palette)])
+    title = ax.set_title(f"t = {0.0:6.2f} s   (iteration 0)", fontsize=10, pad=22)
+    # Lay the figure out once: frames then only redraw, and nothing shifts between them.
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
 
-    legend_above(ax, [*handles, *_species_handles(result.species, palette)])
-    title = ax.set_title("", fontsize=10, pad=22)
-
-    writer = (
-        FFMpegWriter(fps=fps) if suffix == ".mp4" else PillowWriter(fps=fps)
-    )
+    writer = FFMpegWriter(fps=fps) if suffix == ".mp4" else PillowWriter(fps=fps)
     # Written beside the target and renamed at the end: no half-written file under its name.
     partial = out.with_name(f".{out.stem}.partial{out.suffix}")
     try:

@@ -129,15 +129,13 @@ def map_figsize(world: World, width: float = _FIGSIZE_MAP[0]) -> tuple[float, fl
     return width, float(np.clip((width - 1.2) / aspect + 1.1, 2.5, 9.0))
 
 
-def _target(
-    ax: Axes | None, figsize: tuple[float, float] = _FIGSIZE_MAP
-) -> tuple[Figure, Axes]:
+def _target(ax: Axes | None, figsize: tuple[float, float] = _FIGSIZE_MAP) -> tuple[Figure, Axes]:
     if ax is None:
         return new_figure(figsize)
     fig = ax.get_figure(root=True)
     if fig is None:  # an axes always has a figure once it exists; this is for the type checker
         raise ValueError("the axes belongs to no figure")
-    return fig, ax  # type: ignore[return-value]
+    return fig, ax
 
 
 def geometry_path(geom: BaseGeometry) -> MplPath:
@@ -304,7 +302,7 @@ def draw_robots(
     return out
 
 
-def _species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[Artist]:
+def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[Artist]:
     from matplotlib.lines import Line2D
 
     return [
@@ -545,7 +543,7 @@ def plot_initial(
     if cells and result is not None:
         _draw_cell_boundaries(ax, result.initial, world, shape=result.config.grid_shape)
     draw_robots(ax, p, species, palette, labels=labels)
-    legend_above(ax, [*handles, *_species_handles(species, palette)])
+    legend_above(ax, [*handles, *species_handles(species, palette)])
     _title(ax, title, "Initial configuration")
     return fig
 
@@ -607,9 +605,7 @@ def plot_final(
             zorder=4,
             gid="trajectory",
         )
-    draw_robots(
-        ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True
-    )
+    draw_robots(ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True)
     p = result.positions[-1]
     draw_robots(ax, p, result.species, palette, labels=labels)
     extra: list[Artist] = []
@@ -617,9 +613,9 @@ def plot_final(
         c = result.final.centroid
         # A dotted link only where it shows: about a marker radius on the Robotarium's arena.
         apart = np.linalg.norm(p - c, axis=1) > 0.02 * max(world.arena.width, world.arena.height)
-        for i in np.flatnonzero(apart):
+        for j in np.flatnonzero(apart):
             ax.plot(
-                [p[i, 0], c[i, 0]], [p[i, 1], c[i, 1]], ls=":", lw=1.0, color="black", zorder=6.5
+                [p[j, 0], c[j, 0]], [p[j, 1], c[j, 1]], ls=":", lw=1.0, color="black", zorder=6.5
             )
         ax.scatter(
             c[:, 0], c[:, 1], s=26, marker="x", color="black", lw=1.2, zorder=7, gid="centroids"
@@ -639,7 +635,7 @@ def plot_final(
             label="start",
         )
     )
-    legend_above(ax, [*handles, *_species_handles(result.species, palette), *extra])
+    legend_above(ax, [*handles, *species_handles(result.species, palette), *extra])
     t = float(result.times[-1])
     state = "converged" if result.converged else "not converged"
     _title(ax, title, f"Final configuration: {result.steps} iterations, {t:.1f} s ({state})")
@@ -701,7 +697,14 @@ def plot_cost(
     ax.tick_params(which="both", labelsize=8)
     dt = result.config.dt
     # The paper plots iterations; seconds on top say how long a Robotarium run that is.
-    top = ax.secondary_xaxis("top", functions=(lambda i: i * dt, lambda t: t / dt))
+
+    def to_time(i: Any) -> Any:
+        return np.asarray(i) * dt
+
+    def to_iteration(t: Any) -> Any:
+        return np.asarray(t) / dt
+
+    top = ax.secondary_xaxis("top", functions=(to_time, to_iteration))
     top.set_xlabel("time (s)", fontsize=9)
     top.tick_params(labelsize=8)
     ax.grid(True, which="major", lw=0.5, alpha=0.4)
@@ -832,7 +835,7 @@ def plot_partition(
         Line2D([], [], ls="none", marker="x", color="black", markersize=5, label="centroid"),
         Patch(facecolor="white", edgecolor="0.1", hatch="////", lw=0.5, label="unowned"),
     ]
-    legend_above(ax, [*handles, *_species_handles(species, palette), *extra])
+    legend_above(ax, [*handles, *species_handles(species, palette), *extra])
     default = (
         f"{partition.definition} cells ({partition.backend} backend): "
         f"unowned density mass {partition.unassigned_mass:.3g}"

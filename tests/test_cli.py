@@ -1,0 +1,150 @@
+"""The command line: output shapes, exit codes, and that nothing is half-written or lost."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from terracover.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_cli(args, capsys):
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cells_prints_the_partition_as_json(capsys):
+    code, out, err = run_cli(["cells", "paper-exp2"], capsys)
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["partition"] == "capable" and data["backend"] == "exact"
+    assert data["unassigned_mass"] == pytest.approx(0.0, abs=1e-9)
+    assert len(data["robots"]) == 10
+    r0 = data["robots"][0]
+    assert set(r0) == {"robot", "species", "region", "mass", "centroid", "cost"}
+    assert r0["species"] == "rabbit" and r0["region"] == "ground.1"
+    assert data["cost"] == pytest.approx(sum(r["cost"] for r in data["robots"]))
+
+
+def test_cells_paper_grid_and_team_file(tmp_path, capsys):
+    team = tmp_path / "team.csv"
+    team.write_text("species,x,y\nrabbit,1.3,0.5\nturtle,0.0,0.0\nrabbit,-1.3,0.0\n")
+    code, out, err = run_cli(
+        ["cells", "paper-exp2", "--team", str(team), "--partition", "paper", "--backend", "grid"],
+        capsys,
+    )
+    assert code == 0, err
+    data = json.loads(out)
+    assert (data["partition"], data["backend"]) == ("paper", "grid")
+    assert [r["region"] for r in data["robots"]] == ["ground.2", "ground+water", "ground.1"]
+    assert data["unassigned_mass"] > 0.01  # the paper's cells leave mass unowned here
+
+
+def test_robot_on_the_wrong_terrain_names_the_line(tmp_path, capsys):
+    team = tmp_path / "team.csv"
+    team.write_text("species,x,y\nrabbit,1.3,0.5\nrabbit,0.0,0.0\n")
+    code, out, err = run_cli(["cells", "paper-exp2", "--team", str(team)], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1
+    assert f"{team}:3: robot 1 (rabbit) at (0, 0) is on terrain 'water'" in err
+
+
+def test_run_writes_every_file(tmp_path, capsys):
+    out_dir = tmp_path / "run"
+    code, _, err = run_cli(
+        ["run", "paper-exp1", "--out", str(out_dir), "--steps", "15", "--quiet"], capsys
+    )
+    assert code == 0, err
+    names = sorted(p.name for p in out_dir.iterdir())
+    assert names == ["cost.csv", "cost.png", "final.png", "initial.png", "summary.json",
+                     "trajectory.csv"]
+    header = (out_dir / "trajectory.csv").read_text().splitlines()[0]
+    assert header == "step,t,robot,species,x,y,ux,uy,ux_nominal,uy_nominal,h"
+    rows = (out_dir / "trajectory.csv").read_text().splitlines()[1:]
+    assert len(rows) == 16 * 10
+    assert (out_dir / "cost.csv").read_text().startswith("step,t,cost,")
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert summary["steps"] == 15 and summary["all_stayed_in_domain"] is True
+    assert len(summary["robots"]) == 10
+    assert {"interventions", "fallbacks"} <= set(summary["filter"])
+
+
+def test_run_refuses_a_non_empty_folder_and_keeps_it(tmp_path, capsys):
+    out_dir = tmp_path / "keep"
+    out_dir.mkdir()
+    (out_dir / "precious.txt").write_text("mine")
+    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
+                            "--quiet", "--no-figures"], capsys)
+    assert code == 2 and "not empty" in err and "--force" in err
+    assert (out_dir / "precious.txt").read_text() == "mine"
+    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
+                            "--quiet", "--no-figures", "--force"], capsys)
+    assert code == 0, err
+    assert not (out_dir / "precious.txt").exists()
+    assert (out_dir / "summary.json").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["keep"]  # no stray staging folders
+
+
+def test_failed_run_leaves_nothing(tmp_path, capsys, monkeypatch):
+    import terracover.jobs as jobs
+
+    def boom(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(jobs, "write_results", boom)
+    out_dir = tmp_path / "new"
+    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
+                            "--quiet"], capsys)
+    assert code == 130 and "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_scenario_gives_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nterrains: [}\n")
+    code, out, err = run_cli(["check", str(bad)], capsys)
+    assert code == 2 and out == ""
+    assert err.startswith(f"terracover: error: {bad}:2:") and err.count("\n") == 1
+
+
+def test_unknown_scenario_name(capsys):
+    code, _, err = run_cli(["check", "paper-exp3"], capsys)
+    assert code == 2 and "not a built-in scenario (paper-exp1, paper-exp2" in err
+
+
+def test_check_summarises_the_world(capsys):
+    code, out, _ = run_cli(["check", "paper-exp2"], capsys)
+    assert code == 0
+    assert "ground.1" in out and "ground.2" in out and "3 x rabbit in ground.1" in out
+
+
+def test_reproduce_small(tmp_path, capsys):
+    """The README's main job, at small settings."""
+    out_dir = tmp_path / "results"
+    code, _, err = run_cli(["reproduce", "--out", str(out_dir), "--steps", "10", "--quiet",
+                            "--no-animation"], capsys)
+    assert code == 0, err
+    report = (out_dir / "report.md").read_text()
+    for exp in ("paper-exp1", "paper-exp2"):
+        for d in ("capable", "paper"):
+            assert f"| {exp} | {d} | 10 |" in report
+            assert (out_dir / exp / d / "final.png").stat().st_size > 1000
+    rows = json.loads((out_dir / "report.json").read_text())
+    assert len(rows) == 4 and all(r["all_stayed_in_domain"] for r in rows)
+
+
+def test_console_script_entry_point():
+    """``python -m terracover.cli`` works as the installed ``terracover`` command does."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "terracover.cli", "--version"],
+        capture_output=True, text=True, check=False, cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src"), "PATH": ""},
+    )
+    assert proc.returncode == 0 and proc.stdout.startswith("terracover ")
