@@ -63,8 +63,14 @@ def test_run_writes_every_file(tmp_path, capsys):
     )
     assert code == 0, err
     names = sorted(p.name for p in out_dir.iterdir())
-    assert names == ["cost.csv", "cost.png", "final.png", "initial.png", "summary.json",
-                     "trajectory.csv"]
+    assert names == [
+        "cost.csv",
+        "cost.png",
+        "final.png",
+        "initial.png",
+        "summary.json",
+        "trajectory.csv",
+    ]
     header = (out_dir / "trajectory.csv").read_text().splitlines()[0]
     assert header == "step,t,robot,species,x,y,ux,uy,ux_nominal,uy_nominal,h"
     rows = (out_dir / "trajectory.csv").read_text().splitlines()[1:]
@@ -80,12 +86,26 @@ def test_run_refuses_a_non_empty_folder_and_keeps_it(tmp_path, capsys):
     out_dir = tmp_path / "keep"
     out_dir.mkdir()
     (out_dir / "precious.txt").write_text("mine")
-    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
-                            "--quiet", "--no-figures"], capsys)
+    code, _, err = run_cli(
+        ["run", "paper-exp1", "--out", str(out_dir), "--steps", "2", "--quiet", "--no-figures"],
+        capsys,
+    )
     assert code == 2 and "not empty" in err and "--force" in err
     assert (out_dir / "precious.txt").read_text() == "mine"
-    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
-                            "--quiet", "--no-figures", "--force"], capsys)
+    code, _, err = run_cli(
+        [
+            "run",
+            "paper-exp1",
+            "--out",
+            str(out_dir),
+            "--steps",
+            "2",
+            "--quiet",
+            "--no-figures",
+            "--force",
+        ],
+        capsys,
+    )
     assert code == 0, err
     assert not (out_dir / "precious.txt").exists()
     assert (out_dir / "summary.json").exists()
@@ -100,8 +120,9 @@ def test_failed_run_leaves_nothing(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(jobs, "write_results", boom)
     out_dir = tmp_path / "new"
-    code, _, err = run_cli(["run", "paper-exp1", "--out", str(out_dir), "--steps", "2",
-                            "--quiet"], capsys)
+    code, _, err = run_cli(
+        ["run", "paper-exp1", "--out", str(out_dir), "--steps", "2", "--quiet"], capsys
+    )
     assert code == 130 and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
 
@@ -128,8 +149,9 @@ def test_check_summarises_the_world(capsys):
 def test_reproduce_small(tmp_path, capsys):
     """The README's main job, at small settings."""
     out_dir = tmp_path / "results"
-    code, _, err = run_cli(["reproduce", "--out", str(out_dir), "--steps", "10", "--quiet",
-                            "--no-animation"], capsys)
+    code, _, err = run_cli(
+        ["reproduce", "--out", str(out_dir), "--steps", "10", "--quiet", "--no-animation"], capsys
+    )
     assert code == 0, err
     report = (out_dir / "report.md").read_text()
     for exp in ("paper-exp1", "paper-exp2"):
@@ -144,7 +166,10 @@ def test_console_script_entry_point():
     """``python -m terracover.cli`` works as the installed ``terracover`` command does."""
     proc = subprocess.run(
         [sys.executable, "-m", "terracover.cli", "--version"],
-        capture_output=True, text=True, check=False, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=ROOT,
         env={"PYTHONPATH": str(ROOT / "src"), "PATH": ""},
     )
     assert proc.returncode == 0 and proc.stdout.startswith("terracover ")

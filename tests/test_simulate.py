@@ -37,7 +37,7 @@ def test_paper_runs_converge(paper_run):
 
 
 def test_paper_runs_keep_every_robot_in_its_domain_at_every_sample(paper_run):
-    sc, result = paper_run
+    _, result = paper_run
     world = result.world
     for i in range(result.n):
         geom = world.domains[int(result.access[i])].geometry
@@ -78,7 +78,8 @@ def random_team(world, rng, n_rabbits, n_turtles):
     rabbit_domains = [d for d in world.domains if d.species == "rabbit"]
     turtle = next(d for d in world.domains if d.species == "turtle")
     for k in range(n_rabbits + n_turtles):
-        geom = rabbit_domains[k % len(rabbit_domains)].geometry if k < n_rabbits else turtle.geometry
+        domain = rabbit_domains[k % len(rabbit_domains)] if k < n_rabbits else turtle
+        geom = domain.geometry
         xmin, ymin, xmax, ymax = geom.bounds
         while True:
             p = rng.uniform([xmin, ymin], [xmax, ymax])

@@ -92,7 +92,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     steps = args.steps if args.steps is not None else scenario.simulation.steps
     progress = _progress_factory(args.quiet)(scenario.name, steps)
     result = run_scenario(
-        scenario, steps=args.steps, definition=args.partition, backend=args.backend,
+        scenario,
+        steps=args.steps,
+        definition=args.partition,
+        backend=args.backend,
         progress=progress,
     )
     with staged_folder(out, force=args.force) as stage:
@@ -158,10 +161,18 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--team", help="CSV with header species,x,y replacing the team")
 
     def partition_args(p: argparse.ArgumentParser, default: str | None) -> None:
-        p.add_argument("--partition", choices=("capable", "paper"), default=default,
-                       help="cell definition" + (f" (default {default})" if default else ""))
-        p.add_argument("--backend", choices=("exact", "grid"), default=default and "exact",
-                       help="geometry backend" + (" (default exact)" if default else ""))
+        p.add_argument(
+            "--partition",
+            choices=("capable", "paper"),
+            default=default,
+            help="cell definition" + (f" (default {default})" if default else ""),
+        )
+        p.add_argument(
+            "--backend",
+            choices=("exact", "grid"),
+            default=default and "exact",
+            help="geometry backend" + (" (default exact)" if default else ""),
+        )
 
     p = sub.add_parser("cells", help="print the partition of a scenario's team as JSON")
     scenario_args(p)

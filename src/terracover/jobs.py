@@ -12,8 +12,8 @@ from typing import Any
 from terracover.io.output import staged_folder
 from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
-from terracover.scenario.schema import Scenario
 from terracover.scenario.load import load_scenario
+from terracover.scenario.schema import Scenario
 from terracover.simulate import Result, simulate
 
 __all__ = ["PAPER_SCENARIOS", "reproduce", "run_scenario", "write_run"]
@@ -132,17 +132,24 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
     ]
     for r in rows:
         rabbits = [x for x in r["robots"] if x["species"] == "rabbit"]
-        min_h = min((x["min_barrier"] for x in rabbits if x["min_barrier"] is not None),
-                    default=None)
-        lines.append(
-            f"| {r['scenario']} | {r['partition']} | {r['steps']} | "
-            f"{'yes' if r['converged'] else 'no'} | {r['final_cost'].get('capable', float('nan')):.6f} | "
-            f"{r['final_cost'].get('paper', float('nan')):.6f} | "
-            f"{r['final_unassigned_mass'].get('paper', float('nan')):.4f} | "
-            f"{'yes' if all(x['stayed'] for x in rabbits) else 'NO'} | "
-            f"{'n/a' if min_h is None else f'{min_h:.4f}'} | {r['filter']['interventions']} | "
-            f"{r['filter']['fallbacks']} |"
+        min_h = min(
+            (x["min_barrier"] for x in rabbits if x["min_barrier"] is not None), default=None
         )
+        cost = r["final_cost"]
+        cells = [
+            r["scenario"],
+            r["partition"],
+            str(r["steps"]),
+            "yes" if r["converged"] else "no",
+            f"{cost.get('capable', float('nan')):.6f}",
+            f"{cost.get('paper', float('nan')):.6f}",
+            f"{r['final_unassigned_mass'].get('paper', float('nan')):.4f}",
+            "yes" if all(x["stayed"] for x in rabbits) else "NO",
+            "n/a" if min_h is None else f"{min_h:.4f}",
+            str(r["filter"]["interventions"]),
+            str(r["filter"]["fallbacks"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
     if figures:
         lines += ["", "## Figures", ""]
         for r in rows:
@@ -150,7 +157,7 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
             lines += [
                 f"### {r['scenario']}, driven by `{r['partition']}`",
                 "",
-                f"| initial | final | cost |",
+                "| initial | final | cost |",
                 "|---|---|---|",
                 f"| ![]({base}/initial.png) | ![]({base}/final.png) | ![]({base}/cost.png) |",
                 "",

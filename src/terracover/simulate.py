@@ -197,7 +197,7 @@ def simulate(
         access=access,
         config=config,
         filter_config=filter_config,
-        times=config.dt * np.arange(steps_run + 1),
+        times=config.dt * np.arange(steps_run + 1, dtype=float),
         positions=np.array(traj),
         u=stack(us, (n, 2)),
         nominal=stack(nominals, (n, 2)),

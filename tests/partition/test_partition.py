@@ -10,7 +10,6 @@ against a converged reference and against closed-form / ``scipy.integrate.quad``
 from __future__ import annotations
 
 import math
-from itertools import combinations
 
 import numpy as np
 import pytest

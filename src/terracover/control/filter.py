@@ -117,7 +117,7 @@ class SafetyFilter:
         self.config = config
         self.dt = float(dt)
         self.n = len(self.access)
-        wall_list: list[Barrier] = walls(world.arena) if config.walls else []
+        wall_list: list[Barrier] = list(walls(world.arena)) if config.walls else []
         # Robots of one accessible domain share their barriers: evaluate them per group.
         self.groups: list[tuple[NDArray[np.intp], list[Barrier]]] = []
         for d in np.unique(self.access):

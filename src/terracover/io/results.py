@@ -15,7 +15,17 @@ from terracover.simulate import Result
 __all__ = ["TRAJECTORY_COLUMNS", "summary_data", "write_results"]
 
 TRAJECTORY_COLUMNS = (
-    "step", "t", "robot", "species", "x", "y", "ux", "uy", "ux_nominal", "uy_nominal", "h",
+    "step",
+    "t",
+    "robot",
+    "species",
+    "x",
+    "y",
+    "ux",
+    "uy",
+    "ux_nominal",
+    "uy_nominal",
+    "h",
 )
 
 
@@ -56,7 +66,8 @@ def write_trajectory(result: Result, path: Path) -> None:
 def write_cost(result: Result, path: Path) -> None:
     """``step,t,cost`` (the driving definition), then each definition's cost and unowned mass."""
     defs = list(result.cost)
-    header = ["step", "t", "cost"] + [f"cost_{d}" for d in defs] + [f"unassigned_{d}" for d in defs]
+    header = ["step", "t", "cost", *(f"cost_{d}" for d in defs)]
+    header += [f"unassigned_{d}" for d in defs]
     cols = [
         np.arange(len(result.times)).astype(str),
         _fmt(result.times),
@@ -68,7 +79,9 @@ def write_cost(result: Result, path: Path) -> None:
     path.write_text(",".join(header) + "\n" + body + "\n")
 
 
-def summary_data(result: Result, scenario: str, summary: RunSummary | None = None) -> dict[str, Any]:
+def summary_data(
+    result: Result, scenario: str, summary: RunSummary | None = None
+) -> dict[str, Any]:
     """The content of ``summary.json``."""
     summary = summary if summary is not None else summarize(result)
     domains = [result.world.domains[int(d)].name for d in result.access]

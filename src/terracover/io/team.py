@@ -20,7 +20,8 @@ def _number(text: str, where: str, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise ScenarioError(f"column {column!r}: expected a number, found {text!r}", where) from None
+        message = f"column {column!r}: expected a number, found {text!r}"
+        raise ScenarioError(message, where) from None
     if not math.isfinite(value):
         raise ScenarioError(f"column {column!r}: expected a finite number, found {text!r}", where)
     return value

@@ -191,7 +191,7 @@ def cell_statistics(
     robot = owners[:, 1].astype(np.intp)
     share = owners[:, 2]
     w = share * frag_mass[frag]
-    mass = np.bincount(robot, w, minlength=n)
+    mass = np.bincount(robot, w, minlength=n).astype(float)
     mx = np.bincount(robot, share * frag_first[frag, 0], minlength=n)
     my = np.bincount(robot, share * frag_first[frag, 1], minlength=n)
     tr = np.bincount(
@@ -209,7 +209,7 @@ def cell_statistics(
     centroid = positions.copy()
     ok = ~empty
     centroid[ok] = first[ok] / mass[ok, None]
-    return mass, centroid, np.maximum(cost, 0.0), empty
+    return mass, centroid, np.maximum(cost, 0.0).astype(float), empty
 
 
 class Partitioner(ABC):

@@ -93,13 +93,13 @@ class GridPartitioner(Partitioner):
         n_frag = int(rows[:, 0].max()) + 1 if len(rows) else 0
         held = owner >= 0
         f, w, q = owner[held], self.weight[held], self.points[held]
-        mass = np.bincount(f, w, minlength=n_frag)
+        mass = np.bincount(f, w, minlength=n_frag).astype(float)
         first = np.column_stack(
             [
                 np.bincount(f, w * q[:, 0], minlength=n_frag),
                 np.bincount(f, w * q[:, 1], minlength=n_frag),
             ]
-        )
+        ).astype(float)
         second = np.zeros((n_frag, 2, 2))
         second[:, 0, 0] = np.bincount(f, w * q[:, 0] ** 2, minlength=n_frag)
         second[:, 1, 1] = np.bincount(f, w * q[:, 1] ** 2, minlength=n_frag)

@@ -158,9 +158,9 @@ def _constraints(
     if _solid(shapely.difference(arena, geometry), tol).is_empty:
         return ()
     by_name = {t.name: t for t in terrains}
-    if len(members) == 1 and atoms[members[0]].region is not None:
-        atom = atoms[members[0]]
-        region = by_name[atom.terrain].regions[atom.region]
+    region_index = atoms[members[0]].region if len(members) == 1 else None
+    if region_index is not None:
+        region = by_name[atoms[members[0]].terrain].regions[region_index]
         return tuple(Constraint(q) for q in region.inequalities)
     # Otherwise describe the domain by what it must avoid: the forbidden regions. Only regions of
     # one inequality have a smooth outside; anything else needs a synthesised barrier.
