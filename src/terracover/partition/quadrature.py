@@ -8,7 +8,8 @@ and ``∫ q q^T phi`` (the mass, the unnormalised centroid and the second moment
   for ``w = [1, x, y, x x, x y, y y]``. Every ring's edges are split into sub-edges no longer than
   ``max_edge`` and integrated with ``order``-point Gauss-Legendre. Since ``F_k`` is smooth on the
   scale of :attr:`~terracover.world.density.Density.length_scale`, the default sub-edge
-  (a fifth of it) makes the result exact to rounding.
+  (a fifth of it) with 4 points gives the moments to about rounding (see the Notes of
+  :func:`polygon_moments`).
 * **Triangles** otherwise: each polygon is cut into triangles (``shapely``'s constrained Delaunay
   triangulation, which respects holes), triangles longer than ``max_edge`` are split uniformly,
   and each piece gets a collapsed (Duffy) ``triangle_order x triangle_order`` Gauss-Legendre rule,
@@ -123,6 +124,20 @@ def polygon_moments(
         If ``density`` is not a :class:`~terracover.world.density.Density`.
     PartitionError
         If a shapely (GEOS) operation fails.
+
+    Notes
+    -----
+    Accuracy with the defaults, for Gaussians of standard deviation 0.2-1 m (measured): boxes
+    against closed forms and a fine tensor rule agree to ~5e-14 absolute; triangles and Green
+    agree to ~1e-10 relative in mass, ~3e-14 absolute in all moments. On the Green path the
+    ``x``-dependence is exact (primitives taken from the nearer infinity per ring), so cells
+    far out in ``x`` keep ~1e-12 relative accuracy even with masses of 1e-34; far out in ``y``
+    the edge rule sees ``N(y)`` vary on ``sd / |y - mu_y|`` and the relative error of a tiny
+    cell grows (~1e-9 to 1e-7 at 12 sd): pass a smaller ``max_edge`` if such cells matter.
+
+    Cost: the Green path is a handful of shapely calls plus numpy on ``order`` points per
+    sub-edge (~3 ms for 1000 Voronoi cells); the triangle path adds a constrained Delaunay
+    triangulation and ``triangle_order**2`` density values per (split) triangle.
 
     Examples
     --------

@@ -92,6 +92,20 @@ class Density(abc.ABC):
 
     Subclasses implement :meth:`_evaluate` (on validated points) and :attr:`length_scale`, and
     override :meth:`x_primitives` when they have closed-form primitives.
+
+    Examples
+    --------
+    >>> class Bowl(Density):
+    ...     def _evaluate(self, points):
+    ...         return points[:, 0] ** 2 + points[:, 1] ** 2
+    ...
+    ...     @property
+    ...     def length_scale(self):
+    ...         return math.inf
+    >>> Bowl()([[3.0, 4.0]]).tolist()
+    [25.0]
+    >>> Bowl().x_primitives([0.0], [0.0]) is None  # moments then come from triangles
+    True
     """
 
     def __call__(self, points: ArrayLike) -> NDArray[np.float64]:
@@ -213,7 +227,9 @@ class Gaussian(Density):
         object.__setattr__(self, "_sy", math.sqrt(syy))
         object.__setattr__(self, "_beta", sxy / syy)
         object.__setattr__(self, "_s", math.sqrt(det / syy))
-        object.__setattr__(self, "_lmin", float(np.linalg.eigvalsh(cov)[0]))
+        # Smallest eigenvalue as det / largest: no cancellation even when nearly singular.
+        lmax = 0.5 * (sxx + syy + math.hypot(sxx - syy, 2.0 * sxy))
+        object.__setattr__(self, "_lmin", det / lmax)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Gaussian):
@@ -232,7 +248,7 @@ class Gaussian(Density):
     @property
     def length_scale(self) -> float:
         """The smallest standard deviation, ``sqrt`` of ``Sigma``'s smallest eigenvalue."""
-        return math.sqrt(max(self._lmin, 0.0))
+        return math.sqrt(self._lmin)
 
     def _conditional(
         self, x: NDArray[np.float64], y: NDArray[np.float64]

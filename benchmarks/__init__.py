@@ -1,0 +1,1 @@
+"""Benchmarks and measurements kept outside the test suite (timings are machine-dependent)."""
