@@ -61,8 +61,8 @@ class MinBarrier(Barrier):
     @property
     def exact_curvature(self) -> bool:
         # Where the minimiser switches, h has a kink and no Hessian bounds the step: the
-        # filter's post-step check must run (measured: without it, rabbits pulled into
-        # experiment 2's corners ended up to 9 mm outside).
+        # filter's post-step check must run (measured: without it, rabbits pulled hard into
+        # experiment 2's water reached h = -0.0086).
         return False
 
     def _active(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
