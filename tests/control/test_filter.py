@@ -14,7 +14,6 @@ from terracover import (
     SafetyFilter,
     SafetyFilterError,
     Species,
-    TerrainError,
     TerrainSpec,
     build_world,
     load_scenario,
@@ -229,7 +228,7 @@ def test_infeasible_qp_raises_with_the_problem_or_holds():
     assert out.fallback.all() and np.all(out.u == 0.0)
 
 
-def test_domain_without_closed_form_barrier_is_refused():
+def test_domain_without_closed_form_barrier_gets_a_synthesised_one():
     # Two touching regions next to a 'rest' terrain: no smooth description of their union.
     ground = TerrainSpec(
         "ground",
@@ -244,8 +243,18 @@ def test_domain_without_closed_form_barrier_is_refused():
         Gaussian([0.0, 0.0], [[0.3, 0.0], [0.0, 0.3]]),
     )
     assert world.domains[0].constraints is None
-    with pytest.raises(TerrainError, match="no closed-form description"):
-        SafetyFilter(world, np.array([0]), FilterConfig(), DT)
+    flt = SafetyFilter(world, np.zeros(50, dtype=np.intp), FilterConfig(), DT)
+    report = flt.synthesised[0]
+    # The L-shaped domain has a reflex corner at (1, 0): smoothing spills over it.
+    assert 0 < report.margin < 0.02 and report.worst_outside < 0
+    rng = np.random.default_rng(0)
+    p = sample_in(world.domains[0].geometry, 50, rng, near_boundary=0.05)
+    p = p[flt.barrier_values(p) > 0][:50]
+    flt = SafetyFilter(world, np.zeros(len(p), dtype=np.intp), FilterConfig(), DT)
+    for _ in range(300):
+        p = p + DT * flt(p, 5.0 * (np.array([[0.5, -0.9]]) - p) + [[-3.0, 0.0]]).u
+    dist = shapely.distance(world.domains[0].geometry, shapely.points(p))
+    assert dist.max() == 0.0
 
 
 def test_walls_helper():

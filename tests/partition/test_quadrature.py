@@ -76,9 +76,9 @@ def tensor_box(density: Density, x0: float, x1: float, y0: float, y1: float) -> 
 
     xs, wx = nodes(x0, x1)
     ys, wy = nodes(y0, y1)
-    x, y = np.meshgrid(xs, ys, indexing="ij")
-    wq = (wx[:, None] * wy[None, :]).ravel() * density(np.column_stack([x.ravel(), y.ravel()]))
-    x, y = x.ravel(), y.ravel()
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    x, y = gx.ravel(), gy.ravel()
+    wq = (wx[:, None] * wy[None, :]).ravel() * density(np.column_stack([x, y]))
     s = [float(np.sum(wq * t)) for t in (np.ones_like(x), x, y, x * x, x * y, y * y)]
     return Moments(
         mass=np.array([s[0]]),
@@ -327,11 +327,20 @@ def test_far_tail_cells_keep_relative_accuracy(
 @settings(max_examples=25, deadline=None)
 @given(gaussians(), st.lists(SEEDS, min_size=1, max_size=4))
 def test_triangles_agree_with_green(g: Gaussian, seeds: list[int]) -> None:
+    """The triangle path (default max_edge 0.1, triangle_order 8) against the Green path.
+
+    With defaults on both, masses agree to 1e-8 relative except in cells of tiny mass lying in
+    a far ``y``-tail (worst seen: 7e-9 at mass 5e-8), where the Green edge rule limits; there
+    they still agree to 1e-15 absolute. Green with half the default sub-edge agrees to 1e-9
+    relative everywhere (worst seen: 1e-11).
+    """
     polys = [random_polygon(s) for s in seeds]
-    green = polygon_moments(polys, g)
     tri = polygon_moments(polys, CallableDensity(g, name="wrapped"))
-    np.testing.assert_allclose(tri.mass, green.mass, rtol=1e-9)
-    close(tri, green, atol=1e-10)
+    green = polygon_moments(polys, g)
+    np.testing.assert_allclose(tri.mass, green.mass, rtol=1e-8, atol=1e-15)
+    close(tri, green, atol=1e-13)
+    fine = polygon_moments(polys, g, max_edge=0.1 * g.length_scale)
+    np.testing.assert_allclose(tri.mass, fine.mass, rtol=1e-9)
 
 
 def test_triangles_respect_holes_and_multipolygons() -> None:
@@ -352,7 +361,11 @@ def test_triangle_rule_is_exact_for_polynomials_of_its_degree() -> None:
     tri = Polygon([(0.2, -0.1), (1.3, 0.4), (0.1, 0.9)])
     for a in range(2 * q - 1):
         for b in range(2 * q - 1 - a):
-            d = CallableDensity(lambda p, a=a, b=b: (p[:, 0] + 1) ** a * (p[:, 1] + 1) ** b)
+
+            def monomial(p: Array, a: int = a, b: int = b) -> Array:
+                return (p[:, 0] + 1) ** a * (p[:, 1] + 1) ** b
+
+            d = CallableDensity(monomial)
             coarse = polygon_moments([tri], d, triangle_order=q, max_edge=10.0).mass
             fine = polygon_moments([tri], d, triangle_order=12, max_edge=0.2).mass
             np.testing.assert_allclose(coarse, fine, rtol=1e-13)
@@ -457,7 +470,7 @@ def test_parameter_validation(kwargs: dict[str, object], match: str) -> None:
 def test_geometry_validation() -> None:
     sq = shapely.box(0, 0, 1, 1)
     with pytest.raises(ValueError, match="wrap a single one"):
-        polygon_moments(sq, ISO)  # type: ignore[arg-type]
+        polygon_moments(sq, ISO)
     with pytest.raises(ValueError, match="1-D"):
         polygon_moments(np.array([[sq, sq]], dtype=object), ISO)
     with pytest.raises(ValueError, match=r"geoms\[1\] is not a shapely geometry"):

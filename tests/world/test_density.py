@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Callable
 
 import numpy as np
@@ -152,8 +153,12 @@ def test_gaussian_primitive_limits_are_the_conditional_moments(g: Gaussian, seed
 @given(gaussians(), st.integers(0, 2**31))
 def test_gaussian_matches_scipy(g: Gaussian, seed: int) -> None:
     p = np.random.default_rng(seed).uniform(-3, 3, (50, 2))
-    want = multivariate_normal(g.mean, g.covariance).pdf(p)
-    np.testing.assert_allclose(g(p), want, rtol=1e-12, atol=1e-300)
+    want = multivariate_normal(g.mean, g.covariance).logpdf(p)
+    got = g(p)
+    # Compare logarithms: far out, exp(-E) carries a relative error of about E * eps.
+    live = want > -700
+    np.testing.assert_allclose(np.log(got[live]), want[live], rtol=1e-13, atol=1e-12)
+    assert (got[~live] < 1e-300).all()
 
 
 def test_gaussian_eq_5_value_and_length_scale() -> None:
@@ -172,6 +177,16 @@ def test_gaussian_arrays_are_read_only_floats_and_symmetrised() -> None:
         g.mean[0] = 3.0
     with pytest.raises(ValueError):
         g.covariance[0, 0] = 3.0
+
+
+def test_pickle_round_trip_keeps_arrays_read_only() -> None:
+    g = Gaussian([0, 1], [[1, 0.2], [0.2, 2]])
+    mix = GaussianMixture([1.0, 2.0], (g, Gaussian([1, 1], np.eye(2))))
+    for d in (g, mix, Uniform(3.0)):
+        assert pickle.loads(pickle.dumps(d)) == d
+    copy = pickle.loads(pickle.dumps(mix))
+    assert not copy.weights.flags.writeable
+    assert not copy.components[0].covariance.flags.writeable
 
 
 def test_gaussian_equality_and_hash() -> None:

@@ -27,10 +27,11 @@ from numpy.typing import NDArray
 
 from terracover.control.alpha import Alpha, Cubic
 from terracover.control.barriers.base import Barrier
+from terracover.control.barriers.distance import SynthesisReport, domain_barrier
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
 from terracover.control.qp import BatchQP, build_batch_qp, solve_batch
-from terracover.errors import SafetyFilterError, ScenarioError, TerrainError
+from terracover.errors import SafetyFilterError, ScenarioError
 from terracover.partition.base import check_choice
 from terracover.world.world import World
 
@@ -56,6 +57,12 @@ class FilterConfig:
     walls : bool
         Arena walls as barriers for every robot.
     on_infeasible : {"hold", "raise"}
+    terrain_barriers : {"auto", "synthesised"}
+        ``"auto"``: the closed-form inequalities where the domain has them, else a barrier
+        synthesised from its polygon (:mod:`terracover.control.barriers.distance`);
+        ``"synthesised"``: always the synthesised one.
+    smoothing : float or None
+        Smoothing (m) of synthesised barriers; default ``max(2 v_max dt, 2 spacing)``.
     enabled : bool
         ``False`` passes ``u_hat`` through, only scaled to the speed limit (for comparisons).
     """
@@ -65,6 +72,8 @@ class FilterConfig:
     combine: str = "each"
     walls: bool = True
     on_infeasible: str = "hold"
+    terrain_barriers: str = "auto"
+    smoothing: float | None = None
     enabled: bool = True
 
     def __post_init__(self) -> None:
@@ -73,6 +82,10 @@ class FilterConfig:
             raise ScenarioError(f"speed_limit must be a positive finite number, got {v!r}")
         check_choice(self.combine, ("each", "min"), "barrier combination")
         check_choice(self.on_infeasible, ("hold", "raise"), "on_infeasible policy")
+        check_choice(self.terrain_barriers, ("auto", "synthesised"), "terrain barrier kind")
+        s = self.smoothing
+        if s is not None and (isinstance(s, bool) or not np.isfinite(s) or s < 0):
+            raise ScenarioError(f"smoothing must be a finite number >= 0, got {s!r}")
         if not isinstance(self.alpha, Alpha):
             raise ScenarioError(f"alpha must be an Alpha, got {self.alpha!r}")
 
@@ -104,7 +117,7 @@ class SafetyFilter:
     Raises
     ------
     TerrainError
-        A robot's accessible domain has no closed-form description to build barriers from.
+        A synthesised barrier could not be built (a domain too thin for its smoothing).
     """
 
     def __init__(
@@ -120,20 +133,29 @@ class SafetyFilter:
         wall_list: list[Barrier] = list(walls(world.arena)) if config.walls else []
         # Robots of one accessible domain share their barriers: evaluate them per group.
         self.groups: list[tuple[NDArray[np.intp], list[Barrier]]] = []
+        self.synthesised: dict[int, SynthesisReport] = {}
         for d in np.unique(self.access):
-            domain = world.domains[int(d)]
-            if domain.constraints is None:
-                raise TerrainError(
-                    f"accessible domain {domain.name!r} of species {domain.species!r} has no "
-                    "closed-form description to build barriers from (a union of several regions "
-                    "next to a 'rest' terrain); describe it as one region of inequalities"
-                )
-            terrain: list[Barrier] = [TerrainBarrier(c) for c in domain.constraints]
-            if config.combine == "min" and len(terrain) > 1:
-                terrain = [MinBarrier(terrain)]
-            self.groups.append((np.flatnonzero(self.access == d), terrain + wall_list))
+            barriers = self._terrain(int(d)) + wall_list
+            self.groups.append((np.flatnonzero(self.access == d), barriers))
         self.width = max((len(b) for _, b in self.groups), default=0)
         self.exact = all(b.exact_curvature for _, bs in self.groups for b in bs)
+
+    def _terrain(self, d: int) -> list[Barrier]:
+        domain = self.world.domains[d]
+        if domain.constraints == ():
+            return []  # the whole arena: walls only
+        if domain.constraints is None or self.config.terrain_barriers == "synthesised":
+            spacing = 0.005
+            smoothing = self.config.smoothing
+            if smoothing is None:
+                smoothing = max(2.0 * self.config.speed_limit * self.dt, 2.0 * spacing)
+            barrier, report = domain_barrier(self.world, d, float(smoothing), spacing)
+            self.synthesised[d] = report
+            return [barrier]
+        terrain: list[Barrier] = [TerrainBarrier(c) for c in domain.constraints]
+        if self.config.combine == "min" and len(terrain) > 1:
+            terrain = [MinBarrier(terrain)]
+        return terrain
 
     def barrier_values(self, positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each robot's smallest barrier value (``inf`` for a robot with no barrier)."""

@@ -128,12 +128,14 @@ def polygon_moments(
     Notes
     -----
     Accuracy with the defaults, for Gaussians of standard deviation 0.2-1 m (measured): boxes
-    against closed forms and a fine tensor rule agree to ~5e-14 absolute; triangles and Green
-    agree to ~1e-10 relative in mass, ~3e-14 absolute in all moments. On the Green path the
-    ``x``-dependence is exact (primitives taken from the nearer infinity per ring), so cells
-    far out in ``x`` keep ~1e-12 relative accuracy even with masses of 1e-34; far out in ``y``
-    the edge rule sees ``N(y)`` vary on ``sd / |y - mu_y|`` and the relative error of a tiny
-    cell grows (~1e-9 to 1e-7 at 12 sd): pass a smaller ``max_edge`` if such cells matter.
+    agree with closed forms and with a fine tensor rule to ~5e-14 absolute; the triangle and
+    Green paths agree to ~3e-14 absolute in all moments and to ~1e-12 relative in mass for
+    cells near the mean. On the Green path the ``x``-dependence is exact (primitives taken
+    from the nearer infinity per ring), so cells far out in ``x`` keep ~1e-12 relative accuracy
+    even with masses of 1e-34; far out in ``y`` the edge rule sees ``N(y)`` vary on
+    ``sd / |y - mu_y|`` and the relative error of a cell of tiny mass grows (~1e-9 to 1e-7 at
+    12 sd; ~7e-9 seen for a 5e-8 cell): pass a smaller ``max_edge`` if such cells matter
+    (``0.1 * length_scale`` gives ~1e-11).
 
     Cost: the Green path is a handful of shapely calls plus numpy on ``order`` points per
     sub-edge (~3 ms for 1000 Voronoi cells); the triangle path adds a constrained Delaunay

@@ -24,6 +24,7 @@ from terracover.viz.figures import (
     new_figure,
     species_colors,
     species_handles,
+    terrain_colors,
 )
 
 if TYPE_CHECKING:
@@ -175,7 +176,8 @@ def animate(
     partial = out.with_name(f".{out.stem}.partial{out.suffix}")
     try:
         if suffix == ".gif":
-            _write_gif(fig, moving, update, frames, partial, fps, list(palette.values()))
+            ground = terrain_colors([t.name for t in world.terrains]).values()
+            _write_gif(fig, moving, update, frames, partial, fps, [*palette.values(), *ground])
         else:
             writer = FFMpegWriter(fps=fps)
             with writer.saving(fig, str(partial), dpi):

@@ -121,12 +121,15 @@ def new_figure(figsize: tuple[float, float] = _FIGSIZE_MAP) -> tuple[Figure, Axe
     return fig, fig.add_subplot()
 
 
-def map_figsize(world: World, width: float = _FIGSIZE_MAP[0]) -> tuple[float, float]:
+def map_figsize(
+    world: World, width: float = _FIGSIZE_MAP[0], *, colorbar: bool = True
+) -> tuple[float, float]:
     """A figure size that fits the arena's aspect ratio, a colour bar, a title and a legend."""
     aspect = world.arena.width / world.arena.height
-    # About 1.2 in of the width go to the colour bar and the y labels, 1.1 in of the height
-    # to the title, the legend row and the x labels.
-    return width, float(np.clip((width - 1.2) / aspect + 1.1, 2.5, 9.0))
+    # About 1.2 in of the width go to the colour bar and the y labels (0.6 in without the
+    # bar), 0.9 in of the height to the title, the legend row and the x labels.
+    side = 1.2 if colorbar else 0.6
+    return width, float(np.clip((width - side) / aspect + 0.9, 2.5, 9.0))
 
 
 def _target(ax: Axes | None, figsize: tuple[float, float] = _FIGSIZE_MAP) -> tuple[Figure, Axes]:
@@ -238,7 +241,7 @@ def draw_world(
                 geometry_path(atom.geometry),
                 facecolor="none",
                 edgecolor="#0b1a3a",
-                lw=0.9,
+                lw=0.7,
                 zorder=2,
                 gid="terrain-boundary",
             )
@@ -303,6 +306,7 @@ def draw_robots(
 
 
 def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[Artist]:
+    """Legend entries of the species present, in order of first appearance."""
     from matplotlib.lines import Line2D
 
     return [
@@ -333,6 +337,41 @@ def legend_above(ax: Axes, handles: Sequence[Artist]) -> None:
         columnspacing=1.2,
         borderaxespad=0.3,
     )
+
+
+def draw_centroids(
+    ax: Axes, positions: NDArray[np.float64], centroids: NDArray[np.float64], world: World
+) -> Artist:
+    """Black crosses at the centroids, each dotted to its robot where the two are visibly apart
+    (which robot a centroid is of, and how far a robot is from converging); returns the legend
+    handle."""
+    from matplotlib.lines import Line2D
+
+    # "Visibly": about a marker radius on the Robotarium's arena.
+    apart = np.linalg.norm(positions - centroids, axis=1) > 0.02 * max(
+        world.arena.width, world.arena.height
+    )
+    for j in np.flatnonzero(apart):
+        ax.plot(
+            [positions[j, 0], centroids[j, 0]],
+            [positions[j, 1], centroids[j, 1]],
+            ls=":",
+            lw=1.0,
+            color="black",
+            zorder=5.5,  # under the robots' discs and labels
+            gid="centroid-link",
+        )
+    ax.scatter(
+        centroids[:, 0],
+        centroids[:, 1],
+        s=26,
+        marker="x",
+        color="black",
+        lw=1.2,
+        zorder=7,
+        gid="centroids",
+    )
+    return Line2D([], [], ls="none", marker="x", color="black", markersize=5, label="centroid")
 
 
 def _title(ax: Axes, title: str | None, default: str) -> None:
@@ -484,7 +523,7 @@ def plot_world(
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _target(ax, map_figsize(world))
+    fig, ax = _target(ax, map_figsize(world, colorbar=density and colorbar))
     handles = draw_world(ax, world, density=density, colorbar=colorbar, colors=colors)
     if legend:
         legend_above(ax, handles)
@@ -497,6 +536,8 @@ def _team(
 ) -> tuple[World, NDArray[np.float64], tuple[str, ...], Result | None]:
     if isinstance(source, Result):
         return source.world, source.positions[0], source.species, source
+    if not hasattr(source, "species_of_team"):
+        raise TypeError(f"expected a Result or a Scenario, got {type(source).__name__}")
     # A Scenario: the team where it starts, before any run.
     return source.world, source.positions, source.species_of_team, None
 
@@ -537,7 +578,7 @@ def plot_initial(
     matplotlib.figure.Figure
     """
     world, p, species, result = _team(source)
-    fig, ax = _target(ax, map_figsize(world))
+    fig, ax = _target(ax, map_figsize(world, colorbar=density))
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
     if cells and result is not None:
@@ -589,7 +630,7 @@ def plot_final(
     from matplotlib.lines import Line2D
 
     world = result.world
-    fig, ax = _target(ax, map_figsize(world))
+    fig, ax = _target(ax, map_figsize(world, colorbar=density))
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
     if cells:
@@ -610,19 +651,7 @@ def plot_final(
     draw_robots(ax, p, result.species, palette, labels=labels)
     extra: list[Artist] = []
     if centroids:
-        c = result.final.centroid
-        # A dotted link only where it shows: about a marker radius on the Robotarium's arena.
-        apart = np.linalg.norm(p - c, axis=1) > 0.02 * max(world.arena.width, world.arena.height)
-        for j in np.flatnonzero(apart):
-            ax.plot(
-                [p[j, 0], c[j, 0]], [p[j, 1], c[j, 1]], ls=":", lw=1.0, color="black", zorder=6.5
-            )
-        ax.scatter(
-            c[:, 0], c[:, 1], s=26, marker="x", color="black", lw=1.2, zorder=7, gid="centroids"
-        )
-        extra.append(
-            Line2D([], [], ls="none", marker="x", color="black", markersize=5, label="centroid")
-        )
+        extra.append(draw_centroids(ax, p, result.final.centroid, world))
     extra.append(
         Line2D(
             [],
@@ -755,10 +784,9 @@ def plot_partition(
     matplotlib.figure.Figure
     """
     from matplotlib.colors import to_rgba
-    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch, PathPatch
 
-    fig, ax = _target(ax, map_figsize(world))
+    fig, ax = _target(ax, map_figsize(world, colorbar=density))
     # Faded terrains: the cells' colours carry the figure.
     handles = draw_world(ax, world, density=density, terrain_alpha=0.45)
     species = tuple(world.domains[int(d)].species for d in partition.access)
@@ -783,7 +811,8 @@ def plot_partition(
         xs = a.xmin + a.width * (np.arange(nx) + 0.5) / nx
         ys = a.ymin + a.height * (np.arange(ny) + 0.5) / ny
         unowned = (img < 0).astype(float)
-        if unowned.any():
+        hatched = bool(unowned.any())
+        if hatched:
             ax.contourf(
                 xs,
                 ys,
@@ -808,7 +837,8 @@ def plot_partition(
             )
         held = shapely.unary_union([c for c in cells if not c.is_empty])
         rest = shapely.difference(a.polygon, held)
-        if rest.area > 1e-9 * a.area:
+        hatched = bool(rest.area > 1e-9 * a.area)
+        if hatched:
             ax.add_patch(
                 PathPatch(
                     geometry_path(rest),
@@ -821,20 +851,11 @@ def plot_partition(
                 )
             )
     draw_robots(ax, partition.positions, species, palette, labels=labels)
-    ax.scatter(
-        partition.centroid[:, 0],
-        partition.centroid[:, 1],
-        s=26,
-        marker="x",
-        color="black",
-        lw=1.2,
-        zorder=7,
-        gid="centroids",
-    )
-    extra: list[Artist] = [
-        Line2D([], [], ls="none", marker="x", color="black", markersize=5, label="centroid"),
-        Patch(facecolor="white", edgecolor="0.1", hatch="////", lw=0.5, label="unowned"),
-    ]
+    extra = [draw_centroids(ax, partition.positions, partition.centroid, world)]
+    if hatched:
+        extra.append(
+            Patch(facecolor="white", edgecolor="0.1", hatch="////", lw=0.5, label="unowned")
+        )
     legend_above(ax, [*handles, *species_handles(species, palette), *extra])
     default = (
         f"{partition.definition} cells ({partition.backend} backend): "

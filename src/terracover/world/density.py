@@ -242,6 +242,10 @@ class Gaussian(Density):
     def __hash__(self) -> int:
         return hash((Gaussian, self.mean.tobytes(), self.covariance.tobytes()))
 
+    def __reduce__(self) -> tuple[type[Gaussian], tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        # Rebuild through __init__ so that a pickled copy is validated and read-only again.
+        return (Gaussian, (self.mean, self.covariance))
+
     def __repr__(self) -> str:
         return f"Gaussian(mean={self.mean.tolist()}, covariance={self.covariance.tolist()})"
 
@@ -355,6 +359,11 @@ class GaussianMixture(Density):
 
     def __hash__(self) -> int:
         return hash((GaussianMixture, self.weights.tobytes(), self.components))
+
+    def __reduce__(
+        self,
+    ) -> tuple[type[GaussianMixture], tuple[NDArray[np.float64], tuple[Gaussian, ...]]]:
+        return (GaussianMixture, (self.weights, self.components))
 
     def __repr__(self) -> str:
         return f"GaussianMixture(weights={self.weights.tolist()}, components={self.components!r})"

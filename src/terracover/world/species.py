@@ -165,7 +165,7 @@ def _constraints(
     # Otherwise describe the domain by what it must avoid: the forbidden regions. Only regions of
     # one inequality have a smooth outside; anything else needs a synthesised barrier.
     forbidden = [t for t in terrains if t.name not in species.terrains]
-    if any(t.rest for t in forbidden):
+    if any(t.kind != "inequalities" for t in forbidden):
         return None
     out = []
     for t in forbidden:

@@ -29,7 +29,12 @@ __all__ = ["Region", "Terrain", "TerrainComponent", "TerrainSpec", "build_terrai
 
 @dataclass(frozen=True)
 class TerrainSpec:
-    """What a user says of one terrain: a name and either regions or ``rest=True``.
+    """What a user says of one terrain: a name and one of regions, ``rest=True`` or a map.
+
+    ``regions`` are intersections of inequalities; ``geometry`` is a (multi)polygon from a map
+    (GeoJSON, WKT, a classified image), whose barriers are synthesised; ``components``, for
+    raster maps labelled with 8-connectivity, fixes the connected components instead of taking
+    the polygon's parts.
 
     Examples
     --------
@@ -41,14 +46,25 @@ class TerrainSpec:
     name: str
     regions: tuple[tuple[Inequality, ...], ...] = ()
     rest: bool = False
+    geometry: BaseGeometry | None = None
+    components: tuple[BaseGeometry, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
             raise TerrainError(f"a terrain needs a non-empty name, got {self.name!r}")
-        if self.rest and self.regions:
-            raise TerrainError(f"terrain {self.name!r} is 'the rest of the arena' and has regions")
-        if not self.rest and not self.regions:
-            raise TerrainError(f"terrain {self.name!r} has no regions (and is not 'rest')")
+        given = sum([bool(self.regions), self.rest, self.geometry is not None])
+        if given != 1:
+            raise TerrainError(
+                f"terrain {self.name!r} needs exactly one of: regions, 'rest', a map geometry"
+            )
+        if self.geometry is not None and not shapely.is_valid(self.geometry):
+            reason = shapely.is_valid_reason(self.geometry)
+            raise TerrainError(f"terrain {self.name!r}: invalid polygon ({reason})")
+
+    @property
+    def kind(self) -> str:
+        """``"inequalities"``, ``"rest"`` or ``"map"``."""
+        return "rest" if self.rest else ("map" if self.geometry is not None else "inequalities")
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +107,7 @@ class Terrain:
     regions: tuple[Region, ...]
     geometry: BaseGeometry
     components: tuple[TerrainComponent, ...] = field(default=())
+    kind: str = "inequalities"
 
     @property
     def area(self) -> float:
@@ -98,9 +115,16 @@ class Terrain:
 
 
 def _components(
-    name: str, geom: BaseGeometry, regions: Sequence[Region], tol: float
+    name: str,
+    geom: BaseGeometry,
+    regions: Sequence[Region],
+    tol: float,
+    given: Sequence[BaseGeometry] | None = None,
 ) -> tuple[TerrainComponent, ...]:
-    parts = [p for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and p.area > 0]
+    if given is not None:
+        parts = [g for g in given if g.area > 0]
+    else:
+        parts = [p for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and p.area > 0]
     keys = []
     for p in parts:
         rp = p.representative_point()
@@ -169,6 +193,13 @@ def build_terrains(
     for spec in specs:
         if spec.rest:
             continue
+        if spec.geometry is not None:
+            g = _polygonal(shapely.intersection(spec.geometry, arena.polygon))
+            if _solid(g, sliver).is_empty:
+                raise TerrainError(f"terrain {spec.name!r}: its map has no area in the arena")
+            regions[spec.name] = ()
+            geoms[spec.name] = g
+            continue
         rs = []
         for k, ineqs in enumerate(spec.regions):
             g = intersection_set(ineqs, arena, tolerance=tolerance, resolution=resolution)
@@ -209,8 +240,11 @@ def build_terrains(
     out = []
     for spec in specs:
         geom = geoms[spec.name]
-        comps = _components(spec.name, geom, regions[spec.name], sliver)
-        out.append(Terrain(spec.name, spec.rest, regions[spec.name], geom, comps))
+        given = None
+        if spec.components is not None:
+            given = [_polygonal(shapely.intersection(c, arena.polygon)) for c in spec.components]
+        comps = _components(spec.name, geom, regions[spec.name], sliver, given)
+        out.append(Terrain(spec.name, spec.rest, regions[spec.name], geom, comps, spec.kind))
     return tuple(out)
 
 

@@ -1,0 +1,204 @@
+"""Terrain from maps: label images (PNG, ``.npy``) and polygons (GeoJSON, WKT).
+
+Raster maps are placed in the arena by their extent; each pixel is a square of terrain. Pixels
+of one terrain are joined into polygons exactly along pixel edges, and the terrain's connected
+components come from ``scipy.ndimage.label`` with 4-connectivity (pixels sharing an edge, the
+default: it matches what a robot can drive through) or 8-connectivity (also pixels touching at a
+corner). Vector maps are shapely (multi)polygons with holes; invalid polygons (self-intersecting
+rings, ...) are refused with GEOS's reason.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from scipy import ndimage
+from shapely.geometry import shape
+from shapely.geometry.base import BaseGeometry
+
+from terracover.errors import ScenarioError
+from terracover.world.arena import Arena
+from terracover.world.terrain import TerrainSpec
+
+__all__ = ["load_label_image", "raster_terrains", "read_vector_map", "rgb_to_labels"]
+
+
+def _hex(color: str) -> tuple[int, int, int]:
+    text = color.strip().lstrip("#")
+    if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
+        raise ScenarioError(f"colour must be '#rrggbb', found {color!r}")
+    return (int(text[0:2], 16), int(text[2:4], 16), int(text[4:6], 16))
+
+
+def rgb_to_labels(
+    rgb: NDArray[np.uint8], colors: Mapping[str, str], source: str
+) -> tuple[NDArray[np.intp], list[str]]:
+    """Label each pixel of an ``(h, w, 3)`` image by the terrain whose colour it has.
+
+    Raises
+    ------
+    ScenarioError
+        A pixel whose colour is in no terrain's entry (naming the colour and a pixel).
+    """
+    names = list(colors)
+    labels = np.full(rgb.shape[:2], -1, dtype=np.intp)
+    for k, name in enumerate(names):
+        r, g, b = _hex(colors[name])
+        labels[(rgb[..., 0] == r) & (rgb[..., 1] == g) & (rgb[..., 2] == b)] = k
+    bad = np.argwhere(labels < 0)
+    if len(bad):
+        row, col = (int(v) for v in bad[0])
+        c = "#{:02x}{:02x}{:02x}".format(*(int(v) for v in rgb[row, col, :3]))
+        raise ScenarioError(
+            f"{len(bad)} pixel(s) have a colour of no terrain, e.g. {c} at row {row}, "
+            f"column {col}; terrain colours: " + ", ".join(f"{n} {colors[n]}" for n in names),
+            source,
+        )
+    return labels, names
+
+
+def load_label_image(
+    path: Path, *, colors: Mapping[str, str] | None = None, values: Mapping[str, int] | None = None
+) -> tuple[NDArray[np.intp], list[str]]:
+    """Read a label image: a PNG with ``colors`` (terrain -> ``#rrggbb``) or an ``.npy`` integer
+    array with ``values`` (terrain -> integer). Row 0 is the top of the map (image convention).
+    """
+    source = str(path)
+    if not path.exists():
+        raise ScenarioError("map file does not exist", source)
+    if path.suffix.lower() == ".npy":
+        try:
+            arr = np.load(path, allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            raise ScenarioError(f"not a readable .npy array: {exc}", source) from None
+        if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.integer):
+            raise ScenarioError(
+                f"expected a 2-D integer array, found {arr.dtype} {arr.shape}", source
+            )
+        if not values:
+            raise ScenarioError("an .npy map needs 'values' (terrain: integer)", source)
+        labels = np.full(arr.shape, -1, dtype=np.intp)
+        names = list(values)
+        for k, name in enumerate(names):
+            labels[arr == values[name]] = k
+        bad = np.argwhere(labels < 0)
+        if len(bad):
+            row, col = (int(v) for v in bad[0])
+            raise ScenarioError(
+                f"{len(bad)} cell(s) have a value of no terrain, e.g. {arr[row, col]} at row "
+                f"{row}, column {col}",
+                source,
+            )
+        return labels, names
+    if not colors:
+        raise ScenarioError("an image map needs 'colors' (terrain: '#rrggbb')", source)
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as img:
+            rgb = np.asarray(img.convert("RGB"))
+    except (UnidentifiedImageError, OSError) as exc:
+        raise ScenarioError(f"image does not load: {exc}", source) from None
+    return rgb_to_labels(rgb, colors, source)
+
+
+def _mask_polygon(mask: NDArray[np.bool_], extent: Arena) -> BaseGeometry:
+    """The union of the pixel squares of ``mask`` (row 0 at the top), exact along pixel edges."""
+    ny, nx = mask.shape
+    hx, hy = extent.width / nx, extent.height / ny
+    boxes = []
+    for row in range(ny):
+        line = np.concatenate([[False], mask[row], [False]])
+        edges = np.flatnonzero(line[1:] != line[:-1])
+        starts, stops = edges[0::2], edges[1::2]
+        y1 = extent.ymax - row * hy
+        y0 = y1 - hy
+        boxes.extend(
+            shapely.box(extent.xmin + a * hx, y0, extent.xmin + b * hx, y1)
+            for a, b in zip(starts, stops, strict=True)
+        )
+    if not boxes:
+        return shapely.Polygon()
+    return shapely.unary_union(boxes)
+
+
+def raster_terrains(
+    labels: NDArray[np.intp],
+    names: list[str],
+    extent: Arena,
+    *,
+    connectivity: int = 4,
+    source: str = "<map>",
+) -> list[TerrainSpec]:
+    """One :class:`TerrainSpec` per terrain of a label image, with its components fixed.
+
+    Raises
+    ------
+    ScenarioError
+        An unknown connectivity, or a terrain with no pixel.
+    """
+    if connectivity not in (4, 8):
+        raise ScenarioError(f"connectivity must be 4 or 8, found {connectivity!r}", source)
+    structure = ndimage.generate_binary_structure(2, 1 if connectivity == 4 else 2)
+    out = []
+    for k, name in enumerate(names):
+        mask = labels == k
+        if not mask.any():
+            raise ScenarioError(f"terrain {name!r} has no pixel in the map", source)
+        comp, count = ndimage.label(mask, structure=structure)
+        parts = tuple(_mask_polygon(comp == c, extent) for c in range(1, count + 1))
+        geom = shapely.unary_union(parts)
+        out.append(TerrainSpec(name, geometry=geom, components=parts))
+    return out
+
+
+def read_vector_map(path: Path, *, property_name: str = "terrain") -> dict[str, BaseGeometry]:
+    """Polygons by terrain name from a GeoJSON FeatureCollection or a WKT file.
+
+    GeoJSON: each feature's ``properties[property_name]`` names its terrain. WKT: the file holds
+    one geometry, returned under the name ``""`` (the scenario says which terrain it is).
+    """
+    source = str(path)
+    if not path.exists():
+        raise ScenarioError("map file does not exist", source)
+    text = path.read_text(encoding="utf-8")
+    if path.suffix.lower() == ".wkt":
+        try:
+            geom = shapely.from_wkt(text.strip())
+        except shapely.errors.ShapelyError as exc:
+            raise ScenarioError(f"not valid WKT: {exc}", source) from None
+        return {"": _checked(geom, source)}
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"not valid JSON: {exc.msg} at line {exc.lineno}", source) from None
+    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
+        raise ScenarioError("expected a GeoJSON FeatureCollection", source)
+    out: dict[str, list[BaseGeometry]] = {}
+    for i, feat in enumerate(data.get("features", [])):
+        where = f"{source}: features[{i}]"
+        props = feat.get("properties") or {} if isinstance(feat, dict) else {}
+        name = props.get(property_name) if isinstance(props, dict) else None
+        if not isinstance(name, str):
+            raise ScenarioError(f"feature has no string property {property_name!r}", where)
+        try:
+            geom = shape(feat["geometry"])
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ScenarioError(f"bad geometry: {exc}", where) from None
+        out.setdefault(name, []).append(_checked(geom, where))
+    return {k: shapely.unary_union(v) for k, v in out.items()}
+
+
+def _checked(geom: BaseGeometry, where: str) -> BaseGeometry:
+    if geom.geom_type not in ("Polygon", "MultiPolygon"):
+        raise ScenarioError(f"expected a Polygon or MultiPolygon, found {geom.geom_type}", where)
+    if not shapely.is_valid(geom):
+        raise ScenarioError(f"invalid polygon: {shapely.is_valid_reason(geom)}", where)
+    if geom.is_empty or geom.area <= 0:
+        raise ScenarioError("polygon has no area", where)
+    return geom
