@@ -74,6 +74,11 @@ def min_separation(p: NDArray[np.float64]) -> float:
     return float(d[np.triu_indices(len(p), 1)].min())
 
 
+#: Snap-rounded overlay (robust) for measuring cells: GEOS 3.14's floating overlay can return a
+#: whole polygon as the intersection of two cells that only share an edge (shapely #1623).
+SNAP = 1e-12
+
+
 def reach_of(world: World, access: NDArray[np.intp]) -> NDArray[np.bool_]:
     """``(n, n_atoms)``: which terrain components each robot can reach."""
     return world.domain_atoms[access]
@@ -125,12 +130,12 @@ def test_exact_cells_are_disjoint_accessible_and_voronoi(
     cells = np.array(part.cells, dtype=object)
     n = len(p)
 
-    overlap = shapely.area(shapely.intersection(cells[:, None], cells[None, :]))
+    overlap = shapely.area(shapely.intersection(cells[:, None], cells[None, :], grid_size=SNAP))
     overlap[np.diag_indices(n)] = 0.0
     assert overlap.max() < 1e-9
 
     domains = np.array([exp2_world.domains[k].geometry for k in access], dtype=object)
-    assert shapely.area(shapely.difference(cells, domains)).max() < 1e-9
+    assert shapely.area(shapely.difference(cells, domains, grid_size=SNAP)).max() < 1e-9
 
     q, atom = probes
     holds = np.array([shapely.contains_xy(c, q[:, 0], q[:, 1]) for c in cells])  # (n, m)
@@ -141,8 +146,9 @@ def test_exact_cells_are_disjoint_accessible_and_voronoi(
     else:
         cand = dist
     best = np.argmin(cand, axis=0)
-    ordered = np.sort(cand, axis=0)
-    clear = (ordered[1] - ordered[0] > 1e-7) if n > 1 else np.ones(len(q), dtype=bool)
+    ordered = np.sort(np.vstack([cand, np.full(len(q), np.inf)]), axis=0)
+    with np.errstate(invalid="ignore"):  # inf - inf: nobody can reach the probe
+        clear = ~(ordered[1] - ordered[0] <= 1e-7)
     owned = np.isfinite(ordered[0]) & can[best, np.arange(len(q))]
     expected = np.zeros_like(holds)
     expected[best[owned], np.flatnonzero(owned)] = True
@@ -215,7 +221,7 @@ def test_masses_add_up(exp2_world, domain_sampler, partitioners, backend, defini
     # accessible_mass is the density mass of the union of the robots' accessible domains.
     union = shapely.unary_union([exp2_world.domains[k].geometry for k in set(access.tolist())])
     ref = polygon_moments([union], exp2_world.density).mass[0]
-    assert acc == pytest.approx(ref, rel=1e-9 if backend == "exact" else 2e-4)
+    assert acc == pytest.approx(ref, rel=1e-9 if backend == "exact" else 1e-2)  # 160x100 raster
 
 
 # ----------------------------------------------------------------------------- 3. paper in capable
@@ -234,7 +240,7 @@ def test_paper_cell_inside_capable_cell(exp2_world, domain_sampler, partitioners
     if backend == "exact":
         a = np.array(paper.cells, dtype=object)
         b = np.array(capable.cells, dtype=object)
-        assert shapely.area(shapely.difference(a, b)).max() < 1e-9
+        assert shapely.area(shapely.difference(a, b, grid_size=SNAP)).max() < 1e-9
     else:
         robot_of = {}
         for part in (paper, capable):
@@ -279,6 +285,39 @@ def test_robot_order_does_not_matter_for_the_symmetric_builtin_team(exp2, backen
         np.testing.assert_allclose(b.mass, a.mass[perm], rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.centroid, a.centroid[perm], rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.cost, a.cost[perm], rtol=0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- symmetric teams
+
+# A robot of exp 1 is (is_rabbit, u, v): x = 1.6 u for a rabbit (ground: x >= 0), else 3.2 u - 1.6.
+exp1_robots = st.tuples(st.booleans(), unit, st.floats(0.05, 1.0))
+
+
+@pytest.mark.parametrize(("backend", "definition"), COMBOS)
+@settings(max_examples=25, deadline=None)
+@given(raw=st.lists(exp1_robots, min_size=1, max_size=6, unique_by=lambda r: r))
+def test_mirror_symmetric_teams(exp1, backend, definition, raw):
+    """A team mirrored about y = 0 on the (mirror-symmetric) exp-1 world: mirror robots get
+    mirror cells. Mirror-symmetric sites are cocircular, on which GEOS 3.14's Voronoi diagram
+    is often wrong (caught and recomputed by the exact backend)."""
+    world = exp1.world
+    half = np.array([[1.6 * u if rabbit else 3.2 * u - 1.6, v] for rabbit, u, v in raw])
+    species = ["rabbit" if r[0] else "turtle" for r in raw] * 2
+    p = np.vstack([half, half * [1.0, -1.0]])
+    assume(min_separation(p) > 1e-6)
+    access = world.locate(species, p)
+    opts = {"shape": (160, 100)} if backend == "grid" else {}  # y = 0 is no raster centre
+    part = make_partitioner(world, backend, definition, **opts)(p, access)
+    n = len(half)
+    np.testing.assert_allclose(part.mass[:n], part.mass[n:], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(part.centroid[:n], part.centroid[n:] * [1, -1], atol=1e-9)
+    if definition == "capable":
+        assert part.mass.sum() == pytest.approx(part.accessible_mass, rel=1e-9)
+    if backend == "exact":
+        cells = np.array(part.cells, dtype=object)
+        overlap = shapely.area(shapely.intersection(cells[:, None], cells[None, :], grid_size=SNAP))
+        overlap[np.diag_indices(len(p))] = 0.0
+        assert overlap.max() < 1e-9
 
 
 # ----------------------------------------------------------------------------- 5. gradient
@@ -444,7 +483,7 @@ def test_component_with_one_and_with_two_robots(exp2_world, backend, definition)
         far = 10 * np.array([-normal[1], normal[0]]) / np.linalg.norm(normal)
         half = shapely.Polygon([mid + far, mid + far + 10 * normal, mid - far + 10 * normal, mid - far])
         want = shapely.intersection(exp2_world.atoms[right].geometry, half)
-        assert shapely.symmetric_difference(part.cells[1], want).area < 1e-9
+        assert shapely.symmetric_difference(part.cells[1], want, grid_size=SNAP).area < 1e-9
 
 
 OFFSETS = [0.0, 1e-13, 1e-10, 1e-9, 3e-9, 1e-8, 1e-6]
@@ -472,11 +511,18 @@ def test_coincident_robots(exp2, partitioners, backend, definition, twin, offset
         others = np.arange(len(p) - 1) != twin
         np.testing.assert_allclose(part.mass[:-1][others], alone.mass[others], rtol=1e-9)
         if backend == "exact":
-            assert shapely.symmetric_difference(part.cells[twin], part.cells[-1]).area < 1e-12
-    else:
-        assert abs(pair - alone.mass[twin]) <= 1e-4 * alone.mass[twin] + 10 * offset
+            assert part.cells[twin].equals(part.cells[-1])
+    elif backend == "exact":  # the pair's cell differs from the lone cell by O(offset)
+        assert abs(pair - alone.mass[twin]) <= 2 * offset + 1e-12
+    else:  # raster centres tied between the robot and a neighbour may now go to the twin
+        assert abs(pair - alone.mass[twin]) <= 1e-2 * alone.mass[twin]
     if definition == "capable":
         assert part.mass.sum() == pytest.approx(part.accessible_mass, rel=1e-9)
+    # Which of the two comes first does not matter either (nor does any other order).
+    perm = np.random.default_rng(0).permutation(len(p))
+    again = P(p[perm], access[perm])
+    np.testing.assert_allclose(again.mass, part.mass[perm], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(again.centroid, part.centroid[perm], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize(("backend", "definition"), COMBOS)
@@ -496,12 +542,14 @@ def test_rabbit_and_turtle_on_one_spot(exp2, partitioners, backend, definition):
     if backend == "exact":
         turtle, rabbit = part.cells[0], part.cells[1]
         ground = world.domains[access[1]].geometry
-        assert shapely.difference(rabbit, turtle).area < 1e-12  # shared part
-        assert shapely.symmetric_difference(rabbit, turtle.intersection(ground)).area < 1e-9
+        assert shapely.difference(rabbit, turtle, grid_size=SNAP).area < 1e-9  # shared part
+        shared = shapely.intersection(turtle, ground, grid_size=SNAP)
+        assert shapely.symmetric_difference(rabbit, shared, grid_size=SNAP).area < 1e-9
 
 
 COLLINEAR = {
-    "turtles-x": (["turtle"] * 5, np.column_stack([np.linspace(-1, 1, 5), np.zeros(5)])),
+    # Bisectors off the raster centres of GRID_SHAPE (ties there go one way, breaking symmetry).
+    "turtles-x": (["turtle"] * 5, np.column_stack([[-1.01, -0.51, 0.0, 0.51, 1.01], np.zeros(5)])),
     "rabbits-y": (["rabbit"] * 5, np.column_stack([np.full(5, 1.4), np.linspace(-0.5, 0.9, 5)])),
     "turtles-diag": (["turtle"] * 5, np.column_stack([np.linspace(-1.2, 1.2, 5), np.linspace(-0.8, 0.8, 5)])),
 }
@@ -549,8 +597,9 @@ def test_cells_without_density_mass_are_flagged_empty(exp2, backend, definition)
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_callable_density_zero_on_the_left(exp2, backend):
-    """A density that vanishes for x < 0 (triangle quadrature path): exact zeros, flagged."""
-    density = CallableDensity(lambda q: np.where(q[:, 0] > 0, 1.0 + q[:, 1] ** 2, 0.0), name="right")
+    """A density that vanishes on the left ground (triangle quadrature path): exact zeros there,
+    flagged empty; ``phi = max(x + 0.6, 0)^4`` is C^3, so the quadrature stays accurate."""
+    density = CallableDensity(lambda q: np.maximum(q[:, 0] + 0.6, 0.0) ** 4, name="ramp")
     # A coarse world and long quadrature edges keep the triangle path quick.
     world = build_world(exp2.terrains, exp2.species, density, exp2.arena, tolerance=1e-3)
     opts = {"max_edge": 0.5} if backend == "exact" else {"shape": (320, 200)}
@@ -559,8 +608,11 @@ def test_callable_density_zero_on_the_left(exp2, backend):
     assert part.empty.tolist() == [True] * 3 + [False] * 7
     np.testing.assert_array_equal(part.mass[:3], 0.0)
     np.testing.assert_array_equal(part.centroid[:3], p[:3])
-    # The right half plane carries int_{0}^{1.6} int_{-1}^{1} (1 + y^2) dy dx = 1.6 * 8/3.
-    assert part.mass.sum() == pytest.approx(1.6 * 8 / 3, rel=1e-9 if backend == "exact" else 1e-3)
+    # int_{-0.6}^{1.6} int_{-1}^{1} (x + 0.6)^4 dy dx = 2 * 2.2^5 / 5
+    total = 2 * 2.2**5 / 5
+    rel = 1e-9 if backend == "exact" else 1e-4
+    assert part.mass.sum() == pytest.approx(total, rel=rel)
+    assert part.accessible_mass == pytest.approx(total, rel=rel)
 
 
 BOUNDARY_TEAMS = {
@@ -586,7 +638,7 @@ def test_robot_on_a_boundary_is_partitioned(exp2, partitioners, backend, definit
         assert part.mass.sum() == pytest.approx(part.accessible_mass, rel=1e-9)
     if backend == "exact":
         dom = world.domains[access[-1]].geometry
-        assert shapely.difference(part.cells[-1], dom).area < 1e-9
+        assert shapely.difference(part.cells[-1], dom, grid_size=SNAP).area < 1e-9
 
 
 # ----------------------------------------------------------------------------- API

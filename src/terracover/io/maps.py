@@ -111,7 +111,7 @@ def _mask_polygon(mask: NDArray[np.bool_], extent: Arena) -> BaseGeometry:
     """The union of the pixel squares of ``mask`` (row 0 at the top), exact along pixel edges."""
     ny, nx = mask.shape
     hx, hy = extent.width / nx, extent.height / ny
-    boxes = []
+    boxes: list[shapely.Polygon] = []
     for row in range(ny):
         line = np.concatenate([[False], mask[row], [False]])
         edges = np.flatnonzero(line[1:] != line[:-1])

@@ -10,7 +10,8 @@ Two cell definitions (paper, Section II, and the docs' ``cell-definitions`` page
     ``H(p)`` is the integral of ``min_i |q - p_i|^2 phi`` over capable robots and
     ``dH/dp_i = 2 m_i (p_i - c_i)`` holds exactly (the Leibniz boundary terms cancel).
 
-Robots closer than :data:`MERGE_DISTANCE` are one Voronoi site; the points they win are shared
+Robots closer than :data:`MERGE_DISTANCE` are one Voronoi site (at the group's lexicographically
+smallest position, whatever the robots' order); the points they win are shared
 equally (the limit of the cells of two robots that meet), so masses still add up.
 """
 
@@ -154,7 +155,11 @@ def merge_sites(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArr
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     site_of = rank[inv].astype(np.intp)
-    sites = points[np.sort(first)]
+    # Each site sits at its group's lexicographically smallest point, not at its first robot's,
+    # so that the sites (and the partition) do not depend on the robots' order.
+    lex = np.lexsort((points[:, 1], points[:, 0]))
+    _, rep = np.unique(site_of[lex], return_index=True)
+    sites = points[lex[rep]]
     return sites, site_of
 
 

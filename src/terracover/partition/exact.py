@@ -1,8 +1,8 @@
 """The ``exact`` backend: Voronoi polygons clipped to the accessible polygons.
 
-Cells come from ``shapely.voronoi_polygons`` (GEOS), one diagram per *piece* (atoms reached by the
-same set of robots) under ``capable`` and one for the whole team under ``paper``; only cells that
-cross the piece's boundary are clipped. Moments are integrated on the cell boundaries
+Cells come from ``shapely.voronoi_polygons`` (GEOS; checked, with a half-plane fallback), one
+diagram per *piece* (atoms reached by the same set of robots) under ``capable`` and one for the
+whole team under ``paper``; only cells that cross the piece's boundary are clipped. Moments are integrated on the cell boundaries
 (:func:`terracover.partition.quadrature.polygon_moments`; Green's theorem for Gaussians), so the
 only approximation is the terrain polylines and the edge quadrature.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
@@ -29,22 +30,93 @@ __all__ = ["ExactPartitioner", "voronoi_cells"]
 
 
 def voronoi_cells(sites: NDArray[np.float64], extent: BaseGeometry) -> NDArray[np.object_]:
-    """Voronoi cells of distinct ``sites`` covering ``extent``, one per site, in site order.
+    """Voronoi cells of distinct ``sites`` covering ``extent`` (a box), one per site, in order.
 
-    One site owns the whole extent (GEOS returns nothing for fewer than two sites).
+    One site owns the whole extent (GEOS returns nothing for fewer than two sites). GEOS's
+    diagram is checked (:func:`_is_voronoi`) and, where it is wrong, replaced by cells clipped
+    half-plane by half-plane: GEOS 3.14 returns wrong, overlapping cells for many teams with
+    cocircular sites, e.g. every team that is mirror-symmetric about an axis.
     """
     if len(sites) == 1:
         return np.array([extent], dtype=object)
+    # GEOS sees the sites in a canonical order, so the cells do not depend on the robots' order.
+    order = np.lexsort((sites[:, 1], sites[:, 0]))
+    cells = np.empty(len(sites), dtype=object)
+    cells[order] = _voronoi_sorted(sites[order], extent)
+    return cells
+
+
+def _voronoi_sorted(sites: NDArray[np.float64], extent: BaseGeometry) -> NDArray[np.object_]:
     try:
         diagram = shapely.voronoi_polygons(
             shapely.multipoints(sites), extend_to=extent, ordered=True
         )
-    except shapely.errors.GEOSException as exc:
-        raise PartitionError(f"Voronoi diagram of {len(sites)} sites failed: {exc}") from exc
-    cells = shapely.get_parts(diagram)
-    if len(cells) != len(sites):
-        raise PartitionError(f"Voronoi diagram gave {len(cells)} cells for {len(sites)} sites")
-    return cells
+        cells = shapely.get_parts(diagram)
+        if len(cells) == len(sites) and _is_voronoi(cells, sites, extent):
+            return cells
+    except shapely.errors.GEOSException:
+        pass
+    return np.array([_halfplane_cell(sites, i, extent) for i in range(len(sites))], dtype=object)
+
+
+def _is_voronoi(
+    cells: NDArray[np.object_], sites: NDArray[np.float64], extent: BaseGeometry
+) -> bool:
+    """Whether ``cells`` are the Voronoi cells of ``sites`` in ``extent``.
+
+    Every vertex of cell ``i`` must be no farther from site ``i`` than from any site (so the
+    valid polygon lies in the convex Voronoi region of ``i``) and inside the extent's box; and
+    the cells' areas must add up to the extent's. Then each cell is its Voronoi region.
+    """
+    if not shapely.is_valid(cells).all():
+        return False
+    area = float(extent.area)
+    if abs(float(shapely.area(cells).sum()) - area) > 1e-9 * area:
+        return False
+    coords, owner = shapely.get_coordinates(cells, return_index=True)
+    xmin, ymin, xmax, ymax = extent.bounds
+    slack = 1e-9 * max(xmax - xmin, ymax - ymin)
+    if not (
+        (coords[:, 0] >= xmin - slack).all()
+        and (coords[:, 0] <= xmax + slack).all()
+        and (coords[:, 1] >= ymin - slack).all()
+        and (coords[:, 1] <= ymax + slack).all()
+    ):
+        return False
+    own = np.linalg.norm(coords - sites[owner], axis=1)
+    nearest, _ = cKDTree(sites).query(coords)
+    return bool((own <= nearest + slack).all())
+
+
+def _halfplane_cell(sites: NDArray[np.float64], i: int, extent: BaseGeometry) -> shapely.Polygon:
+    """The Voronoi cell of ``sites[i]`` in the box ``extent``: the box clipped by every bisector.
+
+    Vertices within rounding of a bisector count as on it (cocircular sites put several
+    bisectors through one vertex), and the convex cell is returned as the convex hull of its
+    vertices, which is always a valid polygon.
+    """
+    xmin, ymin, xmax, ymax = extent.bounds
+    poly = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]])
+    scale = max(xmax - xmin, ymax - ymin)
+    p = sites[i]
+    for j in range(len(sites)):
+        if j == i:
+            continue
+        # Keep the points q nearer to p than to sites[j]: (q - mid) . d <= 0.
+        d = sites[j] - p
+        s = (poly - 0.5 * (p + sites[j])) @ d
+        s[np.abs(s) <= 1e-13 * scale * np.linalg.norm(d)] = 0.0
+        if (s <= 0.0).all():
+            continue
+        nxt, s_nxt = np.roll(poly, -1, axis=0), np.roll(s, -1)
+        keep = s <= 0.0
+        cross = ((s < 0.0) & (s_nxt > 0.0)) | ((s > 0.0) & (s_nxt < 0.0))
+        t = np.where(cross, s / np.where(cross, s - s_nxt, 1.0), 0.0)
+        hit = poly + t[:, None] * (nxt - poly)
+        # Sutherland-Hodgman: each vertex if kept, then the crossing of its outgoing edge.
+        out = np.concatenate([poly[:, None], hit[:, None]], axis=1).reshape(-1, 2)
+        poly = out[np.column_stack([keep, cross]).ravel()]
+    return shapely.convex_hull(shapely.multipoints(poly))
 
 
 def _clip(cells: NDArray[np.object_], region: BaseGeometry) -> NDArray[np.object_]:
