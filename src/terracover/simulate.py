@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from terracover.control.coverage import coverage_input, gains
 from terracover.control.filter import FilterConfig, SafetyFilter
-from terracover.dynamics import SingleIntegrator
+from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import ScenarioError
 from terracover.partition import DEFINITIONS, Partition, make_partitioner
 from terracover.partition.base import BACKENDS, check_choice
@@ -80,10 +81,13 @@ class Result:
 
     Attributes
     ----------
-    times : (T+1,)            positions : (T+1, n, 2)        h : (T+1, n) smallest barrier value
+    times : (T+1,)            positions : (T+1, n, 2) steered points (the robots, or the
+    unicycles' look-ahead points)       poses : (T+1, n, 3) unicycle poses, else None
+    h : (T+1, n) smallest barrier value
     u, nominal : (T, n, 2)    intervened, fallback, corrected : (T, n) bool
     cost, robot_cost, unassigned : dict by cell definition of (T+1,), (T+1, n), (T+1,)
     initial, final : the driving partition at the first and last sample
+    dynamics : SingleIntegrator or Unicycle
     """
 
     world: World
@@ -105,6 +109,8 @@ class Result:
     converged: bool
     initial: Partition
     final: Partition
+    dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
+    poses: NDArray[np.float64] | None = None
 
     @property
     def n(self) -> int:
@@ -131,21 +137,40 @@ def simulate(
     gain: ArrayLike = 1.0,
     config: SimulationConfig | None = None,
     filter_config: FilterConfig | None = None,
+    dynamics: SingleIntegrator | Unicycle | None = None,
+    headings: ArrayLike | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Result:
     """Run the safe coverage controller (paper, eq. 4) from ``positions`` ``(n, 2)``.
 
     Each step: partition (``definition``), ``u_hat = -k (p - c)`` (eq. 3), the safety filter
-    (eq. 4), and ``p += dt u``. It stops after ``config.steps`` steps or once every robot is
-    within ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called after each
-    step. The accessible domains are located once, at the start: the barriers keep every robot
-    in its own.
+    (eq. 4), and one step of the dynamics. It stops after ``config.steps`` steps or once every
+    robot is within ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called
+    after each step. The accessible domains are located once, at the start: the barriers keep
+    every robot in its own.
+
+    With :class:`~terracover.dynamics.Unicycle` dynamics, ``positions`` are the robots' centres
+    and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
+    the filter keeps them at least ``lookahead + body_radius`` inside their domains and the
+    walls (the larger of that and ``filter_config.margin``), so the whole body stays on its
+    terrain.
     """
     config = config if config is not None else SimulationConfig()
     filter_config = filter_config if filter_config is not None else FilterConfig()
-    p = as_points(positions, "positions").copy()
+    dynamics = dynamics if dynamics is not None else SingleIntegrator()
+    centres = as_points(positions, "positions").copy()
     species = tuple(species)
-    access = world.locate(species, p)
+    access = world.locate(species, centres)
+    if isinstance(dynamics, Unicycle):
+        theta = np.zeros(len(centres)) if headings is None else np.asarray(headings, float)
+        if theta.shape != (len(centres),) or not np.all(np.isfinite(theta)):
+            raise ScenarioError(f"headings must be {len(centres)} finite angles (rad)")
+        state = np.column_stack([centres, theta])
+        if filter_config.margin < dynamics.margin:
+            filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)
+    else:
+        state = centres
+    p = dynamics.point(state)
     k = gains(gain, len(p))
     drive = make_partitioner(world, config.backend, config.definition, **config.partition_options())
     others = [d for d in DEFINITIONS if d != config.definition] if config.record_both else []
@@ -153,9 +178,11 @@ def simulate(
         d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
     }
     safety = SafetyFilter(world, access, filter_config, config.dt)
-    dynamics = SingleIntegrator()
+    safety.check_start(p, species)
+    unicycle = isinstance(dynamics, Unicycle)
 
     traj, hs, us, nominals = [p.copy()], [], [], []
+    poses = [state.copy()] if unicycle else []
     flags: dict[str, list[NDArray[np.bool_]]] = {"intervened": [], "fallback": [], "corrected": []}
     cost: dict[str, list[float]] = {d: [] for d in [config.definition, *others]}
     robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
@@ -175,14 +202,18 @@ def simulate(
             break
         if step == config.steps:
             break
-        out = safety(p, coverage_input(part, k))
+        predict = _predictor(dynamics, state, config.dt) if unicycle else None
+        out = safety(p, coverage_input(part, k), predict)
         us.append(out.u)
         nominals.append(out.nominal)
         flags["intervened"].append(out.intervened)
         flags["fallback"].append(out.fallback)
         flags["corrected"].append(out.corrected)
-        p = dynamics.step(p, out.u, config.dt)
+        state = dynamics.step(state, out.u, config.dt)
+        p = dynamics.point(state)
         traj.append(p.copy())
+        if unicycle:
+            poses.append(state.copy())
         if progress is not None:
             progress(step + 1, config.steps)
     n = len(p)
@@ -211,4 +242,17 @@ def simulate(
         converged=converged,
         initial=initial if initial is not None else part,
         final=part,
+        dynamics=dynamics,
+        poses=np.array(poses) if unicycle else None,
     )
+
+
+def _predictor(
+    dynamics: SingleIntegrator | Unicycle, state: NDArray[np.float64], dt: float
+) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """The steered points after one step from ``state`` under a point velocity."""
+
+    def predict(u: NDArray[np.float64]) -> NDArray[np.float64]:
+        return dynamics.point(dynamics.step(state, u, dt))
+
+    return predict

@@ -207,11 +207,22 @@ def domain_barrier(
     smoothing: float,
     spacing: float = 0.005,
     check_spacing: float = 0.001,
+    erode: float = 0.0,
 ) -> tuple[DistanceBarrier, SynthesisReport]:
-    """The synthesised barrier of one accessible domain of ``world`` (cached: ~1 s to build)."""
+    """The synthesised barrier of one accessible domain of ``world`` (cached: ~1 s to build).
+
+    With ``erode > 0`` the barrier is for the domain shrunk by that distance (m): its zero set
+    keeps the steered point at least ``erode`` inside the true domain.
+    """
     d = world.domains[domain]
+    geometry = d.geometry if erode == 0 else shapely.buffer(d.geometry, -erode)
+    if geometry.is_empty:
+        raise TerrainError(
+            f"accessible domain {d.name!r} of {d.species!r} vanishes when shrunk by the "
+            f"robots' margin of {erode:g} m"
+        )
     return synthesise_barrier(
-        d.geometry,
+        geometry,
         world.arena,
         smoothing=smoothing,
         spacing=spacing,
