@@ -152,9 +152,11 @@ def synthesise_barrier(
     near = 1.26 * smoothing + 3 * spacing + 2 * check_spacing
     cx = np.arange(arena.xmin + check_spacing / 2, arena.xmax, check_spacing)
     cy = np.arange(arena.ymin + check_spacing / 2, arena.ymax, check_spacing)
-    coarse = RectBivariateSpline(ys, xs, sdf, kx=1, ky=1, s=0)
+    # The nearest coarse-grid value is within half a diagonal (<= spacing) of the true one.
+    ix = np.clip(np.rint((cx - xs[0]) / spacing).astype(np.intp), 0, len(xs) - 1)
+    iy = np.clip(np.rint((cy - ys[0]) / spacing).astype(np.intp), 0, len(ys) - 1)
     CX, CY = np.meshgrid(cx, cy)
-    rough = coarse.ev(CY.ravel(), CX.ravel())
+    rough = sdf[iy[:, None], ix[None, :]].ravel()
     band_pts = np.abs(rough) <= near + spacing
     pts = np.column_stack([CX.ravel()[band_pts], CY.ravel()[band_pts]])
     true = _signed_distance(geometry, pts, step, band)
