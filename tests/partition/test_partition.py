@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from scipy.integrate import quad
 from scipy.special import erf
 
+from terracover.errors import ScenarioError
 from terracover.partition import (
     BACKENDS,
     DEFINITIONS,
@@ -44,7 +45,7 @@ KINDS = (("rabbit", 0), ("rabbit", 1), ("turtle", 0))
 unit = st.floats(0.0, 1.0, allow_nan=False)
 robots = st.tuples(st.integers(0, 2), unit, unit, unit)
 teams = st.lists(robots, min_size=1, max_size=10, unique_by=lambda r: r)
-PROPERTY = settings(max_examples=30, deadline=None)
+PROPERTY = settings(max_examples=40, deadline=None)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -98,9 +99,7 @@ def probes(exp2_world: World) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """Jittered probe points of the arena and their terrain component, away from boundaries."""
     rng = np.random.default_rng(7)
     a = exp2_world.arena
-    q = np.column_stack(
-        [rng.uniform(a.xmin, a.xmax, 1500), rng.uniform(a.ymin, a.ymax, 1500)]
-    )
+    q = np.column_stack([rng.uniform(a.xmin, a.xmax, 1500), rng.uniform(a.ymin, a.ymax, 1500)])
     atoms = np.array([t.geometry for t in exp2_world.atoms], dtype=object)
     inside = np.array([shapely.contains_xy(g, q[:, 0], q[:, 1]) for g in atoms])
     edge = np.array([shapely.distance(g.boundary, shapely.points(q)) for g in atoms])
@@ -141,10 +140,7 @@ def test_exact_cells_are_disjoint_accessible_and_voronoi(
     holds = np.array([shapely.contains_xy(c, q[:, 0], q[:, 1]) for c in cells])  # (n, m)
     dist = np.linalg.norm(q[None, :, :] - p[:, None, :], axis=-1)
     can = reach_of(exp2_world, access)[:, atom]  # (n, m)
-    if definition == "capable":
-        cand = np.where(can, dist, np.inf)
-    else:
-        cand = dist
+    cand = np.where(can, dist, np.inf) if definition == "capable" else dist
     best = np.argmin(cand, axis=0)
     ordered = np.sort(np.vstack([cand, np.full(len(q), np.inf)]), axis=0)
     with np.errstate(invalid="ignore"):  # inf - inf: nobody can reach the probe
@@ -179,7 +175,7 @@ def test_grid_labels_are_consistent(exp2_world, domain_sampler, partitioners, de
     dist = np.linalg.norm(grid.points[None, :, :] - p[:, None, :], axis=-1)
     capable_min = np.where(reach, dist, np.inf).min(axis=0)
     overall = dist.argmin(axis=0)
-    for f, i in zip(frag, robot):
+    for f, i in zip(frag, robot, strict=True):
         mine = labels == f
         assert reach[i, mine].all()
         if definition == "capable":
@@ -274,10 +270,13 @@ def test_robot_order_does_not_matter(
 
 @pytest.mark.parametrize(("backend", "definition"), COMBOS)
 def test_robot_order_does_not_matter_for_the_symmetric_builtin_team(exp2, backend, definition):
-    """The exp-2 team is mirror-symmetric, so raster centres tie between robots (grid)."""
+    """The left half of the exp-2 team is mirror-symmetric: raster centres tie between robots
+    (grid) and GEOS sees cocircular sites (exact)."""
     world = exp2.world
     p, access = exp2.positions, world.locate(exp2.species_of_team, exp2.positions)
-    P = make_partitioner(world, backend, definition, **({"shape": (200, 125)} if backend == "grid" else {}))
+    P = make_partitioner(
+        world, backend, definition, **({"shape": (200, 125)} if backend == "grid" else {})
+    )
     a = P(p, access)
     for seed in range(3):
         perm = np.random.default_rng(seed).permutation(len(p))
@@ -294,7 +293,7 @@ exp1_robots = st.tuples(st.booleans(), unit, st.floats(0.05, 1.0))
 
 
 @pytest.mark.parametrize(("backend", "definition"), COMBOS)
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(raw=st.lists(exp1_robots, min_size=1, max_size=6, unique_by=lambda r: r))
 def test_mirror_symmetric_teams(exp1, backend, definition, raw):
     """A team mirrored about y = 0 on the (mirror-symmetric) exp-1 world: mirror robots get
@@ -343,7 +342,7 @@ def gradient_error(P: Partitioner, p, access) -> float:
     return float(np.abs(fd_gradient(P, p, access) - g).max() / max(np.linalg.norm(g), 1e-6))
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(raw=st.lists(robots, min_size=1, max_size=7, unique_by=lambda r: r))
 def test_capable_gradient_matches_finite_differences(exp2_world, domain_sampler, raw):
     """``dH_m/dp_i = 2 m_i (p_i - c_i)`` holds exactly under ``capable`` (exact backend)."""
@@ -354,13 +353,18 @@ def test_capable_gradient_matches_finite_differences(exp2_world, domain_sampler,
 
 
 def test_paper_gradient_does_not_match_finite_differences(exp2):
-    """On the built-in exp-2 team, with FD step 1e-5 and ``order=8``, measured:
+    """Under ``paper`` a cell can end where points become nearer to a robot that cannot reach
+    them (and so belong to nobody); the Leibniz boundary terms there have no partner to cancel,
+    so ``2 m_i (p_i - c_i)`` is not the gradient of ``H_m``.
 
-    ========  ==========================================
-    capable   ~1e-10  (FD rounding; 9.6e-9 at step 1e-4)
-    paper     ~1.51   (the Leibniz boundary terms do not cancel
-                       where a cell ends at a robot that cannot follow)
-    ========  ==========================================
+    Measured relative errors (FD step 1e-5, ``order=8``, relative to the team's gradient norm):
+
+    ======================  ==========  ===================================
+    team                    capable     paper
+    ======================  ==========  ===================================
+    built-in exp-2 team     1.3e-10     1.51
+    60 random exp-2 teams   max 1.7e-9  median 0.56, max 5.6; 88% > 1e-3
+    ======================  ==========  ===================================
     """
     world = exp2.world
     p, access = exp2.positions, world.locate(exp2.species_of_team, exp2.positions)
@@ -481,7 +485,9 @@ def test_component_with_one_and_with_two_robots(exp2_world, backend, definition)
         # Cell of robot 1 = right ground on robot 1's side of the bisector.
         mid, normal = 0.5 * (p[1] + p[2]), p[1] - p[2]
         far = 10 * np.array([-normal[1], normal[0]]) / np.linalg.norm(normal)
-        half = shapely.Polygon([mid + far, mid + far + 10 * normal, mid - far + 10 * normal, mid - far])
+        half = shapely.Polygon(
+            [mid + far, mid + far + 10 * normal, mid - far + 10 * normal, mid - far]
+        )
         want = shapely.intersection(exp2_world.atoms[right].geometry, half)
         assert shapely.symmetric_difference(part.cells[1], want, grid_size=SNAP).area < 1e-9
 
@@ -551,7 +557,10 @@ COLLINEAR = {
     # Bisectors off the raster centres of GRID_SHAPE (ties there go one way, breaking symmetry).
     "turtles-x": (["turtle"] * 5, np.column_stack([[-1.01, -0.51, 0.0, 0.51, 1.01], np.zeros(5)])),
     "rabbits-y": (["rabbit"] * 5, np.column_stack([np.full(5, 1.4), np.linspace(-0.5, 0.9, 5)])),
-    "turtles-diag": (["turtle"] * 5, np.column_stack([np.linspace(-1.2, 1.2, 5), np.linspace(-0.8, 0.8, 5)])),
+    "turtles-diag": (
+        ["turtle"] * 5,
+        np.column_stack([np.linspace(-1.2, 1.2, 5), np.linspace(-0.8, 0.8, 5)]),
+    ),
 }
 
 
@@ -645,12 +654,9 @@ def test_robot_on_a_boundary_is_partitioned(exp2, partitioners, backend, definit
 
 
 def test_unknown_backend_and_definition_are_refused(exp2_world):
-    from terracover.errors import ScenarioError
-
     with pytest.raises(ScenarioError, match="exact"):
         make_partitioner(exp2_world, "raster")
     with pytest.raises(ScenarioError, match="capable"):
         make_partitioner(exp2_world, "exact", "voronoi")
     with pytest.raises(ScenarioError, match="no cell polygons"):
-        partition(exp2_world, ["turtle"], [[0.0, 0.0]], backend="grid", shape=(8, 5)).cells
-
+        _ = partition(exp2_world, ["turtle"], [[0.0, 0.0]], backend="grid", shape=(8, 5)).cells

@@ -118,14 +118,19 @@ class Partition:
 
     @cached_property
     def cells(self) -> tuple[BaseGeometry, ...]:
-        """Each robot's cell as a shapely geometry (``exact`` backend only; ties share a cell)."""
+        """Each robot's cell as a (multi)polygon (``exact`` backend only; ties share a cell).
+
+        Clipping can leave lines and points where a Voronoi cell only touches a piece; they have
+        no area and are dropped, so that cells are polygonal (overlay refuses mixed dimensions).
+        """
         if self.fragments is None or self.owners is None:
             raise ScenarioError(f"the {self.backend!r} backend keeps no cell polygons")
         frag = self.owners[:, 0].astype(np.intp)
         robot = self.owners[:, 1].astype(np.intp)
         out = []
         for i in range(self.n):
-            parts = self.fragments[frag[robot == i]]
+            parts = shapely.get_parts(self.fragments[frag[robot == i]])
+            parts = parts[np.isin(shapely.get_type_id(parts), (3, 6))]  # (Multi)Polygon
             out.append(shapely.unary_union(parts) if len(parts) else shapely.Polygon())
         return tuple(out)
 

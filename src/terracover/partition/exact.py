@@ -2,9 +2,10 @@
 
 Cells come from ``shapely.voronoi_polygons`` (GEOS; checked, with a half-plane fallback), one
 diagram per *piece* (atoms reached by the same set of robots) under ``capable`` and one for the
-whole team under ``paper``; only cells that cross the piece's boundary are clipped. Moments are integrated on the cell boundaries
-(:func:`terracover.partition.quadrature.polygon_moments`; Green's theorem for Gaussians), so the
-only approximation is the terrain polylines and the edge quadrature.
+whole team under ``paper``; only cells that cross the piece's boundary are clipped. Moments are
+integrated on the cell boundaries (:func:`terracover.partition.quadrature.polygon_moments`;
+Green's theorem for Gaussians), so the only approximation is the terrain polylines and the edge
+quadrature.
 """
 
 from __future__ import annotations
@@ -171,10 +172,13 @@ class ExactPartitioner(Partitioner):
 
     def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:
         reach = self.world.domain_atoms[access]
-        if self.definition == "capable":
-            fragments, owners = self._capable(positions, reach)
-        else:
-            fragments, owners = self._paper(positions, access, reach)
+        try:
+            if self.definition == "capable":
+                fragments, owners = self._capable(positions, reach)
+            else:
+                fragments, owners = self._paper(positions, access, reach)
+        except shapely.errors.GEOSException as exc:
+            raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
         mom = polygon_moments(
             fragments, self.world.density, max_edge=self.max_edge, order=self.order
         )

@@ -70,12 +70,18 @@ class SynthesisReport:
 
 
 class DistanceBarrier(Barrier):
-    """``h(p) = S(p) - margin`` with ``S`` the smoothed signed distance's bicubic spline."""
+    """``h(p) = S(p) - margin`` with ``S`` the smoothed signed distance's bicubic spline.
 
-    def __init__(self, spline: _XY, margin: float, name: str) -> None:
+    ``bend`` is the largest negative curvature ``-lambda_min(Hess S)`` found near the boundary
+    at synthesis; the step-size-aware rows use it as a constant (the filter still checks ``h``
+    after each step, as for every barrier that is not quadratic).
+    """
+
+    def __init__(self, spline: _XY, margin: float, name: str, bend: float) -> None:
         self.spline = spline
         self.margin = margin
         self.name = name
+        self.bend = bend
 
     @property
     def exact_curvature(self) -> bool:
@@ -89,12 +95,16 @@ class DistanceBarrier(Barrier):
         return np.column_stack([self.spline.ev(x, y, dx=1), self.spline.ev(x, y, dy=1)])
 
     def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        x, y = points[:, 0], points[:, 1]
-        hxx = self.spline.ev(x, y, dx=2)
-        hyy = self.spline.ev(x, y, dy=2)
-        hxy = self.spline.ev(x, y, dx=1, dy=1)
-        lam_min = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy**2)
-        return np.maximum(0.0, -lam_min)
+        return np.full(len(points), self.bend)
+
+
+def _bend(spline: _XY, x: NDArray[np.float64], y: NDArray[np.float64]) -> float:
+    """Largest ``-lambda_min`` of the spline's Hessian at the given points (0 if convex)."""
+    hxx = spline.ev(x, y, dx=2)
+    hyy = spline.ev(x, y, dy=2)
+    hxy = spline.ev(x, y, dx=1, dy=1)
+    lam_min = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy**2)
+    return float(np.maximum(0.0, -lam_min).max(initial=0.0))
 
 
 def _signed_distance(
@@ -187,7 +197,10 @@ def synthesise_barrier(
         smoothing=smoothing,
         check_spacing=check_spacing,
     )
-    return DistanceBarrier(spline, float(margin), f"synthesised: {name}"), report
+    # The curvature only matters where h is small: on the check points of the band.
+    near_zero = np.abs(value - margin) <= near
+    bend = _bend(spline, pts[near_zero, 0], pts[near_zero, 1])
+    return DistanceBarrier(spline, float(margin), f"synthesised: {name}", bend), report
 
 
 class _XY:
