@@ -36,15 +36,16 @@ def describe(scenario: Scenario) -> str:
         parts = []
         for d in doms:
             if d.constraints is None:
-                barrier = "no closed-form barrier"
+                barrier = _synthesised(scenario, d.index)
             elif not d.constraints:
                 barrier = "walls only"
             else:
                 barrier = "; ".join(c.text for c in d.constraints)
             parts.append(f"{d.name} ({d.area:.4f} m^2; barrier: {barrier})")
         lines.append(f"  {s.name} (terrains {', '.join(s.terrains)}): " + ", ".join(parts))
-    counts = Counter(zip(scenario.species_of_team, (world.domains[int(k)].name for k in access),
-                         strict=True))
+    counts = Counter(
+        zip(scenario.species_of_team, (world.domains[int(k)].name for k in access), strict=True)
+    )
     lines.append(f"team: {len(scenario.team)} robots")
     for (sp, dom), k in counts.items():
         lines.append(f"  {k} x {sp} in {dom}")
@@ -56,3 +57,18 @@ def describe(scenario: Scenario) -> str:
         f"walls {'on' if f.walls else 'off'}"
     )
     return "\n".join(lines)
+
+
+def _synthesised(scenario: Scenario, domain: int) -> str:
+    """The synthesised barrier's margin and what it gives up, as the filter would build it."""
+    from terracover.control.barriers.distance import domain_barrier
+
+    f, dt = scenario.filter, scenario.simulation.dt
+    spacing = 0.005
+    smoothing = f.smoothing if f.smoothing is not None else max(2 * f.speed_limit * dt, 2 * spacing)
+    _, rep = domain_barrier(scenario.world, domain, float(smoothing), spacing, erode=f.margin)
+    return (
+        f"synthesised, margin {rep.margin * 1e3:.2f} mm, smoothing {rep.smoothing * 1e3:.1f} mm, "
+        f"area given up {rep.area_lost:.4f} m^2 ({100 * rep.area_lost / rep.area:.2f}%), "
+        f"deepest point left outside h >= 0: {rep.deepest_lost * 1e3:.1f} mm inside"
+    )
