@@ -205,6 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("schema", help="print the scenario JSON Schema")
     p.set_defaults(func=cmd_schema)
+
+    from terracover.export.cli import add_commands as add_export_commands
+
+    add_export_commands(sub)
     return parser
 
 
