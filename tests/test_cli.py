@@ -137,7 +137,8 @@ def test_bad_scenario_gives_one_line_and_exit_2(tmp_path, capsys):
 
 def test_unknown_scenario_name(capsys):
     code, _, err = run_cli(["check", "paper-exp3"], capsys)
-    assert code == 2 and "not a built-in scenario (paper-exp1, paper-exp2" in err
+    assert code == 2 and "not a built-in scenario (" in err
+    assert "paper-exp1, paper-exp1-robotarium, paper-exp2" in err
 
 
 def test_check_summarises_the_world(capsys):

@@ -41,8 +41,9 @@ def test_arc_integration_matches_fine_euler():
     fine = pose.copy()
     for _ in range(10_000):
         th = fine[0, 2]
-        fine = fine + 0.033 / 10_000 * np.array([[vw[0, 0] * np.cos(th),
-                                                  vw[0, 0] * np.sin(th), vw[0, 1]]])
+        fine = fine + 0.033 / 10_000 * np.array(
+            [[vw[0, 0] * np.cos(th), vw[0, 0] * np.sin(th), vw[0, 1]]]
+        )
     np.testing.assert_allclose(exact, fine, atol=1e-7)
 
 
@@ -101,9 +102,12 @@ def test_unicycles_never_collide(unicycle_run):
 
 def test_start_inside_the_margin_is_refused():
     sc = scenario("paper-exp2")
-    with pytest.raises(PlacementError, match="robot 8 .* starts outside its safe set"):
+    with pytest.raises(PlacementError, match=r"robot 8 .* starts outside its safe set"):
         simulate(
-            sc.world, sc.species_of_team, sc.positions,
+            sc.world,
+            sc.species_of_team,
+            sc.positions,
             config=dataclasses.replace(sc.simulation, steps=1),
-            filter_config=FilterConfig(), dynamics=Unicycle(),
+            filter_config=FilterConfig(),
+            dynamics=Unicycle(),
         )

@@ -2,7 +2,8 @@
 
 Exit codes: 0 success; 2 bad input (scenario, team, terrain, output folder, ...), with one line
 on stderr; 3 a numerical failure (an infeasible safety filter with ``on_infeasible: raise``, a
-failed geometry); 130 interrupted (Ctrl-C; nothing is left half-written); 1 an internal error.
+failed geometry); 4 a study with runs lost with their workers (rerun to finish them); 130
+interrupted (Ctrl-C; nothing is left half-written); 1 an internal error.
 ``--debug`` shows the traceback.
 """
 
@@ -207,8 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_schema)
 
     from terracover.export.cli import add_commands as add_export_commands
+    from terracover.study.cli import add_commands as add_study_commands
 
     add_export_commands(sub)
+    add_study_commands(sub)
     return parser
 
 

@@ -52,6 +52,8 @@ def run_scenario(
         gain=scenario.gains,
         config=config,
         filter_config=scenario.filter,
+        dynamics=scenario.dynamics,
+        headings=scenario.headings,
         progress=progress,
     )
 

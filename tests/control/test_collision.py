@@ -45,7 +45,7 @@ def kkt_residual(qp, u):
     slack = G @ u - lo
     active = slack <= 1e-9
     grad = qp.P @ u + qp.q
-    lam, res = nnls(G[active].T, grad) if active.any() else (None, np.linalg.norm(grad))
+    _, res = nnls(G[active].T, grad) if active.any() else (None, np.linalg.norm(grad))
     return max(0.0, -slack.min()), res
 
 

@@ -1,4 +1,10 @@
-"""Team files: CSV with the header ``species,x,y`` (and an optional ``gain``), one robot a row."""
+"""Team files: CSV with the header ``species,x,y`` (and an optional ``gain``), one robot a row.
+
+Positions are in metres, gains in 1/s (an empty ``gain`` cell means the scenario's
+``controller.gain``). Blank lines are skipped. Every error names the file and the line
+(``team.csv:4``) and says what was expected and what was found. Species names are checked
+against a scenario by :meth:`terracover.scenario.schema.Scenario.with_team`.
+"""
 
 from __future__ import annotations
 
@@ -14,21 +20,33 @@ __all__ = ["read_team_csv", "team_to_csv"]
 
 _REQUIRED = ("species", "x", "y")
 _OPTIONAL = ("gain",)
+_MAX_BYTES = 50_000_000
 
 
 def _number(text: str, where: str, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        message = f"column {column!r}: expected a number, found {text!r}"
-        raise ScenarioError(message, where) from None
+        raise ScenarioError(
+            f"column {column!r}: expected a number, found {text[:40]!r}", where
+        ) from None
     if not math.isfinite(value):
-        raise ScenarioError(f"column {column!r}: expected a finite number, found {text!r}", where)
+        raise ScenarioError(
+            f"column {column!r}: expected a finite number, found {text[:40]!r}", where
+        )
     return value
 
 
 def read_team_csv(path: str | Path) -> list[RobotSpec]:
     """Read a team CSV; errors name the file and line.
+
+    Raises
+    ------
+    ScenarioError
+        A missing file, an empty file, a header other than ``species,x,y[,gain]`` (any order,
+        each once), a row with the wrong number of fields, an empty species, a value that is
+        not a finite number, a gain that is not positive, no robots, or more than
+        ``LIMITS["robots"]`` robots.
 
     Examples
     --------
@@ -42,6 +60,8 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     path = Path(path)
     name = str(path)
     try:
+        if path.stat().st_size > _MAX_BYTES:
+            raise ScenarioError(f"team file is larger than {_MAX_BYTES} bytes", name)
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ScenarioError("team file does not exist", name) from None
@@ -49,46 +69,67 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
         raise ScenarioError("team file is not UTF-8 text", name) from None
     except OSError as exc:
         raise ScenarioError(f"team file cannot be read: {exc.strerror}", name) from None
+    if "\x00" in text:
+        raise ScenarioError("team file is not text (it contains NUL characters)", name)
     reader = csv.reader(io.StringIO(text))
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
         raise ScenarioError("team file is empty; expected the header species,x,y", name) from None
+    except csv.Error as exc:
+        raise ScenarioError(f"malformed CSV: {exc}", f"{name}:1") from None
     missing = [c for c in _REQUIRED if c not in header]
     unknown = [c for c in header if c not in (*_REQUIRED, *_OPTIONAL)]
-    if missing or unknown:
+    repeated = sorted({c for c in header if header.count(c) > 1})
+    if missing or unknown or repeated:
         raise ScenarioError(
-            f"header must be species,x,y (optionally gain); found {','.join(header)}",
+            f"expected the header species,x,y (optionally gain), found {','.join(header)[:80]!r}",
             f"{name}:1",
         )
     col = {c: header.index(c) for c in header}
     robots: list[RobotSpec] = []
-    for line, row in enumerate(reader, start=2):
+    line = 1
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise ScenarioError(f"malformed CSV: {exc}", f"{name}:{reader.line_num}") from None
+        line = reader.line_num
         where = f"{name}:{line}"
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) != len(header):
-            raise ScenarioError(f"expected {len(header)} fields, found {len(row)}", where)
+            raise ScenarioError(
+                f"expected {len(header)} fields ({','.join(header)}), found {len(row)}", where
+            )
         if len(robots) >= LIMITS["robots"]:
-            raise ScenarioError(f"more than {LIMITS['robots']} robots", where)
+            raise ScenarioError(f"expected at most {LIMITS['robots']} robots, found more", where)
         species = row[col["species"]].strip()
         if not species:
-            raise ScenarioError("column 'species' is empty", where)
+            raise ScenarioError("column 'species': expected a species name, found nothing", where)
         x = _number(row[col["x"]].strip(), where, "x")
         y = _number(row[col["y"]].strip(), where, "y")
         gain = None
         if "gain" in col and row[col["gain"]].strip():
-            gain = _number(row[col["gain"]].strip(), where, "gain")
-            if gain < 0:
-                raise ScenarioError(f"column 'gain' must be >= 0, found {gain!r}", where)
+            text = row[col["gain"]].strip()
+            gain = _number(text, where, "gain")
+            if gain <= 0:
+                raise ScenarioError(
+                    f"column 'gain': expected a number > 0, found {text[:40]!r}", where
+                )
         robots.append(RobotSpec(species, (x, y), gain, where=where))
     if not robots:
-        raise ScenarioError("team file has no robots", name)
+        raise ScenarioError("team file has no robots (only a header)", name)
     return robots
 
 
 def team_to_csv(robots: list[RobotSpec]) -> str:
-    """The CSV text of a team (``gain`` column only when some robot has its own gain)."""
+    """The CSV text of a team (``gain`` column only when some robot has its own gain).
+
+    :func:`read_team_csv` reads it back as the same robots.
+    """
     with_gain = any(r.gain is not None for r in robots)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")

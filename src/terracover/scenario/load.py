@@ -7,9 +7,9 @@ from pathlib import Path
 
 from terracover.errors import ScenarioError
 from terracover.scenario.schema import Scenario, parse_scenario
-from terracover.scenario.yamlsource import load_yaml
+from terracover.scenario.yamlsource import dump_yaml, load_yaml
 
-__all__ = ["builtin_names", "load_scenario", "scenario_from_text"]
+__all__ = ["builtin_names", "dump_scenario", "load_scenario", "scenario_from_text"]
 
 
 def builtin_names() -> list[str]:
@@ -24,9 +24,33 @@ def builtin_names() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def scenario_from_text(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario YAML text."""
-    return parse_scenario(load_yaml(text, source))
+def scenario_from_text(text: str, source: str = "<string>", base: Path | None = None) -> Scenario:
+    """Parse and validate scenario YAML text.
+
+    The world (terrain geometry) and the team's placement are checked on first use of
+    :attr:`Scenario.world` and :meth:`Scenario.locate_team`.
+
+    Raises
+    ------
+    ScenarioError
+        The first problem found, located as ``source:line:col: key.path``.
+    """
+    return parse_scenario(load_yaml(text, source), base)
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The YAML text of a scenario: every key, defaults included, in the documented order.
+
+    Loading the text gives the same scenario: ``scenario_from_text(dump_scenario(s))`` has the
+    same :meth:`~terracover.scenario.schema.Scenario.to_data` as ``s``.
+
+    Examples
+    --------
+    >>> s = load_scenario("paper-exp1")
+    >>> scenario_from_text(dump_scenario(s)).to_data() == s.to_data()
+    True
+    """
+    return dump_yaml(scenario.to_data())
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -40,7 +64,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     text_name = str(name_or_path)
     if text_name in builtin_names() and not Path(text_name).exists():
         ref = resources.files("terracover.scenario") / "builtin" / f"{text_name}.yaml"
-        return scenario_from_text(ref.read_text(encoding="utf-8"), f"builtin:{text_name}")
+        return scenario_from_text(
+            ref.read_text(encoding="utf-8"), f"builtin:{text_name}", Path(str(ref)).parent
+        )
     path = Path(name_or_path)
     if not path.exists():
         names = ", ".join(builtin_names())
@@ -53,4 +79,4 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError("is not UTF-8 text", text_name) from None
     except OSError as exc:
         raise ScenarioError(f"cannot be read: {exc.strerror}", text_name) from None
-    return scenario_from_text(text, text_name)
+    return scenario_from_text(text, text_name, path.resolve().parent)

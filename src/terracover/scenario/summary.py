@@ -27,7 +27,9 @@ def describe(scenario: Scenario) -> str:
         "terrains:",
     ]
     for t in world.terrains:
-        kind = "rest of the arena" if t.rest else f"{len(t.regions)} region(s)"
+        kind = {"rest": "rest of the arena", "map": "from a map"}.get(
+            t.kind, f"{len(t.regions)} region(s)"
+        )
         comps = ", ".join(f"{c.name} ({c.area:.4f} m^2)" for c in t.components)
         lines.append(f"  {t.name}: {kind}, area {t.area:.4f} m^2; components: {comps}")
     lines.append("species and their accessible domains:")
@@ -51,6 +53,8 @@ def describe(scenario: Scenario) -> str:
         lines.append(f"  {k} x {sp} in {dom}")
     sim = scenario.simulation
     f = scenario.filter
+    collisions = "on" if f.collisions else "off"
+    lines.append(f"dynamics: {scenario.dynamics.name}; collisions {collisions}")
     lines.append(
         f"simulation: {sim.steps} steps of {sim.dt:g} s, partition {sim.definition}, "
         f"backend {sim.backend}; filter: speed limit {f.speed_limit:g} m/s, combine {f.combine}, "
