@@ -54,7 +54,7 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     >>> with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as f:
     ...     _ = f.write("species,x,y\\nrabbit,1.0,0.5\\n")
     >>> read_team_csv(f.name)
-    [RobotSpec(species='rabbit', position=(1.0, 0.5), gain=None)]
+    [RobotSpec(species='rabbit', position=(1.0, 0.5), gain=None, heading=None)]
     >>> os.unlink(f.name)
     """
     path = Path(path)
