@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from terracover.errors import PlacementError
 from terracover.io.output import staged_folder
 from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
@@ -45,17 +46,20 @@ def run_scenario(
         changes["backend"] = backend
     config = dataclasses.replace(sim, **changes) if changes else sim
     scenario.locate_team()  # errors name the robot's line in the scenario file
-    return simulate(
-        scenario.world,
-        scenario.species_of_team,
-        scenario.positions,
-        gain=scenario.gains,
-        config=config,
-        filter_config=scenario.filter,
-        dynamics=scenario.dynamics,
-        headings=scenario.headings,
-        progress=progress,
-    )
+    try:
+        return simulate(
+            scenario.world,
+            scenario.species_of_team,
+            scenario.positions,
+            gain=scenario.gains,
+            config=config,
+            filter_config=scenario.filter,
+            dynamics=scenario.dynamics,
+            headings=scenario.headings,
+            progress=progress,
+        )
+    except PlacementError as exc:  # e.g. a start inside a unicycle's margin
+        raise scenario.robot_error(exc) from None
 
 
 def write_run(

@@ -215,8 +215,14 @@ class SafetyFilter:
             i = int(bad[0])
             raise PlacementError(
                 f"robot {i} ({species[i]}) at ({positions[i, 0]:.4g}, {positions[i, 1]:.4g}) "
-                f"starts outside its safe set (barrier {h[i]:.3g}): it must be at least "
-                f"{self.config.margin:g} m inside its terrain and the walls"
+                f"starts outside its safe set (barrier {h[i]:.3g}): it must be inside its "
+                "barriers' safe set (synthesised barriers give up a thin band along the edge; "
+                "`terracover check` shows it)"
+                + (
+                    f", at least {self.config.margin:g} m inside its terrain and the walls"
+                    if self.config.margin > 0
+                    else ""
+                )
                 + (
                     f", and {self.config.safety_distance:g} m from other robots"
                     if self.collisions is not None

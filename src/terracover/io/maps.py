@@ -110,16 +110,17 @@ def load_label_image(
 def _mask_polygon(mask: NDArray[np.bool_], extent: Arena) -> BaseGeometry:
     """The union of the pixel squares of ``mask`` (row 0 at the top), exact along pixel edges."""
     ny, nx = mask.shape
-    hx, hy = extent.width / nx, extent.height / ny
+    # One array of edge coordinates, so that neighbouring pixels share their edges exactly
+    # (recomputing y0 and y1 per row differs by an ulp and leaves slivers between the rows).
+    xe = np.linspace(extent.xmin, extent.xmax, nx + 1)
+    ye = np.linspace(extent.ymax, extent.ymin, ny + 1)
     boxes: list[shapely.Polygon] = []
     for row in range(ny):
         line = np.concatenate([[False], mask[row], [False]])
         edges = np.flatnonzero(line[1:] != line[:-1])
         starts, stops = edges[0::2], edges[1::2]
-        y1 = extent.ymax - row * hy
-        y0 = y1 - hy
         boxes.extend(
-            shapely.box(extent.xmin + a * hx, y0, extent.xmin + b * hx, y1)
+            shapely.box(xe[a], ye[row + 1], xe[b], ye[row])
             for a, b in zip(starts, stops, strict=True)
         )
     if not boxes:

@@ -877,10 +877,14 @@ class Scenario:
         try:
             return self.world.locate(self.species_of_team, self.positions)
         except PlacementError as exc:
-            if exc.robot is not None and self.team[exc.robot].where is not None:
-                raise ScenarioError(str(exc), where=self.team[exc.robot].where) from None
-            path: Path = ("team", exc.robot, "position") if exc.robot is not None else ("team",)
-            raise self._error(path, str(exc)) from None
+            raise self.robot_error(exc) from None
+
+    def robot_error(self, exc: PlacementError) -> ScenarioError:
+        """A placement error located at the robot's entry (file line, or team CSV line)."""
+        if exc.robot is not None and self.team[exc.robot].where is not None:
+            return ScenarioError(str(exc), where=self.team[exc.robot].where)
+        path: Path = ("team", exc.robot, "position") if exc.robot is not None else ("team",)
+        return self._error(path, str(exc))
 
     def with_team(self, team: Sequence[RobotSpec]) -> Scenario:
         """The same scenario with another team (e.g. from a team CSV); the world is shared.
