@@ -82,14 +82,15 @@ def smallest_barrier(stdout: str) -> float:
     return float(match.group(1))
 
 
-def test_paper_exp2_in_the_simulator(tmp_path: Path) -> None:
-    scenario = load_scenario("paper-exp2")
+@pytest.mark.parametrize("name", ["paper-exp2-robotarium", "paper-exp2"])
+def test_paper_exp2_in_the_simulator(tmp_path: Path, name: str) -> None:
+    scenario = load_scenario(name)
     script = tmp_path / "main.py"
     write_robotarium(scenario, script, steps=300)
     poses, stdout = run_script(script, 300, 10)
     measured = check_safety(scenario, poses)
     assert smallest_barrier(stdout) >= 0.0
-    print(f"paper-exp2, 300 iterations: {measured}")  # shown with pytest -s
+    print(f"{name}, 300 iterations: {measured}")  # shown with pytest -s
     # the robots did move towards their cells' centroids
     cost = re.search(r"locational cost (\S+) -> (\S+)", stdout)
     assert cost is not None and float(cost.group(2)) < 0.5 * float(cost.group(1))
