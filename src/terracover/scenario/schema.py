@@ -1087,8 +1087,8 @@ def _hint(word: str, options: Sequence[str]) -> str:
     return f"; did you mean {hint[0]!r}?" if hint else ""
 
 
-def _kind(value: Any) -> str:
-    """What a value is, for "found ..." in error messages."""
+def describe_value(value: Any) -> str:
+    """What a value is, for "found ..." in error messages (also used by study files)."""
     if value is None:
         return "nothing (null)"
     if isinstance(value, bool):
@@ -1136,7 +1136,7 @@ class _Reader:
     # -- mappings
     def mapping(self, path: Path, value: Any) -> dict[str, Any]:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (key: value), found {_kind(value)}")
+            raise self.fail(path, f"expected a mapping (key: value), found {describe_value(value)}")
         return value
 
     def table(self, path: Path, value: Any, section: str) -> dict[str, Any]:
@@ -1190,7 +1190,7 @@ class _Reader:
                     extra = "; write it without quotes"
                 except ValueError:
                     pass
-            raise self.fail(path, f"expected a number, found {_kind(value)}{extra}")
+            raise self.fail(path, f"expected a number, found {describe_value(value)}{extra}")
         try:
             x = float(value)
         except OverflowError:
@@ -1209,7 +1209,7 @@ class _Reader:
         low, high = int(key.minimum or 0), int(key.maximum or 0)
         expected = f"expected an integer from {low} to {high}"
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"{expected}, found {_kind(value)}")
+            raise self.fail(path, f"{expected}, found {describe_value(value)}")
         ok = isinstance(value, int) or (math.isfinite(value) and float(value).is_integer())
         if not ok or not low <= value <= high:
             raise self.fail(path, f"{expected}, found {_show(value)}")
@@ -1217,13 +1217,13 @@ class _Reader:
 
     def string(self, path: Path, value: Any, what: str = "a string") -> str:
         if not isinstance(value, str):
-            raise self.fail(path, f"expected {what}, found {_kind(value)}")
+            raise self.fail(path, f"expected {what}, found {describe_value(value)}")
         return value
 
     def choice(self, path: Path, value: Any, choices: Sequence[str]) -> str:
         expected = f"expected one of {', '.join(choices)}"
         if not isinstance(value, str):
-            raise self.fail(path, f"{expected}, found {_kind(value)}")
+            raise self.fail(path, f"{expected}, found {describe_value(value)}")
         if value not in choices:
             raise self.fail(path, f"{expected}, found {value[:40]!r}{_hint(value, choices)}")
         return value
@@ -1233,7 +1233,7 @@ class _Reader:
             "expected a name (1-64 letters, digits, '_' or '-', starting with a letter or '_')"
         )
         if not isinstance(value, str):
-            raise self.fail(path, f"{expected}, found {_kind(value)}")
+            raise self.fail(path, f"{expected}, found {describe_value(value)}")
         if not _NAME.fullmatch(value):
             raise self.fail(path, f"{expected}, found {value[:70]!r}")
         return value
@@ -1249,7 +1249,7 @@ class _Reader:
 
     def boolean(self, path: Path, value: Any) -> bool:
         if not isinstance(value, bool):
-            raise self.fail(path, f"expected true or false, found {_kind(value)}")
+            raise self.fail(path, f"expected true or false, found {describe_value(value)}")
         return value
 
     # -- lists
@@ -1257,7 +1257,7 @@ class _Reader:
         self, path: Path, value: Any, *, min_len: int = 0, max_len: int, what: str = "a list"
     ) -> list[Any]:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected {what}, found {_kind(value)}")
+            raise self.fail(path, f"expected {what}, found {describe_value(value)}")
         if len(value) < min_len:
             raise self.fail(
                 path,
@@ -1271,18 +1271,20 @@ class _Reader:
     def point(self, path: Path, value: Any, limit: float | None = None) -> tuple[float, float]:
         what = "a point [x, y] of two numbers"
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(path, f"expected {what}, found {_kind(value)}")
+            raise self.fail(path, f"expected {what}, found {describe_value(value)}")
         x, y = (self._entry((*path, i), v, limit) for i, v in enumerate(value))
         return (x, y)
 
     def matrix(self, path: Path, value: Any, limit: float | None = None) -> list[list[float]]:
         what = "a 2 x 2 matrix [[a, b], [c, d]]"
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(path, f"expected {what}, found {_kind(value)}")
+            raise self.fail(path, f"expected {what}, found {describe_value(value)}")
         rows = []
         for i, row in enumerate(value):
             if not isinstance(row, list) or len(row) != 2:
-                raise self.fail((*path, i), f"expected a row [a, b] of {what}, found {_kind(row)}")
+                raise self.fail(
+                    (*path, i), f"expected a row [a, b] of {what}, found {describe_value(row)}"
+                )
             rows.append([self._entry((*path, i, j), v, limit) for j, v in enumerate(row)])
         return rows
 
@@ -1763,7 +1765,9 @@ def _simulation(r: _Reader, value: Any, arena: Arena) -> SimulationConfig:
         key = spec.key("grid")
         cells = t["grid"]
         if not isinstance(cells, list) or len(cells) != 2:
-            raise r.fail((*p, "grid"), f"expected two integers [nx, ny], found {_kind(cells)}")
+            raise r.fail(
+                (*p, "grid"), f"expected two integers [nx, ny], found {describe_value(cells)}"
+            )
         nx = r.integer((*p, "grid", 0), cells[0], key)
         ny = r.integer((*p, "grid", 1), cells[1], key)
         if nx * ny > LIMITS["grid_cells"]:

@@ -25,7 +25,7 @@ import numpy as np
 from terracover.errors import ScenarioError, TerracoverError
 from terracover.partition.base import BACKENDS, DEFINITIONS
 from terracover.scenario.load import builtin_names, load_scenario
-from terracover.scenario.schema import LIMITS, Scenario
+from terracover.scenario.schema import LIMITS, Scenario, describe_value
 from terracover.scenario.yamlsource import Located, Path, load_yaml
 
 __all__ = [
@@ -97,7 +97,7 @@ class _Check:
         self, path: Path, value: Any, required: Sequence[str], optional: Sequence[str]
     ) -> dict[str, Any]:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (key: value), found {_kind(value)}")
+            raise self.fail(path, f"expected a mapping (key: value), found {describe_value(value)}")
         allowed = [*required, *optional]
         for key in value:
             if key not in allowed:
@@ -111,7 +111,7 @@ class _Check:
         self, path: Path, value: Any, *, low: float | None = None, open_: bool = False
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"expected a number, found {_kind(value)}")
+            raise self.fail(path, f"expected a number, found {describe_value(value)}")
         try:
             x = float(value)
         except OverflowError:
@@ -133,7 +133,7 @@ class _Check:
 
     def string(self, path: Path, value: Any, choices: Sequence[str] | None = None) -> str:
         if not isinstance(value, str):
-            raise self.fail(path, f"expected a string, found {_kind(value)}")
+            raise self.fail(path, f"expected a string, found {describe_value(value)}")
         if choices is not None and value not in choices:
             raise self.fail(
                 path,
@@ -143,31 +143,15 @@ class _Check:
 
     def boolean(self, path: Path, value: Any) -> bool:
         if not isinstance(value, bool):
-            raise self.fail(path, f"expected true or false, found {_kind(value)}")
+            raise self.fail(path, f"expected true or false, found {describe_value(value)}")
         return value
 
     def sequence(self, path: Path, value: Any, *, min_len: int, max_len: int) -> list[Any]:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected a list, found {_kind(value)}")
+            raise self.fail(path, f"expected a list, found {describe_value(value)}")
         if not min_len <= len(value) <= max_len:
             raise self.fail(path, f"expected {min_len} to {max_len} entries, found {len(value)}")
         return value
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, bool):
-        return f"a boolean ({value})"
-    if isinstance(value, int | float):
-        return f"a number ({value!r})"
-    if isinstance(value, str):
-        return f"a string ({value[:40]!r})"
-    if isinstance(value, list):
-        return f"a list of {len(value)}"
-    if isinstance(value, dict):
-        return "a mapping"
-    return type(value).__name__
 
 
 def _hint(word: str, choices: Sequence[str]) -> str:
@@ -216,7 +200,9 @@ def _choice(choices: Sequence[str]) -> Checker:
 
 def _check_mix(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> dict[str, float]:
     if not isinstance(value, dict) or not value:
-        raise c.fail(path, f"expected a mapping of species to weights, found {_kind(value)}")
+        raise c.fail(
+            path, f"expected a mapping of species to weights, found {describe_value(value)}"
+        )
     out: dict[str, float] = {}
     for name, w in value.items():
         if name not in species:
@@ -692,7 +678,7 @@ def load_study(path: str | FilePath) -> Study:
 def _section(c: _Check, top: dict[str, Any], name: str) -> dict[str, Any]:
     value = top.get(name, {})
     if not isinstance(value, dict):
-        raise c.fail((name,), f"expected a mapping of parameters, found {_kind(value)}")
+        raise c.fail((name,), f"expected a mapping of parameters, found {describe_value(value)}")
     return value
 
 
@@ -725,7 +711,7 @@ def _distribution(
         raise c.fail(
             path,
             f"expected one distribution ({', '.join(DISTRIBUTIONS)}) as "
-            f"{{kind: [arguments]}}, found {_kind(value)}",
+            f"{{kind: [arguments]}}, found {describe_value(value)}",
         )
     ((dist, args),) = value.items()
     dpath: Path = (*path, dist)

@@ -20,6 +20,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from terracover.errors import TerrainError
 from terracover.world.arena import Arena
 
 __all__ = ["DEFAULT_RESOLUTION", "DEFAULT_TOLERANCE", "inequality_set", "intersection_set"]
@@ -31,6 +32,8 @@ DEFAULT_RESOLUTION = 400
 
 _MAX_REFINEMENTS = 40
 _NEWTON_STEPS = 30
+#: A boundary curve needing more vertices than this is refused (a singular expression).
+MAX_CURVE_VERTICES = 200_000
 
 
 class _Function(Protocol):
@@ -68,12 +71,24 @@ def _project(g: _Function, pts: NDArray[np.float64], max_move: float) -> NDArray
 def _refine(g: _Function, line: NDArray[np.float64], tol: float, h: float) -> NDArray[np.float64]:
     """Project a polyline onto ``g = 0`` and split chords until each sagitta is <= ``tol``."""
     line = _project(g, line, 2.0 * h)
+    if len(line) > 3 and not shapely.is_simple(shapely.LineString(line)):
+        _refuse_crossing(g, shapely.LineString(line))  # refuse before refining (fast)
     for _ in range(_MAX_REFINEMENTS):
         mid = 0.5 * (line[:-1] + line[1:])
         on_curve = _project(g, mid, h)
-        split = np.linalg.norm(on_curve - mid, axis=1) > tol
+        # A chord shorter than the tolerance is within it of the curve whatever its sagitta
+        # says; the sagitta of such chords is Newton noise near singular points of g.
+        chord = np.linalg.norm(line[1:] - line[:-1], axis=1)
+        split = (np.linalg.norm(on_curve - mid, axis=1) > tol) & (chord > tol)
         if not split.any():
             break
+        if len(line) + int(split.sum()) > MAX_CURVE_VERTICES:
+            k = int(np.flatnonzero(split)[0])
+            raise TerrainError(
+                f"the boundary curve of {_describe(g)} needs more than {MAX_CURVE_VERTICES} "
+                f"vertices near ({line[k, 0]:.4g}, {line[k, 1]:.4g}); the expression is "
+                "singular or oscillates there"
+            )
         # Interleave the new midpoints after the vertices that start the split chords.
         out = np.empty((len(line) + int(split.sum()), 2))
         pos = np.arange(len(line)) + np.concatenate(([0], np.cumsum(split)))
@@ -81,6 +96,24 @@ def _refine(g: _Function, line: NDArray[np.float64], tol: float, h: float) -> ND
         out[pos[:-1][split] + 1] = on_curve[split]
         line = out
     return line
+
+
+def _refuse_crossing(g: _Function, curve: shapely.LineString) -> None:
+    """A traced level curve that crosses itself: ``g`` jumps or is singular somewhere on it."""
+    pts = shapely.get_coordinates(curve)
+    with np.errstate(all="ignore"):
+        miss = np.abs(g.value(pts)) / np.maximum(np.linalg.norm(g.gradient(pts), axis=1), 1e-300)
+    miss = np.where(np.isfinite(miss), miss, np.inf)
+    k = int(np.argmax(miss))
+    raise TerrainError(
+        f"the boundary of {_describe(g)} crosses itself near ({pts[k, 0]:.4g}, {pts[k, 1]:.4g}): "
+        "the expression is discontinuous or singular there (a division by zero?)"
+    )
+
+
+def _describe(g: _Function) -> str:
+    text = getattr(g, "text", None)
+    return repr(text) if isinstance(text, str) else "an inequality"
 
 
 def _grid(arena: Arena, resolution: int) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -122,9 +155,17 @@ def inequality_set(
     if not np.any(Z >= 0):
         return shapely.Polygon()
     lines = contourpy.contour_generator(xs, ys, Z, line_type="Separate").lines(0.0)
-    curves = [shapely.LineString(_refine(g, np.asarray(line), tolerance, h)) for line in lines]
-    noded = shapely.unary_union([box.exterior, *curves])
-    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
+    curves = []
+    for line in lines:
+        curve = shapely.LineString(_refine(g, np.asarray(line), tolerance, h))
+        if not shapely.is_simple(curve):
+            _refuse_crossing(g, curve)
+        curves.append(curve)
+    try:
+        noded = shapely.unary_union([box.exterior, *curves])
+        faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
+    except shapely.errors.GEOSException as exc:
+        raise TerrainError(f"the boundary of {_describe(g)} could not be traced: {exc}") from None
     if len(faces) == 0:
         return shapely.Polygon()
     inside = shapely.within(shapely.point_on_surface(faces), box.buffer(tolerance))
