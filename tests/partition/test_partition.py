@@ -175,13 +175,15 @@ def test_grid_labels_are_consistent(exp2_world, domain_sampler, partitioners, de
     dist = np.linalg.norm(grid.points[None, :, :] - p[:, None, :], axis=-1)
     capable_min = np.where(reach, dist, np.inf).min(axis=0)
     overall = dist.argmin(axis=0)
+    # Robots closer than MERGE_DISTANCE share a site: a twin may be that much farther.
+    slack = 1e-12 + MERGE_DISTANCE
     for f, i in zip(frag, robot, strict=True):
         mine = labels == f
         assert reach[i, mine].all()
         if definition == "capable":
-            assert (dist[i, mine] <= capable_min[mine] + 1e-12).all()
+            assert (dist[i, mine] <= capable_min[mine] + slack).all()
         else:
-            assert (dist[i, mine] <= dist[:, mine].min(axis=0) + 1e-12).all()
+            assert (dist[i, mine] <= dist[:, mine].min(axis=0) + slack).all()
     free = labels < 0
     if definition == "capable":
         assert np.array_equal(free, ~reach.any(axis=0))

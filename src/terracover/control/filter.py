@@ -310,7 +310,8 @@ class SafetyFilter:
         cluster = _clusters(self.n, pairs)
         alone = np.flatnonzero(cluster < 0)
         if len(alone):
-            sol = solve_batch(qp.subset(alone))
+            # With no cluster every robot is alone: solve the batch as built, no copy.
+            sol = solve_batch(qp if len(alone) == self.n else qp.subset(alone))
             u[alone] = sol.u
             bad = alone[~sol.feasible]
             if len(bad):

@@ -18,7 +18,7 @@ equally (the limit of the cells of two robots that meet), so masses still add up
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal, get_args
@@ -87,6 +87,11 @@ class Partition:
         The density mass of the union of the robots' accessible domains.
     fragments, owners
         Backend detail: pieces of cells and the (fragment, robot, share) triples behind them.
+        The ``exact`` backend makes the fragments' polygons only when they are asked for
+        (``fragment_source`` is then a function); the moments never need them.
+    labels
+        ``grid`` backend: the fragment of each raster cell (``-1``: nobody's), also made on
+        first use (``label_source``).
     """
 
     definition: str
@@ -98,13 +103,29 @@ class Partition:
     cost: NDArray[np.float64]
     empty: NDArray[np.bool_]
     accessible_mass: float
-    fragments: NDArray[np.object_] | None = field(default=None, repr=False)
+    fragment_source: NDArray[np.object_] | Callable[[], NDArray[np.object_]] | None = field(
+        default=None, repr=False
+    )
     owners: NDArray[np.float64] | None = field(default=None, repr=False)
-    labels: NDArray[np.intp] | None = field(default=None, repr=False)
+    label_source: NDArray[np.intp] | Callable[[], NDArray[np.intp]] | None = field(
+        default=None, repr=False
+    )
 
     @property
     def n(self) -> int:
         return len(self.positions)
+
+    @cached_property
+    def labels(self) -> NDArray[np.intp] | None:
+        """Fragment of each raster cell, ``-1`` for none (``grid`` backend), made on first use."""
+        src = self.label_source
+        return src() if callable(src) else src
+
+    @cached_property
+    def fragments(self) -> NDArray[np.object_] | None:
+        """The pieces of cells as shapely geometries (``exact`` backend), made on first use."""
+        src = self.fragment_source
+        return src() if callable(src) else src
 
     @property
     def total_cost(self) -> float:
@@ -149,6 +170,9 @@ def merge_sites(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArr
     (2, [0, 1, 0])
     """
     n = len(points)
+    if n < 2 or np.diff(np.sort(points[:, 0])).min() > MERGE_DISTANCE:
+        # No two points are that close even in x alone (the usual case): nothing to merge.
+        return points, np.arange(n, dtype=np.intp)
     pairs = cKDTree(points).query_pairs(MERGE_DISTANCE, output_type="ndarray")
     if len(pairs) == 0:
         return points, np.arange(n, dtype=np.intp)

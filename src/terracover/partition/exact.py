@@ -1,14 +1,25 @@
 """The ``exact`` backend: Voronoi polygons clipped to the accessible polygons.
 
-Cells come from ``shapely.voronoi_polygons`` (GEOS; checked, with a half-plane fallback), one
-diagram per *piece* (atoms reached by the same set of robots) under ``capable`` and one for the
-whole team under ``paper``; only cells that cross the piece's boundary are clipped. Moments are
-integrated on the cell boundaries (:func:`terracover.partition.quadrature.polygon_moments`;
-Green's theorem for Gaussians), so the only approximation is the terrain polylines and the edge
-quadrature.
+Under ``capable`` there is one Voronoi diagram per *piece* (atoms reached by the same set of
+robots), built as flat arrays of rings (:func:`terracover.partition.voronoi.voronoi_rings`, the
+dual of Qhull's Delaunay triangulation; GEOS's checked diagram where Qhull cannot be used).
+Each piece keeps a raster of tiles that are inside it, outside it or on its boundary
+(:class:`PieceIndex`): a cell whose bounding box covers only inside tiles lies in the piece and
+is integrated straight from its ring; one that covers only outside tiles is dropped; only the
+rest are made shapely polygons and intersected, each with the piece cut to a small block around
+it (cached). Robots whose cells in the diagram of a smaller robot set miss a piece cannot own
+any of it and are left out of its diagram. Under ``paper`` there is one diagram for the whole
+team (GEOS's, checked).
+
+Moments are integrated on the cell boundaries
+(:func:`terracover.partition.quadrature.polygon_moments`; Green's theorem for Gaussians), so
+the only approximation is the terrain polylines and the edge quadrature.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -24,7 +35,16 @@ from terracover.partition.base import (
     cell_statistics,
     merge_sites,
 )
-from terracover.partition.quadrature import polygon_moments
+from terracover.partition.clip import clip_rings
+from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
+from terracover.partition.quadrature import (
+    Moments,
+    oriented_ring_moments,
+    polygon_moments,
+    ring_moments,
+)
+from terracover.partition.voronoi import Rings, rings_from_polygons, voronoi_rings
+from terracover.world.density import Density
 from terracover.world.world import World
 
 __all__ = ["ExactPartitioner", "voronoi_cells"]
@@ -159,7 +179,12 @@ class ExactPartitioner(Partitioner):
         a = world.arena
         pad = max(a.width, a.height)
         self._extent = shapely.box(a.xmin - pad, a.ymin - pad, a.xmax + pad, a.ymax + pad)
+        self._box = (a.xmin, a.ymin, a.xmax, a.ymax)
         self._pieces: dict[tuple[int, ...], BaseGeometry] = {}
+        self._index: dict[tuple[int, ...], PieceIndex] = {}
+        self._piece_moments: dict[tuple[int, ...], Moments] = {}
+        # Clipped cells are integrated by Green's theorem only: it needs the x-primitives.
+        self._green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
         atoms = np.array([t.geometry for t in world.atoms], dtype=object)
         self._atom_mass = polygon_moments(atoms, world.density, max_edge=max_edge, order=order).mass
 
@@ -170,18 +195,29 @@ class ExactPartitioner(Partitioner):
             self._pieces[atoms] = geom
         return self._pieces[atoms]
 
+    def _piece_index(self, atoms: tuple[int, ...]) -> PieceIndex:
+        if atoms not in self._index:
+            self._index[atoms] = PieceIndex(self._piece(atoms), self._box)
+        return self._index[atoms]
+
+    def _whole_piece(self, atoms: tuple[int, ...]) -> Moments:
+        if atoms not in self._piece_moments:
+            self._piece_moments[atoms] = self._moments(np.array([self._piece(atoms)], dtype=object))
+        return self._piece_moments[atoms]
+
+    def _moments(self, geoms: NDArray[np.object_]) -> Moments:
+        return polygon_moments(geoms, self.world.density, max_edge=self.max_edge, order=self.order)
+
     def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:
         reach = self.world.domain_atoms[access]
+        fragments: FragmentSource | NDArray[np.object_]
         try:
             if self.definition == "capable":
-                fragments, owners = self._capable(positions, reach)
+                fragments, mom, owners = self._capable(positions, reach)
             else:
-                fragments, owners = self._paper(positions, access, reach)
+                fragments, mom, owners = self._paper(positions, access, reach)
         except shapely.errors.GEOSException as exc:
             raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
-        mom = polygon_moments(
-            fragments, self.world.density, max_edge=self.max_edge, order=self.order
-        )
         mass, centroid, cost, empty = cell_statistics(
             positions, mom.mass, mom.first, mom.second, owners
         )
@@ -195,34 +231,180 @@ class ExactPartitioner(Partitioner):
             cost=cost,
             empty=empty,
             accessible_mass=float(self._atom_mass[reach.any(axis=0)].sum()),
-            fragments=fragments,
+            fragment_source=fragments,
             owners=owners,
         )
 
     def _capable(
         self, positions: NDArray[np.float64], reach: NDArray[np.bool_]
-    ) -> tuple[NDArray[np.object_], NDArray[np.float64]]:
-        frags: list[NDArray[np.object_]] = []
-        rows: list[NDArray[np.float64]] = []
-        offset = 0
-        for atoms, robots in access_groups(reach):
+    ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
+        groups = access_groups(reach)
+        # Smaller robot sets first, so that a piece can leave out the robots whose cells in the
+        # diagram of a subset of its robots miss it.
+        sizes = [len(robots) for _, robots in groups]
+        done: list[_Diagram] = []
+        pieces: list[_PieceCells] = []
+        batch = _Batch()
+        for g in sorted(range(len(groups)), key=lambda g: (sizes[g], g)):
+            atoms, robots = groups[g]
+            index = self._piece_index(atoms)
+            robots = self._cull(robots, index, done, reach.shape[0])
             sites, site_of = merge_sites(positions[robots])
-            frags.append(_clip(voronoi_cells(sites, self._extent), self._piece(atoms)))
-            count = np.bincount(site_of, minlength=len(sites))
-            rows.append(
-                np.column_stack([offset + site_of, robots, 1.0 / count[site_of]]).astype(float)
-            )
-            offset += len(sites)
-        if not frags:
-            return np.empty(0, dtype=object), np.empty((0, 3))
-        return np.concatenate(frags), np.concatenate(rows)
+            order = np.lexsort((sites[:, 1], sites[:, 0]))
+            rank = np.empty_like(order)
+            rank[order] = np.arange(len(order))
+            sites, site_of = sites[order], rank[site_of]
+            cells = self._piece_cells(atoms, index, sites, batch)
+            cells.group, cells.robots, cells.site_of = g, robots, site_of
+            pieces.append(cells)
+            done.append(_Diagram(robots, site_of, cells.bounds))
+        # Fragment ids: one per site, pieces in the order of their groups.
+        pieces.sort(key=lambda c: c.group)
+        offset = 0
+        for c in pieces:
+            c.offset = offset
+            offset += c.k
+        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order)
+        return _assemble(pieces, mom)
+
+    def _cull(
+        self, robots: NDArray[np.intp], index: PieceIndex, done: list[_Diagram], n: int
+    ) -> NDArray[np.intp]:
+        """``robots`` less those whose cell in an earlier diagram of a subset misses the piece.
+
+        Adding sites only shrinks cells, so such a robot's cell misses the piece here too, and
+        leaving out sites whose cells miss a region does not change the other cells there.
+        """
+        mine = np.zeros(n, dtype=bool)
+        mine[robots] = True
+        best: _Diagram | None = None
+        for d in done:
+            usable = d.bounds is not None and mine[d.robots].all()
+            if usable and (best is None or len(d.robots) > len(best.robots)):
+                best = d
+        if best is None or best.bounds is None:
+            return robots
+        out = index.classify(best.bounds) == OUTSIDE
+        if not out.any():
+            return robots
+        drop = np.zeros(n, dtype=bool)
+        drop[best.robots[out[best.site_of]]] = True
+        return robots[~drop[robots]]
+
+    def _piece_cells(
+        self,
+        atoms: tuple[int, ...],
+        index: PieceIndex,
+        sites: NDArray[np.float64],
+        batch: _Batch,
+    ) -> _PieceCells:
+        """The cells of ``sites`` (sorted) cut to the piece; their integrals go to ``batch``."""
+        k = len(sites)
+        out = _PieceCells(atoms, k)
+        if k == 1:
+            out.mixed = np.array([0])
+            out.mixed_geoms = np.array([self._piece(atoms)], dtype=object)
+            batch.known.append((out, np.array([0]), self._whole_piece(atoms)))
+            return out
+        if k <= _FEW_SITES:
+            # Few large cells: GEOS's diagram (checked), each cell intersected with the whole
+            # piece unless it lies inside it, costs less than any bookkeeping.
+            cells = voronoi_cells(sites, self._extent)
+            geoms = _clip(cells, self._piece(atoms))
+            out.bounds = shapely.bounds(cells)
+            out.mixed, out.mixed_geoms = np.arange(k), geoms
+            batch.cut.append((out, out.mixed, geoms))
+            return out
+        rings = voronoi_rings(sites, self._box)
+        if rings is None:
+            rings = rings_from_polygons(voronoi_cells(sites, self._extent))
+        return self._cut(atoms, index, rings, np.arange(k), batch)
+
+    def _cut(
+        self,
+        atoms: tuple[int, ...],
+        index: PieceIndex,
+        rings: Rings,
+        which: NDArray[np.intp],
+        batch: _Batch,
+    ) -> _PieceCells:
+        """The cells ``which`` of ``rings`` cut to the piece (fragment ``i``: cell
+        ``which[i]``); their integrals go to ``batch``."""
+        out = _PieceCells(atoms, len(which))
+        out.rings, out.which = rings, which
+        out.bounds = rings.bounds[which]
+        status = index.classify(out.bounds)
+        inside = np.flatnonzero(status == INSIDE)
+        mixed = np.flatnonzero(status == MIXED)
+        out.inside = inside
+        if len(inside):
+            batch.inside.append((out, inside, rings.subset(which[inside])))
+        if len(mixed):
+            ids = index.block_ids(out.bounds[mixed])
+            big = index.block_size(ids) > _CLIP_VERTICES
+            if rings.other is None or not self._green:
+                big[:] = True  # GEOS's cells carry no bisectors; a density without primitives
+            clip, cut = mixed[~big], mixed[big]
+            if len(cut):
+                polys = rings.polygons(which[cut])
+                geoms = shapely.intersection(polys, index.block_geoms[ids[big]])
+                batch.cut.append((out, cut, geoms))
+                out.mixed_geoms = geoms
+            if len(clip):
+                batch.clip.append((out, clip, _clip_job(index, rings, which[clip], ids[~big])))
+            out.mixed = np.concatenate([cut, clip])
+            out.blocks = index.block_geoms[ids[~big]]
+        return out
 
     def _paper(
         self,
         positions: NDArray[np.float64],
         access: NDArray[np.intp],
         reach: NDArray[np.bool_],
+    ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
+        """One diagram of the whole team; each robot's cell cut to its accessible domain."""
+        sites, site_of = merge_sites(positions)
+        order = np.lexsort((sites[:, 1], sites[:, 0]))
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        sites, site_of = sites[order], rank[site_of]
+        k = len(sites)
+        rings = voronoi_rings(sites, self._box) if k > _FEW_SITES else None
+        if rings is None:
+            frags, owners = self._paper_geos(positions, access, reach)
+            return (lambda: frags), self._moments(frags), owners
+        count = np.bincount(site_of, minlength=k)
+        batch = _Batch()
+        pieces: list[_PieceCells] = []
+        # A robot alone at its site: its cell cut to its own accessible domain.
+        alone = np.flatnonzero(count[site_of] == 1)
+        for d in np.unique(access[alone]):
+            robots = alone[access[alone] == d]
+            atoms = tuple(int(a) for a in np.flatnonzero(self.world.domain_atoms[d]))
+            cells = self._cut(atoms, self._piece_index(atoms), rings, site_of[robots], batch)
+            cells.robots, cells.site_of = robots, np.arange(len(robots))
+            pieces.append(cells)
+        # Robots sharing a site share the points that several of them can reach.
+        for s in np.flatnonzero(count > 1):
+            tied = np.flatnonzero(site_of == s)
+            for atoms, sub in access_groups(reach[tied]):
+                cells = self._cut(atoms, self._piece_index(atoms), rings, np.array([s]), batch)
+                cells.robots, cells.site_of = tied[sub], np.zeros(len(sub), dtype=np.intp)
+                pieces.append(cells)
+        offset = 0
+        for c in pieces:
+            c.offset = offset
+            offset += c.k
+        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order)
+        return _assemble(pieces, mom)
+
+    def _paper_geos(
+        self,
+        positions: NDArray[np.float64],
+        access: NDArray[np.intp],
+        reach: NDArray[np.bool_],
     ) -> tuple[NDArray[np.object_], NDArray[np.float64]]:
+        """The paper's cells from GEOS's diagram (few robots, or no triangulation)."""
         sites, site_of = merge_sites(positions)
         cells = voronoi_cells(sites, self._extent)
         count = np.bincount(site_of, minlength=len(sites))
@@ -244,3 +426,189 @@ class ExactPartitioner(Partitioner):
                 rows.append(np.column_stack([np.full(len(sub), offset), tied[sub], share]))
                 offset += 1
         return np.concatenate(frags), np.concatenate(rows).astype(float)
+
+
+FragmentSource = Callable[[], NDArray[np.object_]]
+
+#: Blocks with more vertices than this are cut by GEOS rather than clipped by numpy (measured:
+#: with the far vertices dropped first, clipping beat GEOS at every size up to the whole
+#: terrain's ~1,300 vertices).
+_CLIP_VERTICES = 2000
+#: Pieces with at most this many sites take GEOS's diagram and plain intersections.
+_FEW_SITES = 16
+
+
+def _ranges(first: NDArray[np.intp], counts: NDArray[np.intp]) -> NDArray[np.intp]:
+    """``concatenate([arange(f, f + c) for f, c in zip(first, counts)])``, vectorised."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.empty(0, dtype=np.intp)
+    ends = np.cumsum(counts)
+    return np.repeat(first - (ends - counts), counts) + np.arange(total)
+
+
+@dataclass(frozen=True, eq=False)
+class _Diagram:
+    """A piece's diagram, kept for culling the robots of later pieces."""
+
+    robots: NDArray[np.intp]
+    site_of: NDArray[np.intp]
+    bounds: NDArray[np.float64] | None  # of each site's cell
+
+
+@dataclass(eq=False)
+class _PieceCells:
+    """One piece's cells: which lie inside it, which were cut, and their moments."""
+
+    atoms: tuple[int, ...]
+    k: int
+    rings: Rings | None = None
+    which: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
+    bounds: NDArray[np.float64] | None = None
+    inside: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
+    mixed: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
+    mixed_geoms: NDArray[np.object_] = field(default_factory=lambda: np.empty(0, dtype=object))
+    #: The blocks the clipped cells' polygons are still to be cut with (on demand).
+    blocks: NDArray[np.object_] = field(default_factory=lambda: np.empty(0, dtype=object))
+    group: int = 0
+    offset: int = 0
+    robots: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
+    site_of: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
+
+    def fragments(self) -> NDArray[np.object_]:
+        out = np.empty(self.k, dtype=object)
+        out[:] = [shapely.Polygon()] * self.k
+        if len(self.inside) and self.rings is not None:
+            out[self.inside] = self.rings.polygons(self.which[self.inside])
+        if len(self.blocks) and self.rings is not None:
+            # The clipped cells' polygons, cut only now that they are asked for.
+            clip = self.mixed[len(self.mixed_geoms) :]
+            cut = shapely.intersection(self.rings.polygons(self.which[clip]), self.blocks)
+            self.mixed_geoms = np.concatenate([self.mixed_geoms, cut])
+            self.blocks = np.empty(0, dtype=object)
+        if len(self.mixed):
+            out[self.mixed] = self.mixed_geoms
+        return out
+
+
+def _clip_job(
+    index: PieceIndex, rings: Rings, cells: NDArray[np.intp], ids: NDArray[np.intp]
+) -> _ClipJob:
+    """The blocks' rings of ``cells`` (``ids``) and the cells' bisectors to clip them by."""
+    coords, ring_start, block_start = index.block_rings()
+    per_cell = block_start[ids + 1] - block_start[ids]
+    ring = _ranges(block_start[ids], per_cell)
+    cell = np.repeat(np.arange(len(cells)), per_cell)
+    counts = ring_start[ring + 1] - ring_start[ring]
+    vertex = _ranges(ring_start[ring], counts)
+    rid = np.repeat(np.arange(len(ring)), counts)
+    normal, offset = rings.half_planes()
+    return _ClipJob(
+        coords[vertex],
+        rid,
+        cell,
+        rings.start[cells][cell],
+        rings.counts[cells][cell],
+        normal,
+        offset,
+        rings.bounds[cells][cell],
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _ClipJob:
+    """Rings to clip (``rid`` from 0), the cell (local) each belongs to, and the cells' planes."""
+
+    coords: NDArray[np.float64]
+    rid: NDArray[np.intp]
+    cell: NDArray[np.intp]
+    plane_lo: NDArray[np.intp]
+    plane_n: NDArray[np.intp]
+    normal: NDArray[np.float64]
+    offset: NDArray[np.float64]
+    box: NDArray[np.float64]  # each ring's cell's bounding box
+
+
+@dataclass(eq=False)
+class _Batch:
+    """What all pieces of one partition need integrated: done in one call per method."""
+
+    known: list[tuple[_PieceCells, NDArray[np.intp], Moments]] = field(default_factory=list)
+    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings]] = field(default_factory=list)
+    cut: list[tuple[_PieceCells, NDArray[np.intp], NDArray[np.object_]]] = field(
+        default_factory=list
+    )
+    clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
+
+    def integrate(self, k: int, density: Density, max_edge: float | None, order: int) -> Moments:
+        """Moments of all ``k`` fragments (the pieces' offsets set)."""
+        mass, first, second = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2))
+
+        def put(at: NDArray[np.intp], m: Moments) -> None:
+            mass[at], first[at], second[at] = m.mass, m.first, m.second
+
+        for piece, idx, m in self.known:
+            put(piece.offset + idx, m)
+        if self.inside:
+            at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
+            rings = [r for _, _, r in self.inside]
+            counts = np.concatenate([r.counts for r in rings])
+            start = np.zeros(len(counts) + 1, dtype=np.intp)
+            np.cumsum(counts, out=start[1:])
+            coords = np.concatenate([r.coords for r in rings])
+            put(at, ring_moments(coords, start, density, max_edge=max_edge, order=order))
+        if self.cut:
+            at = np.concatenate([p.offset + idx for p, idx, _ in self.cut])
+            geoms = np.concatenate([g for _, _, g in self.cut])
+            put(at, polygon_moments(geoms, density, max_edge=max_edge, order=order))
+        if self.clip:
+            parts: dict[str, list[NDArray[np.generic]]] = {
+                k: [] for k in ("coords", "rid", "owner", "lo", "n", "normal", "offset", "box")
+            }
+            rings_so_far = planes_so_far = 0
+            for piece, idx, job in self.clip:
+                parts["coords"].append(job.coords)
+                parts["rid"].append(job.rid + rings_so_far)
+                parts["owner"].append(piece.offset + idx[job.cell])
+                parts["lo"].append(job.plane_lo + planes_so_far)
+                parts["n"].append(job.plane_n)
+                parts["normal"].append(job.normal)
+                parts["offset"].append(job.offset)
+                parts["box"].append(job.box)
+                rings_so_far += len(job.cell)
+                planes_so_far += len(job.offset)
+            cat = {key: np.concatenate(v) for key, v in parts.items()}
+            clipped, crid = clip_rings(
+                cat["coords"],
+                cat["rid"],
+                cat["lo"],
+                cat["n"],
+                cat["normal"],
+                cat["offset"],
+                cat["box"],
+            )
+            m = oriented_ring_moments(
+                clipped, crid, cat["owner"], k, density, max_edge=max_edge, order=order
+            )
+            mass += m.mass
+            first += m.first
+            second += m.second
+        return Moments(mass, first, second)
+
+
+def _assemble(
+    pieces: list[_PieceCells], mom: Moments
+) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
+    """Fragments (made on demand) and owner rows of all pieces, one fragment per site."""
+    if not pieces:
+        return (lambda: np.empty(0, dtype=object)), mom, np.empty((0, 3))
+    rows = []
+    for c in pieces:
+        count = np.bincount(c.site_of, minlength=c.k)
+        share = 1.0 / count[c.site_of]
+        rows.append(np.column_stack([c.offset + c.site_of, c.robots, share]).astype(float))
+
+    def fragments() -> NDArray[np.object_]:
+        return np.concatenate([c.fragments() for c in pieces])
+
+    return fragments, mom, np.concatenate(rows)

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from terracover.errors import PartitionError
 from terracover.world.density import Density
 
-__all__ = ["Moments", "polygon_moments"]
+__all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
 
 #: Largest default sub-edge / triangle edge (m), and its fraction of the density's length scale.
 _MAX_EDGE = 0.1
@@ -156,16 +156,7 @@ def polygon_moments(
         raise TypeError(f"density must be a terracover Density, got {type(density).__name__}")
     order = _positive_int(order, "order")
     triangle_order = _positive_int(triangle_order, "triangle_order")
-    if max_edge is None:
-        edge = min(_MAX_EDGE, _EDGE_PER_LENGTH_SCALE * float(density.length_scale))
-    else:
-        if isinstance(max_edge, bool) or not isinstance(
-            max_edge, int | float | np.integer | np.floating
-        ):
-            raise ValueError(f"max_edge must be a number, got {max_edge!r}")
-        edge = float(max_edge)
-    if not (math.isfinite(edge) and edge > 0.0):
-        raise ValueError(f"max_edge must be positive and finite, got {edge!r}")
+    edge = _edge_length(density, max_edge)
 
     k = len(arr)
     polys, owner = _polygons(arr)
@@ -275,13 +266,163 @@ def _green(
     # Anchor every ring at its first vertex: the density's choice of integration constant is
     # then per ring, and the signed area is computed with numbers of the ring's size.
     anchor = coords[np.searchsorted(rid, seg_ring)]
-    seg = np.concatenate([coords[edge], step[edge], anchor], axis=1)  # x0 y0 dx dy ax ay
-    area = np.bincount(
-        seg_ring, (seg[:, 0] - seg[:, 4] + 0.5 * seg[:, 2]) * seg[:, 3], len(ring_owner)
+    return _ring_sums(
+        coords[edge], step[edge], anchor, seg_ring, ring_owner, hole, k, density, max_edge, order
     )
-    # A ring as given integrates to its orientation times the integral over its interior;
-    # holes subtract.
-    sign = np.where(area < 0.0, -1.0, 1.0) * np.where(hole, -1.0, 1.0)
+
+
+def ring_moments(
+    coords: FloatArray,
+    start: IntArray,
+    density: Density,
+    *,
+    max_edge: float | None = None,
+    order: int = 4,
+) -> Moments:
+    """Moments of ``density`` over simple polygons given as implicitly closed rings.
+
+    Ring ``i`` has the vertices ``coords[start[i]:start[i + 1]]`` (the last joins the first),
+    in either orientation, without holes. The same Green path as :func:`polygon_moments`, for
+    callers that have coordinates and no shapely geometries (the Voronoi cells of
+    :mod:`terracover.partition.voronoi`).
+
+    Examples
+    --------
+    >>> from terracover.world.density import Uniform
+    >>> m = ring_moments(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
+    ...                  np.array([0, 4]), Uniform())
+    >>> np.round(m.mass, 12).tolist(), np.round(m.first, 12).tolist()
+    ([2.0], [[2.0, 1.0]])
+    """
+    k = len(start) - 1
+    order = _positive_int(order, "order")
+    edge_len = _edge_length(density, max_edge)
+    if k == 0 or density.x_primitives(np.zeros(1), np.zeros(1)) is None:
+        if k == 0:
+            return Moments(np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2, 2)))
+        counts = np.diff(start)
+        rid = np.repeat(np.arange(k), counts)
+        polys = shapely.polygons(shapely.linearrings(coords, indices=rid))
+        return polygon_moments(polys, density, max_edge=edge_len, order=order)
+    counts = np.diff(start)
+    rid = np.repeat(np.arange(k, dtype=np.intp), counts)
+    nxt = np.arange(1, len(coords) + 1, dtype=np.intp)
+    nxt[start[1:] - 1] = start[:-1]
+    step = coords[nxt] - coords
+    edge = np.flatnonzero(step[:, 1] != 0.0)
+    seg_ring = rid[edge]
+    anchor = coords[start[seg_ring]]
+    sums = _ring_sums(
+        coords[edge],
+        step[edge],
+        anchor,
+        seg_ring,
+        np.arange(k, dtype=np.intp),
+        np.zeros(k, dtype=bool),
+        k,
+        density,
+        edge_len,
+        order,
+    )
+    second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
+    return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
+
+
+def oriented_ring_moments(
+    coords: FloatArray,
+    rid: IntArray,
+    owner: IntArray,
+    k: int,
+    density: Density,
+    *,
+    max_edge: float | None = None,
+    order: int = 4,
+) -> Moments:
+    """Moments over closed polylines taken as they run: ``∮ F dy`` summed into ``owner`` rows.
+
+    ``coords`` are vertices of rings, each contiguous in ``rid`` (implicitly closed); ring ``r``
+    adds to row ``owner[r]`` of ``k``. Unlike :func:`ring_moments` no orientation is read off a
+    ring's area: a counter-clockwise ring adds the moments of what it winds around, a clockwise
+    one subtracts them, and a ring that runs back and forth adds nothing. That makes it the
+    integrator of the clipped (not necessarily simple) rings of
+    :func:`terracover.partition.clip.clip_rings`. Densities must have x-primitives.
+    """
+    order = _positive_int(order, "order")
+    edge_len = _edge_length(density, max_edge)
+    if len(coords) == 0:
+        return Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
+    n = len(coords)
+    cut = np.flatnonzero(rid[1:] != rid[:-1])
+    first = np.concatenate([[0], cut + 1])
+    last = np.concatenate([cut, [n - 1]])
+    nxt = np.arange(1, n + 1, dtype=np.intp)
+    nxt[last] = first
+    ring_first = np.repeat(first, np.diff(np.concatenate([first, [n]])))
+    step = coords[nxt] - coords
+    edge = np.flatnonzero(step[:, 1] != 0.0)
+    # Rings renumbered 0..R-1 in order, so that per-ring arrays stay small.
+    local = np.cumsum(np.concatenate([[0], (rid[1:] != rid[:-1]).astype(np.intp)]))
+    seg_ring = local[edge]
+    ring_owner = owner[rid[first]]
+    sums = _ring_sums(
+        coords[edge],
+        step[edge],
+        coords[ring_first[edge]],
+        seg_ring,
+        ring_owner,
+        np.zeros(len(first), dtype=bool),
+        k,
+        density,
+        edge_len,
+        order,
+        signs=np.ones(len(first)),
+    )
+    second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
+    return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
+
+
+def _edge_length(density: Density, max_edge: float | None) -> float:
+    if max_edge is None:
+        return min(_MAX_EDGE, _EDGE_PER_LENGTH_SCALE * float(density.length_scale))
+    if isinstance(max_edge, bool) or not isinstance(
+        max_edge, int | float | np.integer | np.floating
+    ):
+        raise ValueError(f"max_edge must be a number, got {max_edge!r}")
+    edge = float(max_edge)
+    if not (math.isfinite(edge) and edge > 0.0):
+        raise ValueError(f"max_edge must be positive and finite, got {edge!r}")
+    return edge
+
+
+def _ring_sums(
+    start: FloatArray,
+    step: FloatArray,
+    anchor: FloatArray,
+    seg_ring: IntArray,
+    ring_owner: IntArray,
+    hole: NDArray[np.bool_],
+    k: int,
+    density: Density,
+    max_edge: float,
+    order: int,
+    signs: FloatArray | None = None,
+) -> FloatArray:
+    """``(6, k)`` sums of ``∮ F_j dy`` over edges ``start -> start + step`` of rings.
+
+    ``seg_ring`` is each edge's ring, ``anchor`` its ring's anchor point; ring ``r`` belongs to
+    row ``ring_owner[r]`` and subtracts if ``hole[r]``. Every ring's orientation is read off its
+    signed area, so rings may come either way round, unless ``signs`` (per ring) are given.
+    """
+    seg = np.concatenate([start, step, anchor], axis=1)  # x0 y0 dx dy ax ay
+    if signs is None:
+        area = np.bincount(
+            seg_ring, (seg[:, 0] - seg[:, 4] + 0.5 * seg[:, 2]) * seg[:, 3], len(ring_owner)
+        )
+        # A ring as given integrates to its orientation times the integral over its interior;
+        # holes subtract.
+        sign = np.where(area < 0.0, -1.0, 1.0) * np.where(hole, -1.0, 1.0)
+    else:
+        sign = signs
 
     n = np.maximum(np.ceil(np.hypot(seg[:, 2], seg[:, 3]) / max_edge), 1.0)
     factor = seg[:, 3] * sign[seg_ring] / n  # dy of one sub-edge, orientation included

@@ -29,6 +29,7 @@ class TerrainBarrier(Barrier):
         self.name = f"terrain: {constraint.text}"
         degree = constraint.polynomial_degree
         self._exact = degree is not None and degree <= 2
+        self._bend: float | None = None
 
     @property
     def exact_curvature(self) -> bool:
@@ -41,6 +42,12 @@ class TerrainBarrier(Barrier):
         return self.constraint.gradient(points)
 
     def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self._exact:
+            # Degree <= 2: the Hessian is constant, so its bound is computed once.
+            if self._bend is None:
+                hess = self.constraint.hessian(np.zeros((1, 2)))
+                self._bend = float(max(0.0, -np.linalg.eigvalsh(hess)[0, 0]))
+            return np.full(len(points), self._bend)
         hess = self.constraint.hessian(points)
         return np.maximum(0.0, -np.linalg.eigvalsh(hess)[:, 0])
 

@@ -1,0 +1,59 @@
+"""The benchmarks run on tiny sizes and report what they promise (no timing is checked here)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+# benchmarks/ sits beside src/, outside the package: import it from the repository root.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks import peer, step
+
+
+def test_step_benchmark_runs_on_a_tiny_team(capsys):
+    rows = step.main(["--sizes", "10", "--repeats", "2", "--warmup", "1", "--no-isolate"])
+    out = capsys.readouterr().out
+    assert [r["backend"] for r in rows] == ["exact", "grid"]
+    for r in rows:
+        assert tuple(r) == step.COLUMNS
+        assert r["n"] == 10
+        assert r["step_ms"] > 0 and r["partition_ms"] > 0 and r["peak_rss_mb"] > 0
+        assert r["step_ms"] >= r["partition_ms"]
+        assert math.isfinite(r["centroid_err_m"])
+    # The default (exact) backend is accurate at the settings it times; the 800 x 500 grid less so.
+    assert rows[0]["centroid_err_m"] <= 1e-5
+    assert rows[1]["centroid_err_m"] <= 1e-2
+    for head in (
+        "step (ms) wall (CPU)",
+        "partition",
+        "filter",
+        "peak RSS (MB)",
+        "centroid error (m)",
+    ):
+        assert head in out
+    assert "log-log slope" not in out  # one size: no slope
+
+
+def test_step_slopes_and_teams():
+    rows = [{"backend": "exact", "n": n, "step_ms": 2.0 * n} for n in (10, 100, 1000)]
+    assert abs(step.slopes(rows)["exact"] - 1.0) < 1e-12
+    world = step.load_scenario(step.SCENARIO).world
+    species, p = step.random_team(world, 9, np.random.default_rng(1))
+    assert species.count("rabbit") == 4 and species.count("turtle") == 5
+    world.locate(species, p)  # every start is valid
+
+
+def test_peer_benchmark_terracover_half(capsys):
+    rows = peer.main(["--sizes", "8", "--repeats", "1", "--warmup", "0", "--no-peer"])
+    out = capsys.readouterr().out
+    (r,) = rows
+    assert set(peer.COLUMNS) <= set(r)
+    assert r["n"] == 8 and r["terracover_ms"] > 0
+    assert r["terracover_err_m"] < 1e-9  # a box: exact to rounding
+    assert r["terracover_grid_err_m"] < 1e-2
+    assert math.isnan(r["peer_ms"])
+    assert "coverage-control" in out
