@@ -199,13 +199,10 @@ def test_non_quadratic_barrier_is_kept_by_the_step_check():
     p = sample_in(world.domains[0].geometry, 200, rng, near_boundary=0.05)
     flt = SafetyFilter(world, np.zeros(len(p), dtype=np.intp), FilterConfig(), DT)
     assert not flt.exact
-    corrected = 0
     for _ in range(300):
         out = flt(p, np.column_stack([rng.normal(size=len(p)), -5.0 * np.ones(len(p))]))
-        corrected += int(out.corrected.sum())
         p = p + DT * out.u
         assert np.nanmin(all_barriers(flt, p)) >= 0.0
-    assert corrected >= 0
 
 
 def test_infeasible_qp_raises_with_the_problem_or_holds():

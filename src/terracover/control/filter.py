@@ -292,8 +292,12 @@ class SafetyFilter:
         intervened = np.linalg.norm(u - nominal, axis=1) > 1e-12 * scale
         return FilterOutput(u, nominal, h, intervened, fallback, corrected)
 
-    def _infeasible(self, qp: BatchQP, bad: NDArray[np.intp], h: NDArray[np.float64]) -> None:
+    def _infeasible(
+        self, qp: BatchQP, bad: NDArray[np.intp], positions: NDArray[np.float64]
+    ) -> None:
+        """Raise for infeasible robots under ``on_infeasible="raise"``; else return (hold)."""
         if self.config.on_infeasible == "raise":
+            h = self.barrier_values(positions)
             raise SafetyFilterError(
                 f"safety-filter QP infeasible for robot(s) {bad.tolist()[:10]} "
                 f"(smallest barrier values {h[bad][:10].round(6).tolist()})",
@@ -306,7 +310,6 @@ class SafetyFilter:
         """Decoupled robots by the batch solver, clusters of neighbours by one QP each."""
         u = np.zeros((self.n, 2))
         fallback = np.zeros(self.n, dtype=bool)
-        h = self.barrier_values(positions) if len(pairs) else np.full(self.n, np.inf)
         cluster = _clusters(self.n, pairs)
         alone = np.flatnonzero(cluster < 0)
         if len(alone):
@@ -315,7 +318,7 @@ class SafetyFilter:
             u[alone] = sol.u
             bad = alone[~sol.feasible]
             if len(bad):
-                self._infeasible(qp, bad, h if len(pairs) else self.barrier_values(positions))
+                self._infeasible(qp, bad, positions)
                 u[bad] = 0.0  # hold: u = 0 keeps every h unchanged
                 fallback[bad] = True
         for c in range(int(cluster.max()) + 1 if len(pairs) else 0):
