@@ -7,13 +7,12 @@ near-identity diffeomorphism, under which that point is a single integrator).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.errors import ScenarioError
+from terracover.validate import positive_number
 
 __all__ = ["ROBOTARIUM_UNICYCLE", "SingleIntegrator", "Unicycle"]
 
@@ -41,14 +40,6 @@ class SingleIntegrator:
     ) -> NDArray[np.float64]:
         """State after one step of length ``dt`` under point velocities ``u`` ``(n, 2)``."""
         return state + dt * u
-
-
-def _positive(value: float, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{what} must be a finite number, got {value!r}")
-    if value <= 0:
-        raise ScenarioError(f"{what} must be positive, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -83,7 +74,9 @@ class Unicycle:
 
     def __post_init__(self) -> None:
         for field in ("lookahead", "body_radius", "max_linear", "max_angular"):
-            object.__setattr__(self, field, _positive(getattr(self, field), f"unicycle {field}"))
+            object.__setattr__(
+                self, field, positive_number(getattr(self, field), f"unicycle {field}")
+            )
 
     @property
     def margin(self) -> float:

@@ -387,7 +387,12 @@ def test_agrees_with_daqp_where_the_disc_is_inactive(qp: BatchQP) -> None:
         x = daqp_solution(qp, i)
         if sol.feasible[i]:
             # Disc inactive: the disc-free problem has the same optimum.
-            assert x is not None
+            if x is None:
+                # DAQP may call a feasible set of a single point infeasible (e.g. x <= 0,
+                # y <= 0, 1.75 x + 0.001 y >= 0); ours must then truly satisfy every row.
+                A, b = unit_rows(qp, i)
+                assert np.all(A @ sol.u[i] >= b - 1e-9)
+                continue
             np.testing.assert_allclose(sol.u[i], x, rtol=0, atol=1e-9)
         elif not np.isfinite(qp.speed_limit[i]):
             assert x is None  # infeasible without a disc: DAQP must agree

@@ -154,7 +154,20 @@ def _trees(children: st.SearchStrategy[Expr]) -> st.SearchStrategy[Expr]:
     )
 
 
-TREES = st.recursive(LEAVES, _trees, max_leaves=10).filter(lambda e: not e.is_constant)
+def _divides_by_constant_zero(e: Expr) -> bool:
+    """Trees the parser refuses (``x / (1 - 1)``): their emitted constants divide by zero."""
+    if isinstance(e, Div) and e.right.is_constant:
+        with np.errstate(all="ignore"):
+            if float(e.right.evaluate(np.zeros(1), np.zeros(1))[0]) == 0.0:
+                return True
+    return any(_divides_by_constant_zero(c) for c in e.children)
+
+
+TREES = (
+    st.recursive(LEAVES, _trees, max_leaves=10)
+    .filter(lambda e: not e.is_constant)
+    .filter(lambda e: not _divides_by_constant_zero(e))
+)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])

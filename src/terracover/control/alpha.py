@@ -2,23 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.errors import ScenarioError
+from terracover.validate import positive_number
 
 __all__ = ["Alpha", "Cubic", "Linear"]
-
-
-def _positive(value: float, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{what} must be a finite number, got {value!r}")
-    if value <= 0:
-        raise ScenarioError(f"{what} must be positive, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -42,7 +33,9 @@ class Cubic(Alpha):
     coefficient: float = 100.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "coefficient", _positive(self.coefficient, "alpha coefficient"))
+        object.__setattr__(
+            self, "coefficient", positive_number(self.coefficient, "alpha coefficient")
+        )
 
     def __call__(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.coefficient * np.asarray(h, dtype=float) ** 3
@@ -61,7 +54,7 @@ class Linear(Alpha):
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gamma", _positive(self.gamma, "alpha gamma"))
+        object.__setattr__(self, "gamma", positive_number(self.gamma, "alpha gamma"))
 
     def __call__(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.gamma * np.asarray(h, dtype=float)
