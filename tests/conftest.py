@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
 import pytest
 import shapely
+from hypothesis import settings
 
 from terracover.scenario.load import load_scenario
 from terracover.scenario.schema import Scenario
 from terracover.world.world import World
+
+# CI runs the property tests on a fixed seed, so that a run is reproducible; local runs keep
+# exploring new examples (and save the failing ones in .hypothesis/).
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 #: A point in a domain from three numbers in [0, 1]: ``sampler(domain_index, u0, u1, u2)``.
 Sampler = Callable[[int, float, float, float], tuple[float, float]]
