@@ -188,22 +188,22 @@ def simulate(
     robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
     unassigned: dict[str, list[float]] = {d: [] for d in cost}
     initial: Partition | None = None
-    converged = False
     for step in range(config.steps + 1):
         part = drive(p, access)
         initial = initial if initial is not None else part
-        hs.append(safety.barrier_values(p))
         for d, pt in [(config.definition, part), *((d, w(p, access)) for d, w in watch.items())]:
             cost[d].append(pt.total_cost)
             robot_cost[d].append(pt.cost)
             unassigned[d].append(pt.unassigned_mass)
-        if len(p) == 0 or np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance:
-            converged = True
-            break
-        if step == config.steps:
+        converged = len(p) == 0 or bool(
+            np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
+        )
+        if converged or step == config.steps:
+            hs.append(safety.barrier_values(p))  # the last sample: no filter call to give it
             break
         predict = _predictor(dynamics, state, config.dt) if unicycle else None
         out = safety(p, coverage_input(part, k), predict)
+        hs.append(out.h)  # the filter evaluated every barrier at p already
         us.append(out.u)
         nominals.append(out.nominal)
         flags["intervened"].append(out.intervened)
