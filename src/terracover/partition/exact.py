@@ -5,15 +5,18 @@ robots), built as flat arrays of rings (:func:`terracover.partition.voronoi.voro
 dual of Qhull's Delaunay triangulation; GEOS's checked diagram where Qhull cannot be used).
 Each piece keeps a raster of tiles that are inside it, outside it or on its boundary
 (:class:`PieceIndex`): a cell whose bounding box covers only inside tiles lies in the piece and
-is integrated straight from its ring; one that covers only outside tiles is dropped; only the
-rest are made shapely polygons and intersected, each with the piece cut to a small block around
-it (cached). Robots whose cells in the diagram of a smaller robot set miss a piece cannot own
-any of it and are left out of its diagram. Under ``paper`` there is one diagram for the whole
-team (GEOS's, checked).
+is integrated straight from its ring; one that covers only outside tiles is dropped; for the
+rest, the piece's rings near the cell (:class:`~terracover.partition.ringtree.RingTree`) are
+clipped by the cell's bisectors (:func:`~terracover.partition.clip.clip_rings`) and integrated
+as closed polylines; shapely polygons of those cells are cut only when asked for (or, for
+densities without x-primitives and for GEOS's cells, cut at once). Robots whose cells in the
+diagram of a smaller robot set miss a piece cannot own any of it and are left out of its
+diagram. Under ``paper`` there is one diagram for the whole team, each cell cut to its robot's
+accessible domain the same way.
 
 Moments are integrated on the cell boundaries
-(:func:`terracover.partition.quadrature.polygon_moments`; Green's theorem for Gaussians), so
-the only approximation is the terrain polylines and the edge quadrature.
+(:mod:`terracover.partition.quadrature`; Green's theorem for Gaussians), so the only
+approximation is the terrain polylines and the edge quadrature.
 """
 
 from __future__ import annotations
@@ -340,20 +343,14 @@ class ExactPartitioner(Partitioner):
         if len(inside):
             batch.inside.append((out, inside, rings.subset(which[inside])))
         if len(mixed):
-            ids = index.block_ids(out.bounds[mixed])
-            big = index.block_size(ids) > _CLIP_VERTICES
+            out.mixed = mixed
+            out.piece = index.geometry
             if rings.other is None or not self._green:
-                big[:] = True  # GEOS's cells carry no bisectors; a density without primitives
-            clip, cut = mixed[~big], mixed[big]
-            if len(cut):
-                polys = rings.polygons(which[cut])
-                geoms = shapely.intersection(polys, index.block_geoms[ids[big]])
-                batch.cut.append((out, cut, geoms))
-                out.mixed_geoms = geoms
-            if len(clip):
-                batch.clip.append((out, clip, _clip_job(index, rings, which[clip], ids[~big])))
-            out.mixed = np.concatenate([cut, clip])
-            out.blocks = index.block_geoms[ids[~big]]
+                # GEOS's cells carry no bisectors; a density without primitives needs polygons.
+                out.mixed_geoms = shapely.intersection(rings.polygons(which[mixed]), index.geometry)
+                batch.cut.append((out, mixed, out.mixed_geoms))
+            else:
+                batch.clip.append((out, mixed, _clip_job(index, rings, which[mixed])))
         return out
 
     def _paper(
@@ -430,10 +427,6 @@ class ExactPartitioner(Partitioner):
 
 FragmentSource = Callable[[], NDArray[np.object_]]
 
-#: Blocks with more vertices than this are cut by GEOS rather than clipped by numpy (measured:
-#: with the far vertices dropped first, clipping beat GEOS at every size up to the whole
-#: terrain's ~1,300 vertices).
-_CLIP_VERTICES = 2000
 #: Pieces with at most this many sites take GEOS's diagram and plain intersections.
 _FEW_SITES = 16
 
@@ -467,9 +460,9 @@ class _PieceCells:
     bounds: NDArray[np.float64] | None = None
     inside: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
     mixed: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
-    mixed_geoms: NDArray[np.object_] = field(default_factory=lambda: np.empty(0, dtype=object))
-    #: The blocks the clipped cells' polygons are still to be cut with (on demand).
-    blocks: NDArray[np.object_] = field(default_factory=lambda: np.empty(0, dtype=object))
+    #: The polygons of the mixed cells cut to the piece, made when asked for if clipped.
+    mixed_geoms: NDArray[np.object_] | None = None
+    piece: BaseGeometry | None = None
     group: int = 0
     offset: int = 0
     robots: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, dtype=np.intp))
@@ -480,38 +473,29 @@ class _PieceCells:
         out[:] = [shapely.Polygon()] * self.k
         if len(self.inside) and self.rings is not None:
             out[self.inside] = self.rings.polygons(self.which[self.inside])
-        if len(self.blocks) and self.rings is not None:
+        if len(self.mixed) and self.mixed_geoms is None and self.rings is not None:
             # The clipped cells' polygons, cut only now that they are asked for.
-            clip = self.mixed[len(self.mixed_geoms) :]
-            cut = shapely.intersection(self.rings.polygons(self.which[clip]), self.blocks)
-            self.mixed_geoms = np.concatenate([self.mixed_geoms, cut])
-            self.blocks = np.empty(0, dtype=object)
-        if len(self.mixed):
+            polys = self.rings.polygons(self.which[self.mixed])
+            self.mixed_geoms = shapely.intersection(polys, self.piece)
+        if len(self.mixed) and self.mixed_geoms is not None:
             out[self.mixed] = self.mixed_geoms
         return out
 
 
-def _clip_job(
-    index: PieceIndex, rings: Rings, cells: NDArray[np.intp], ids: NDArray[np.intp]
-) -> _ClipJob:
-    """The blocks' rings of ``cells`` (``ids``) and the cells' bisectors to clip them by."""
-    coords, ring_start, block_start = index.block_rings()
-    per_cell = block_start[ids + 1] - block_start[ids]
-    ring = _ranges(block_start[ids], per_cell)
-    cell = np.repeat(np.arange(len(cells)), per_cell)
-    counts = ring_start[ring + 1] - ring_start[ring]
-    vertex = _ranges(ring_start[ring], counts)
-    rid = np.repeat(np.arange(len(ring)), counts)
+def _clip_job(index: PieceIndex, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
+    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by."""
+    bounds = rings.bounds[cells]
+    coords, rid, cell = index.tree.near(bounds)
     normal, offset = rings.half_planes()
     return _ClipJob(
-        coords[vertex],
+        coords,
         rid,
         cell,
         rings.start[cells][cell],
         rings.counts[cells][cell],
         normal,
         offset,
-        rings.bounds[cells][cell],
+        bounds[cell],
     )
 
 

@@ -1,0 +1,186 @@
+"""A piece's boundary rings as a tree of vertex runs, for cutting them down to many boxes at once.
+
+Clipping a piece's rings by a Voronoi cell (:func:`terracover.partition.clip.clip_rings`) costs
+per vertex, and only the winding numbers inside the cell matter. A run of consecutive vertices
+that lies wholly beyond one side of the cell's bounding box (left of it, right of it, below or
+above) can be replaced by its chord, first vertex to last: run and chord lie in one outer
+half-plane, so the ring winds alike around every point of the box. A ring wholly beyond one side
+winds around none of it and is left out.
+
+:class:`RingTree` splits every ring into runs of :data:`LEAF` vertices and groups them
+:data:`FANOUT` at a time up to one root per ring, each node with its bounding box (built once per
+piece). :meth:`RingTree.near` walks it for many boxes at once, level by level: a node whose box
+misses the query box on one side becomes its chord, any other node its children, a leaf its
+vertices. The result keeps every ring's order, so it is a valid input for the clipping, and its
+size grows with the boundary near the box, not with the whole terrain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+__all__ = ["FANOUT", "LEAF", "RingTree"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Vertices per leaf run, and children per node.
+LEAF = 8
+FANOUT = 8
+
+
+@dataclass(frozen=True, eq=False)
+class _Level:
+    """Nodes of one level: vertex range ``lo .. hi`` (inclusive), bounding box, children."""
+
+    lo: IntArray
+    hi: IntArray
+    box: FloatArray  # (nodes, 4): xmin, ymin, xmax, ymax
+    child_lo: IntArray  # first child in the level below (leaves: unused)
+    child_n: IntArray
+
+
+def _beyond(node: FloatArray, box: FloatArray) -> NDArray[np.bool_]:
+    """Whether each node's box lies wholly beyond one side of the query box (row by row)."""
+    return (
+        (node[:, 2] < box[:, 0])
+        | (node[:, 0] > box[:, 2])
+        | (node[:, 3] < box[:, 1])
+        | (node[:, 1] > box[:, 3])
+    )
+
+
+def _group(ring: IntArray, size: int) -> tuple[IntArray, IntArray]:
+    """Split items (ordered, ``ring`` non-decreasing) into groups of at most ``size`` items of
+    one ring: each group's first item and item count."""
+    n = len(ring)
+    new_ring = np.ones(n, dtype=bool)
+    new_ring[1:] = ring[1:] != ring[:-1]
+    ring_first = np.flatnonzero(new_ring)
+    pos = np.arange(n) - np.repeat(ring_first, np.diff(np.append(ring_first, n)))
+    first = np.flatnonzero(pos % size == 0)
+    return first, np.diff(np.append(first, n))
+
+
+class RingTree:
+    """The rings of ``geometry`` (polygons; exteriors counter-clockwise, holes clockwise).
+
+    Examples
+    --------
+    >>> tree = RingTree(shapely.box(0.0, 0.0, 1.0, 1.0))
+    >>> coords, rid, box_of = tree.near(np.array([[0.2, 0.2, 0.4, 0.4], [5.0, 5.0, 6.0, 6.0]]))
+    >>> len(coords), rid.tolist(), box_of.tolist()  # the far box gets no ring
+    (4, [0, 0, 0, 0], [0])
+    """
+
+    def __init__(self, geometry: BaseGeometry) -> None:
+        polys = shapely.get_parts(shapely.orient_polygons(geometry))
+        rings = shapely.get_rings(polys)
+        coords, owner = shapely.get_coordinates(rings, return_index=True)
+        keep = np.ones(len(coords), dtype=bool)
+        keep[np.flatnonzero(np.diff(np.append(owner, -1)))] = False  # closing vertices
+        self.coords: FloatArray = coords[keep]
+        ring = owner[keep]
+        self.ring: IntArray = ring
+        self.n_rings = int(ring.max()) + 1 if len(ring) else 0
+        x, y = self.coords[:, 0], self.coords[:, 1]
+        first, count = _group(ring, LEAF)
+        levels = [
+            _Level(
+                first,
+                first + count - 1,
+                np.column_stack(
+                    [
+                        np.minimum.reduceat(x, first),
+                        np.minimum.reduceat(y, first),
+                        np.maximum.reduceat(x, first),
+                        np.maximum.reduceat(y, first),
+                    ]
+                )
+                if len(first)
+                else np.empty((0, 4)),
+                np.zeros(len(first), dtype=np.intp),
+                np.zeros(len(first), dtype=np.intp),
+            )
+        ]
+        node_ring = ring[first]
+        while len(node_ring) > self.n_rings:
+            below = levels[-1]
+            first, count = _group(node_ring, FANOUT)
+            levels.append(
+                _Level(
+                    below.lo[first],
+                    below.hi[first + count - 1],
+                    np.column_stack(
+                        [
+                            np.minimum.reduceat(below.box[:, 0], first),
+                            np.minimum.reduceat(below.box[:, 1], first),
+                            np.maximum.reduceat(below.box[:, 2], first),
+                            np.maximum.reduceat(below.box[:, 3], first),
+                        ]
+                    ),
+                    first,
+                    count,
+                )
+            )
+            node_ring = node_ring[first]
+        self._levels = levels
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.coords)
+
+    def near(self, boxes: FloatArray) -> tuple[FloatArray, IntArray, IntArray]:
+        """The rings cut down to each box ``(xmin, ymin, xmax, ymax)`` (see the module docstring).
+
+        Returns
+        -------
+        coords, rid, box_of
+            The reduced rings' vertices, each ring contiguous and implicitly closed, each
+            vertex's ring (``0 .. R - 1``, in order of box, then ring), and each ring's box.
+        """
+        empty = (np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp))
+        if len(boxes) == 0 or self.n_rings == 0:
+            return empty
+        # Items in ring order: a node still to look at (open), or a final vertex range. The
+        # roots first: a ring wholly beyond one side of a box winds around nothing in it.
+        top = len(self._levels) - 1
+        roots = self._levels[top]
+        box = np.repeat(np.arange(len(boxes)), self.n_rings)
+        node = np.tile(np.arange(self.n_rings), len(boxes))
+        keep = ~_beyond(roots.box[node], boxes[box])
+        box, node = box[keep], node[keep]
+        lo, hi = roots.lo[node], roots.hi[node]
+        chord = np.zeros(len(box), dtype=bool)  # final: keep lo and hi only
+        open_ = np.ones(len(box), dtype=bool)
+        for depth in range(top, 0, -1):
+            # Open nodes become their children, which are then looked at one level down.
+            level, below = self._levels[depth], self._levels[depth - 1]
+            count = np.where(open_, level.child_n[node], 1)
+            offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+            open_ = np.repeat(open_, count)
+            box, chord = np.repeat(box, count), np.repeat(chord, count)
+            node = np.where(open_, np.repeat(level.child_lo[node], count) + offset, 0)
+            lo, hi = np.repeat(lo, count), np.repeat(hi, count)
+            at = np.flatnonzero(open_)
+            lo[at], hi[at] = below.lo[node[at]], below.hi[node[at]]
+            far = _beyond(below.box[node[at]], boxes[box[at]])
+            chord[at] = far
+            open_[at[far]] = False
+        # Every item is a vertex range now: a chord (its two ends) or a leaf (all of it).
+        ring = self.ring[lo]
+        n_out = np.where(chord, np.minimum(hi - lo + 1, 2), hi - lo + 1)
+        item = np.repeat(np.arange(len(lo)), n_out)
+        k = np.arange(int(n_out.sum())) - np.repeat(np.cumsum(n_out) - n_out, n_out)
+        vertex = np.where(chord[item], np.where(k == 0, lo[item], hi[item]), lo[item] + k)
+        # Rings of the output: one per (box, ring) pair left.
+        pair = box[item] * self.n_rings + ring[item]
+        new = np.ones(len(pair), dtype=bool)
+        new[1:] = pair[1:] != pair[:-1]
+        rid = np.cumsum(new) - 1
+        return self.coords[vertex], rid, box[item][new]
