@@ -94,44 +94,44 @@ def clip_rings(
     if box is not None:
         keep = drop_far_vertices(coords, rid, box)
         coords, rid = coords[keep], rid[keep]
-    # Rings with more half-planes first: those whose planes are used up form a tail to set aside.
-    need = plane_n[rid]
-    if len(need) and need.min() != need.max():
-        by_planes = np.argsort(-need, kind="stable")
-        coords, rid, need = coords[by_planes], rid[by_planes], need[by_planes]
-    base = plane_lo[rid]
-    done_c: list[FloatArray] = []
-    done_r: list[IntArray] = []
-    p = 0
-    while len(rid):
-        end = int(np.searchsorted(-need, -p, side="left"))  # need > p for the first `end`
+    # Rings renumbered by falling number of half-planes: those still to clip at pass p are then
+    # the rings 0 .. active(p) - 1, the vertices a prefix; the others are set aside.
+    order = np.argsort(-plane_n, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    rid = rank[rid]
+    by_ring = np.argsort(rid, kind="stable")
+    rid = rid[by_ring]
+    x, y = coords[by_ring, 0], coords[by_ring, 1]
+    need, base = plane_n[order], plane_lo[order]
+    nx, ny = normal[:, 0], normal[:, 1]
+    done: list[tuple[FloatArray, FloatArray, IntArray]] = []
+    for p in range(int(need[0]) if len(need) else 0):
+        active = int(np.searchsorted(-need, -p, side="left"))  # rings with need > p
+        end = int(np.searchsorted(rid, active, side="left"))
         if end < len(rid):
-            done_c.append(coords[end:])
-            done_r.append(rid[end:])
-            coords, rid, need, base = coords[:end], rid[:end], need[:end], base[:end]
-            if end == 0:
-                break
-        plane = base + p
-        d = normal[plane]
-        s = offset[plane] - d[:, 0] * coords[:, 0] - d[:, 1] * coords[:, 1]
-        p += 1
+            done.append((x[end:], y[end:], rid[end:]))
+            x, y, rid = x[:end], y[:end], rid[:end]
+        plane = base[rid] + p
+        s = offset[plane] - nx[plane] * x - ny[plane] * y
         inside = s >= 0.0
         if inside.all():
             continue
         nxt = _next_in_ring(rid)
         sn = s[nxt]  # the next vertex is on the same ring, so against the same plane
         cross = s * sn < 0.0
+        # Each vertex's output: itself if inside, then the crossing point if its edge crosses.
         count = inside.astype(np.intp) + cross
-        at = np.cumsum(count) - count  # where each vertex's output starts
-        out = np.empty((int(count.sum()), 2))
-        out[at[inside]] = coords[inside]
+        src = np.repeat(np.arange(len(s)), count)
         ci = np.flatnonzero(cross)
+        slot = np.cumsum(count)[ci] - 1
         t = s[ci] / (s[ci] - sn[ci])
-        out[at[ci] + inside[ci]] = coords[ci] + t[:, None] * (coords[nxt[ci]] - coords[ci])
-        coords = out
-        rid = np.repeat(rid, count)
-        need = np.repeat(need, count)
-        base = np.repeat(base, count)
-    c = np.concatenate(done_c) if done_c else np.empty((0, 2))
-    r = np.concatenate(done_r) if done_r else np.empty(0, dtype=np.intp)
-    return c, r
+        cx = x[ci] + t * (x[nxt[ci]] - x[ci])
+        cy = y[ci] + t * (y[nxt[ci]] - y[ci])
+        x, y, rid = x[src], y[src], rid[src]
+        x[slot], y[slot] = cx, cy
+    done.append((x, y, rid))
+    out = np.column_stack(
+        [np.concatenate([d[0] for d in done]), np.concatenate([d[1] for d in done])]
+    )
+    return out, order[np.concatenate([d[2] for d in done])]
