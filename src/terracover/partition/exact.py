@@ -267,7 +267,7 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order)
+        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
         return _assemble(pieces, mom)
 
     def _cull(
@@ -392,7 +392,7 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order)
+        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
         return _assemble(pieces, mom)
 
     def _paper_geos(
@@ -524,8 +524,11 @@ class _Batch:
     )
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
 
-    def integrate(self, k: int, density: Density, max_edge: float | None, order: int) -> Moments:
-        """Moments of all ``k`` fragments (the pieces' offsets set)."""
+    def integrate(
+        self, k: int, density: Density, max_edge: float | None, order: int, green: bool
+    ) -> Moments:
+        """Moments of all ``k`` fragments (the pieces' offsets set); ``green``: the density has
+        x-primitives."""
         mass, first, second = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2))
 
         def put(at: NDArray[np.intp], m: Moments) -> None:
@@ -533,14 +536,20 @@ class _Batch:
 
         for piece, idx, m in self.known:
             put(piece.offset + idx, m)
+        # Closed polylines integrated as they run, in one call: the inside cells' rings
+        # (counter-clockwise) and the clipped rings.
+        lines: list[tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]] = []
         if self.inside:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
             rings = [r for _, _, r in self.inside]
             counts = np.concatenate([r.counts for r in rings])
-            start = np.zeros(len(counts) + 1, dtype=np.intp)
-            np.cumsum(counts, out=start[1:])
             coords = np.concatenate([r.coords for r in rings])
-            put(at, ring_moments(coords, start, density, max_edge=max_edge, order=order))
+            if green:
+                lines.append((coords, np.repeat(np.arange(len(counts)), counts), at))
+            else:
+                start = np.zeros(len(counts) + 1, dtype=np.intp)
+                np.cumsum(counts, out=start[1:])
+                put(at, ring_moments(coords, start, density, max_edge=max_edge, order=order))
         if self.cut:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.cut])
             geoms = np.concatenate([g for _, _, g in self.cut])
@@ -571,8 +580,17 @@ class _Batch:
                 cat["offset"],
                 cat["box"],
             )
+            lines.append((clipped, crid, cat["owner"]))
+        if lines:
+            ring_base = np.cumsum([0] + [len(owner) for _, _, owner in lines[:-1]])
             m = oriented_ring_moments(
-                clipped, crid, cat["owner"], k, density, max_edge=max_edge, order=order
+                np.concatenate([c for c, _, _ in lines]),
+                np.concatenate([r + b for (_, r, _), b in zip(lines, ring_base, strict=True)]),
+                np.concatenate([o for _, _, o in lines]),
+                k,
+                density,
+                max_edge=max_edge,
+                order=order,
             )
             mass += m.mass
             first += m.first

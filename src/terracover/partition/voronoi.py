@@ -163,7 +163,7 @@ def voronoi_rings(sites: FloatArray, box: tuple[float, float, float, float]) -> 
         return None
     simp = np.array(tri.simplices, dtype=np.intp)
     nbr = np.array(tri.neighbors, dtype=np.intp)
-    if len(tri.coplanar) or len(np.unique(simp)) != k + 4:
+    if len(tri.coplanar) or not np.bincount(simp.ravel(), minlength=k + 4).all():
         return None  # a site left out of the triangulation
     a, b, c = pts[simp[:, 0]], pts[simp[:, 1]], pts[simp[:, 2]]
     ba, ca = b - a, c - a
@@ -194,8 +194,8 @@ def voronoi_rings(sites: FloatArray, box: tuple[float, float, float, float]) -> 
     # opposite corner (j + 1) % 3.
     m = len(simp)
     site = simp.ravel()
-    tri_of = np.repeat(np.arange(m, dtype=np.intp), 3)
-    corner = np.tile(np.arange(3, dtype=np.intp), m)
+    entry = np.arange(3 * m, dtype=np.intp)
+    tri_of, corner = entry // 3, entry % 3
     nxt_tri = nbr[tri_of, (corner + 1) % 3]
     real = site < k
     if (nxt_tri[real] < 0).any():
