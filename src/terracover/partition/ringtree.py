@@ -29,9 +29,10 @@ __all__ = ["FANOUT", "LEAF", "RingTree"]
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
-#: Vertices per leaf run, and children per node.
-LEAF = 8
-FANOUT = 8
+#: Vertices per leaf run, and children per node (16 and 4 measured best of 4-32 and 4-8 at
+#: n = 100 on paper-exp2, by a little; 10,000 does not mind).
+LEAF = 16
+FANOUT = 4
 
 
 @dataclass(frozen=True, eq=False)
