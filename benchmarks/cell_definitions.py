@@ -52,9 +52,7 @@ def measure(teams: int, size: int, seed: int) -> dict[str, dict[str, list[float]
     world = load_scenario("paper-exp2").world
     rng = np.random.default_rng(seed)
     parts = {d: make_partitioner(world, "exact", d, order=8) for d in ("paper", "capable")}
-    out: dict[str, dict[str, list[float]]] = {
-        d: {"unowned": [], "grad_err": []} for d in parts
-    }
+    out: dict[str, dict[str, list[float]]] = {d: {"unowned": [], "grad_err": []} for d in parts}
     for _ in range(teams):
         species, p = random_team(world, rng, size)
         access = world.locate(species, p)
@@ -78,8 +76,13 @@ def figure(path: str) -> None:
     axes = fig.subplots(1, 2)
     for ax, d in zip(axes, ("paper", "capable"), strict=True):
         part = make_partitioner(sc.world, "exact", d)(sc.positions, access)
-        plot_partition(part, sc.world, ax=ax, title=f"{d} cells: unowned mass "
-                       f"{part.unassigned_mass:.3f} of {part.accessible_mass:.3f}")
+        plot_partition(
+            part,
+            sc.world,
+            ax=ax,
+            title=f"{d} cells: unowned mass "
+            f"{part.unassigned_mass:.3f} of {part.accessible_mass:.3f}",
+        )
     fig.savefig(path, dpi=130)
 
 
@@ -92,8 +95,10 @@ def main() -> None:
     args = ap.parse_args()
     res = measure(args.teams, args.size, args.seed)
     print(f"{args.teams} random paper-exp2 teams of {args.size} (half rabbits), seed {args.seed}")
-    print("| cells | unowned mass / accessible mass: median (max) "
-          "| gradient error |2m(p-c) - FD| / |FD|: median (max) |")
+    print(
+        "| cells | unowned mass / accessible mass: median (max) "
+        "| gradient error |2m(p-c) - FD| / |FD|: median (max) |"
+    )
     print("|---|---|---|")
     for d, r in res.items():
         u, g = np.array(r["unowned"]), np.array(r["grad_err"])

@@ -15,8 +15,12 @@ one of a converged reference (the ``exact`` backend on the world traced 200x mor
 Each (backend, n) runs in a fresh process by default, so that its peak resident memory is its
 own (``--no-isolate`` runs everything here; the peak is then the process's so far).
 
+Every row is run ``--rounds`` times (default 3), the rounds going over all rows in turn; the
+table gives the median of the rounds' medians and the range of the step medians over them (the
+machine is shared, and a slow spell moves a median by half).
+
 Run: ``python -m benchmarks.step [--sizes 10 100 1000 10000] [--backends exact grid]
-[--repeats 30] [--seed 0] [--json out.json]``
+[--repeats 30] [--rounds 3] [--seed 0] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -70,6 +74,9 @@ COLUMNS = (
     "p90_ms",
     "peak_rss_mb",
     "centroid_err_m",
+    "rounds",
+    "step_min_ms",
+    "step_max_ms",
 )
 
 
@@ -196,7 +203,11 @@ def run_one(
         "p90_ms": float(np.percentile([s.total for s in steps], 90)) * 1e3,
         "peak_rss_mb": peak_rss,
         "centroid_err_m": math.nan,
+        "rounds": 1,
+        "step_min_ms": math.nan,
+        "step_max_ms": math.nan,
     }
+    row["step_min_ms"] = row["step_max_ms"] = row["step_ms"]
     if reference:
         ref = reference_partition(scenario, species, start)
         row["centroid_err_m"] = float(np.linalg.norm(first.centroid - ref.centroid, axis=1).max())
@@ -204,6 +215,21 @@ def run_one(
 
 
 # ------------------------------------------------------------------------------- report
+
+
+def combine(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One row from several runs of the same (backend, n): medians of their medians, the
+    range of their step medians, the largest peak memory, the first run's accuracy."""
+    first = runs[0]
+    row = dict(first)
+    for key in COLUMNS:
+        if key.endswith("_ms") and key not in ("step_min_ms", "step_max_ms"):
+            row[key] = float(np.median([r[key] for r in runs]))
+    row["peak_rss_mb"] = max(r["peak_rss_mb"] for r in runs)
+    row["rounds"] = len(runs)
+    row["step_min_ms"] = min(r["step_ms"] for r in runs)
+    row["step_max_ms"] = max(r["step_ms"] for r in runs)
+    return row
 
 
 def slopes(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
@@ -229,6 +255,7 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
         "p90 step",
         "peak RSS (MB)",
         "centroid error (m)",
+        "step over rounds",
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -236,7 +263,8 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {r['backend']} | {r['n']:,} | {r['step_ms']:.1f} ({r['step_cpu_ms']:.1f}) | "
             f"{r['partition_ms']:.1f} ({r['partition_cpu_ms']:.1f}) | "
             f"{r['filter_ms']:.2f} ({r['filter_cpu_ms']:.2f}) | {r['other_ms']:.2f} | "
-            f"{r['p90_ms']:.1f} | {r['peak_rss_mb']:.0f} | {r['centroid_err_m']:.1e} |"
+            f"{r['p90_ms']:.1f} | {r['peak_rss_mb']:.0f} | {r['centroid_err_m']:.1e} | "
+            f"{r['step_min_ms']:.1f}-{r['step_max_ms']:.1f} ({r['rounds']}) |"
         )
     return "\n".join(lines)
 
@@ -252,7 +280,7 @@ def machine() -> str:
     )
 
 
-def _child(args: argparse.Namespace, backend: str, n: int) -> dict[str, Any]:
+def _child(args: argparse.Namespace, backend: str, n: int, reference: bool) -> dict[str, Any]:
     cmd = [
         sys.executable,
         "-m",
@@ -271,7 +299,7 @@ def _child(args: argparse.Namespace, backend: str, n: int) -> dict[str, Any]:
         "--grid",
         f"{args.grid[0]}x{args.grid[1]}",
     ]
-    if args.no_reference:
+    if not reference:
         cmd.append("--no-reference")
     done = subprocess.run(cmd, check=True, capture_output=True, text=True, env=os.environ.copy())
     return dict(json.loads(done.stdout.strip().splitlines()[-1]))
@@ -289,6 +317,12 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     ap.add_argument("--backends", nargs="+", default=list(BACKENDS), choices=BACKENDS)
     ap.add_argument("--repeats", type=int, default=30, help="timed steps per run (default 30)")
     ap.add_argument("--warmup", type=int, default=3, help="untimed steps first (default 3)")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="runs of every row, taken in turn; the table gives their median (default 3)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--grid", type=_shape, default=GRID_SHAPE, help="grid raster, e.g. 800x500")
     ap.add_argument("--no-isolate", action="store_true", help="run every size in this process")
@@ -314,11 +348,18 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     print(
         f"median over {args.repeats} closed-loop steps (after {args.warmup} untimed), seed "
         f"{args.seed}; grid {args.grid[0]}x{args.grid[1]}; "
-        f"{'one process per row' if not args.no_isolate else 'one process'}"
+        f"{'one process per run' if not args.no_isolate else 'one process'}; median of "
+        f"{args.rounds} round(s), each over all rows in turn"
     )
-    rows = []
-    for backend in args.backends:
-        for n in args.sizes:
+    if args.rounds < 1 or args.repeats < 1:
+        ap.error("--rounds and --repeats must be at least 1")
+    # Rounds go over all rows in turn, so that a slow spell of the (shared) machine spreads
+    # over the rows instead of spoiling one; accuracy is checked in the first round only.
+    keys = [(backend, n) for backend in args.backends for n in args.sizes]
+    runs: dict[tuple[str, int], list[dict[str, Any]]] = {k: [] for k in keys}
+    for r in range(args.rounds):
+        for backend, n in keys:
+            reference = r == 0 and not args.no_reference
             if args.no_isolate:
                 row = run_one(
                     backend,
@@ -327,12 +368,17 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                     warmup=args.warmup,
                     seed=args.seed,
                     grid_shape=args.grid,
-                    reference=not args.no_reference,
+                    reference=reference,
                 )
             else:
-                row = _child(args, backend, n)
-            rows.append(row)
-            print(f"  {backend} n={n}: {row['step_ms']:.1f} ms", file=sys.stderr, flush=True)
+                row = _child(args, backend, n, reference)
+            runs[(backend, n)].append(row)
+            print(
+                f"  round {r + 1}: {backend} n={n}: {row['step_ms']:.1f} ms",
+                file=sys.stderr,
+                flush=True,
+            )
+    rows = [combine(runs[k]) for k in keys]
     print(table(rows))
     for backend, s in slopes(rows).items():
         cpu_slope = slopes([{**r, "step_ms": r["step_cpu_ms"]} for r in rows])[backend]

@@ -15,7 +15,9 @@ from benchmarks import peer, step
 
 
 def test_step_benchmark_runs_on_a_tiny_team(capsys):
-    rows = step.main(["--sizes", "10", "--repeats", "2", "--warmup", "1", "--no-isolate"])
+    rows = step.main(
+        ["--sizes", "10", "--repeats", "2", "--warmup", "1", "--rounds", "2", "--no-isolate"]
+    )
     out = capsys.readouterr().out
     assert [r["backend"] for r in rows] == ["exact", "grid"]
     for r in rows:
@@ -24,6 +26,7 @@ def test_step_benchmark_runs_on_a_tiny_team(capsys):
         assert r["step_ms"] > 0 and r["partition_ms"] > 0 and r["peak_rss_mb"] > 0
         assert r["step_ms"] >= r["partition_ms"]
         assert math.isfinite(r["centroid_err_m"])
+        assert r["rounds"] == 2 and r["step_min_ms"] <= r["step_ms"] <= r["step_max_ms"]
     # The default (exact) backend is accurate at the settings it times; the 800 x 500 grid less so.
     assert rows[0]["centroid_err_m"] <= 1e-5
     assert rows[1]["centroid_err_m"] <= 1e-2
@@ -33,9 +36,18 @@ def test_step_benchmark_runs_on_a_tiny_team(capsys):
         "filter",
         "peak RSS (MB)",
         "centroid error (m)",
+        "step over rounds",
     ):
         assert head in out
     assert "log-log slope" not in out  # one size: no slope
+
+
+def test_step_rounds_combine_to_medians():
+    base = dict.fromkeys(step.COLUMNS, 1.0) | {"backend": "exact", "n": 10}
+    runs = [base | {"step_ms": t, "peak_rss_mb": m} for t, m in ((3.0, 10), (1.0, 30), (2.0, 20))]
+    row = step.combine(runs)
+    assert row["step_ms"] == 2.0 and (row["step_min_ms"], row["step_max_ms"]) == (1.0, 3.0)
+    assert row["peak_rss_mb"] == 30 and row["rounds"] == 3
 
 
 def test_step_slopes_and_teams():

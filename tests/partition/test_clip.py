@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
@@ -52,6 +52,7 @@ def piece(rng: np.random.Generator) -> shapely.Geometry:
 
 @settings(max_examples=60, deadline=None)
 @given(seed=SEEDS)
+@example(seed=2477483)  # a cell that misses the piece: an empty intersection
 def test_clipped_rings_integrate_to_the_intersection(seed: int) -> None:
     rng = np.random.default_rng(seed)
     geom = piece(rng)
@@ -68,8 +69,9 @@ def test_clipped_rings_integrate_to_the_intersection(seed: int) -> None:
         area, mx = signed_area_and_moment(clipped, crid, cell, len(cells))
         want = shapely.intersection(geom, np.array([c[0] for c in cells]))
         np.testing.assert_allclose(area, shapely.area(want), atol=1e-12)
-        cx = np.where(shapely.area(want) > 0, shapely.get_x(shapely.centroid(want)), 0.0)
-        np.testing.assert_allclose(mx, cx * shapely.area(want), atol=1e-12)
+        # GEOS has no centroid of an empty intersection: its moment is 0.
+        cx = [shapely.centroid(g).x if not g.is_empty else 0.0 for g in want]
+        np.testing.assert_allclose(mx, np.multiply(cx, shapely.area(want)), atol=1e-12)
 
 
 def test_a_ring_around_the_cell_keeps_it_whole_and_a_far_ring_vanishes() -> None:
