@@ -26,10 +26,12 @@ Run: ``python -m benchmarks.step [--sizes 10 100 1000 10000] [--backends exact g
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import math
 import os
 import platform
+import pstats
 import resource
 import subprocess
 import sys
@@ -157,8 +159,12 @@ def run_one(
     seed: int,
     grid_shape: tuple[int, int] = GRID_SHAPE,
     reference: bool = True,
+    profile: int = 0,
 ) -> dict[str, Any]:
-    """Time ``repeats`` closed-loop steps of a random team of ``n``; one row of the table."""
+    """Time ``repeats`` closed-loop steps of a random team of ``n``; one row of the table.
+
+    ``profile > 0``: also print the ``profile`` functions with the most own time in the timed
+    steps (cProfile; the timings of such a run are inflated by the profiler)."""
     scenario = load_scenario(SCENARIO)
     world = scenario.world
     rng = np.random.default_rng(seed)
@@ -176,7 +182,10 @@ def run_one(
     p = start.copy()
     steps: list[_Step] = []
     wall, cpu = time.perf_counter, time.process_time
+    profiler = cProfile.Profile() if profile else None
     for i in range(warmup + repeats):
+        if profiler is not None and i == warmup:
+            profiler.enable()
         c0, t0 = cpu(), wall()
         part = partitioner(p, access)
         c1, t1 = cpu(), wall()
@@ -188,6 +197,10 @@ def run_one(
         t4, c4 = wall(), cpu()
         if i >= warmup:
             steps.append(_Step(t1 - t0, t2 - t1, t3 - t2, t4 - t3, c1 - c0, c3 - c2, c4 - c0))
+    if profiler is not None:
+        profiler.disable()
+        print(f"profile of {repeats} steps, {backend} n={n} (own time first):")
+        pstats.Stats(profiler, stream=sys.stdout).sort_stats("tottime").print_stats(profile)
     peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
 
     row: dict[str, Any] = {
@@ -328,8 +341,22 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     ap.add_argument("--no-isolate", action="store_true", help="run every size in this process")
     ap.add_argument("--no-reference", action="store_true", help="skip the accuracy check")
     ap.add_argument("--json", help="also write the rows to this file")
+    ap.add_argument(
+        "--profile",
+        type=int,
+        default=0,
+        metavar="K",
+        help="print the K functions with the most own time per row (cProfile; implies "
+        "--no-isolate and one round; timings then include the profiler's overhead)",
+    )
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.rounds < 1 or args.repeats < 1:
+        ap.error("--rounds and --repeats must be at least 1")
+    if args.profile < 0:
+        ap.error("--profile must be a non-negative number of functions")
+    if args.profile:
+        args.no_isolate, args.rounds = True, 1
 
     if args.child:
         row = run_one(
@@ -351,8 +378,6 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         f"{'one process per run' if not args.no_isolate else 'one process'}; median of "
         f"{args.rounds} round(s), each over all rows in turn"
     )
-    if args.rounds < 1 or args.repeats < 1:
-        ap.error("--rounds and --repeats must be at least 1")
     # Rounds go over all rows in turn, so that a slow spell of the (shared) machine spreads
     # over the rows instead of spoiling one; accuracy is checked in the first round only.
     keys = [(backend, n) for backend in args.backends for n in args.sizes]
@@ -369,6 +394,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                     seed=args.seed,
                     grid_shape=args.grid,
                     reference=reference,
+                    profile=args.profile,
                 )
             else:
                 row = _child(args, backend, n, reference)

@@ -42,6 +42,14 @@ def test_step_benchmark_runs_on_a_tiny_team(capsys):
     assert "log-log slope" not in out  # one size: no slope
 
 
+def test_step_profile_prints_where_the_time_went(capsys):
+    argv = ["--sizes", "10", "--backends", "exact", "--repeats", "1", "--warmup", "0"]
+    (row,) = step.main([*argv, "--no-reference", "--profile", "3"])
+    out = capsys.readouterr().out
+    assert "profile of 1 steps, exact n=10" in out and "tottime" in out
+    assert row["rounds"] == 1 and "one process;" in out
+
+
 def test_step_rounds_combine_to_medians():
     base = dict.fromkeys(step.COLUMNS, 1.0) | {"backend": "exact", "n": 10}
     runs = [base | {"step_ms": t, "peak_rss_mb": m} for t, m in ((3.0, 10), (1.0, 30), (2.0, 20))]
