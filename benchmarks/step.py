@@ -380,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     )
     # Rounds go over all rows in turn, so that a slow spell of the (shared) machine spreads
     # over the rows instead of spoiling one; accuracy is checked in the first round only.
-    keys = [(backend, n) for backend in args.backends for n in args.sizes]
+    keys = list(dict.fromkeys((backend, n) for backend in args.backends for n in args.sizes))
     runs: dict[tuple[str, int], list[dict[str, Any]]] = {k: [] for k in keys}
     for r in range(args.rounds):
         for backend, n in keys:

@@ -50,6 +50,12 @@ def test_step_profile_prints_where_the_time_went(capsys):
     assert row["rounds"] == 1 and "one process;" in out
 
 
+def test_step_rows_are_the_distinct_backend_and_sizes(capsys):
+    argv = ["--sizes", "10", "10", "--backends", "exact", "--repeats", "1", "--warmup", "0"]
+    rows = step.main([*argv, "--rounds", "1", "--no-reference", "--no-isolate"])
+    assert [(r["n"], r["rounds"]) for r in rows] == [(10, 1)]
+
+
 def test_step_rounds_combine_to_medians():
     base = dict.fromkeys(step.COLUMNS, 1.0) | {"backend": "exact", "n": 10}
     runs = [base | {"step_ms": t, "peak_rss_mb": m} for t, m in ((3.0, 10), (1.0, 30), (2.0, 20))]

@@ -45,7 +45,8 @@ def piece(rng: np.random.Generator) -> shapely.Geometry:
     n = int(rng.integers(3, 300))
     t = np.sort(rng.uniform(0.0, 2 * np.pi, n))
     r = rng.uniform(0.3, 1.0, n)
-    outer = shapely.Polygon(np.column_stack([r * np.cos(t), r * np.sin(t)]))
+    # Nearly equal angles can make the star polygon cross itself by a hair: made valid first.
+    outer = shapely.make_valid(shapely.Polygon(np.column_stack([r * np.cos(t), r * np.sin(t)])))
     hole = shapely.Point(rng.uniform(-0.1, 0.1, 2)).buffer(0.15)
     return shapely.make_valid(shapely.difference(outer, hole))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
@@ -38,14 +38,17 @@ def wobbly(rng: np.random.Generator, centre: tuple[float, float], radius: float,
 def random_piece(seed: int) -> shapely.Geometry:
     """A polygon with a hole, and a second polygon: several rings of many vertices."""
     rng = np.random.default_rng(seed)
-    outer = shapely.Polygon(wobbly(rng, (0.0, 0.0), 1.0, int(rng.integers(3, 400))))
-    hole = shapely.Polygon(wobbly(rng, (0.0, 0.0), 0.3, int(rng.integers(3, 60))))
-    other = shapely.Polygon(wobbly(rng, (2.5, 0.5), 0.8, int(rng.integers(3, 200))))
+    # Nearly equal angles can make a star polygon cross itself by a hair: made valid first.
+    outer, hole, other = (
+        shapely.make_valid(shapely.Polygon(wobbly(rng, c, r, int(rng.integers(3, m)))))
+        for c, r, m in (((0.0, 0.0), 1.0, 400), ((0.0, 0.0), 0.3, 60), ((2.5, 0.5), 0.8, 200))
+    )
     return shapely.make_valid(shapely.union(shapely.difference(outer, hole), other))
 
 
 @settings(max_examples=40, deadline=None)
 @given(seed=SEEDS)
+@example(seed=251614)  # a star polygon that crosses itself
 def test_winding_numbers_in_each_box_are_the_pieces(seed: int) -> None:
     piece = random_piece(seed)
     tree = RingTree(piece)
@@ -61,6 +64,40 @@ def test_winding_numbers_in_each_box_are_the_pieces(seed: int) -> None:
         pts = pts[shapely.distance(piece.boundary, shapely.points(pts)) > 1e-9]
         rings = np.flatnonzero(box_of == b)
         mine = np.isin(rid, rings)
+        got = winding(coords[mine], rid[mine], pts) if mine.any() else np.zeros(len(pts))
+        want = shapely.contains_xy(piece, pts[:, 0], pts[:, 1]).astype(np.intp)
+        np.testing.assert_array_equal(got, want)
+
+
+def ponds(n: int, seed: int) -> shapely.Geometry:
+    """The unit square less ``n x n`` small jittered square ponds: ``n^2 + 1`` rings."""
+    rng = np.random.default_rng(seed)
+    c = (np.arange(n) + 0.5) / n
+    x, y = np.meshgrid(c, c)
+    x, y = (
+        x.ravel() + rng.uniform(-0.1, 0.1, n * n) / n,
+        y.ravel() + rng.uniform(-0.1, 0.1, n * n) / n,
+    )
+    holes = shapely.box(x - 0.2 / n, y - 0.2 / n, x + 0.2 / n, y + 0.2 / n)
+    return shapely.difference(shapely.box(0.0, 0.0, 1.0, 1.0), shapely.union_all(holes))
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=SEEDS)
+def test_many_rings_small_boxes_get_only_the_rings_near_them(seed: int) -> None:
+    piece = ponds(30, seed)
+    tree = RingTree(piece)
+    assert tree.n_rings == 901
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0.0, 0.98, size=(50, 2))
+    boxes = np.column_stack([lo, lo + 0.02])
+    coords, rid, box_of = tree.near(boxes)
+    # A 2 cm box meets at most a few of the ponds (3.3 cm apart): the rest are left out whole.
+    assert np.bincount(box_of, minlength=len(boxes)).max() <= 6
+    for b, box in enumerate(boxes[:10]):
+        pts = rng.uniform(box[:2], box[2:], size=(100, 2))
+        pts = pts[shapely.distance(piece.boundary, shapely.points(pts)) > 1e-9]
+        mine = np.isin(rid, np.flatnonzero(box_of == b))
         got = winding(coords[mine], rid[mine], pts) if mine.any() else np.zeros(len(pts))
         want = shapely.contains_xy(piece, pts[:, 0], pts[:, 1]).astype(np.intp)
         np.testing.assert_array_equal(got, want)

@@ -68,8 +68,47 @@ def _group(ring: IntArray, size: int) -> tuple[IntArray, IntArray]:
     return first, np.diff(np.append(first, n))
 
 
+def _spread(v: IntArray) -> IntArray:
+    """The 16 low bits of ``v`` moved to the even bit positions (for Morton codes)."""
+    v = v & 0xFFFF
+    v = (v | (v << 8)) & 0x00FF00FF
+    v = (v | (v << 4)) & 0x0F0F0F0F
+    v = (v | (v << 2)) & 0x33333333
+    return (v | (v << 1)) & 0x55555555
+
+
+def _morton(centre: FloatArray) -> IntArray:
+    """Z-order codes of points (rows), on a 2^16 grid over their bounding box."""
+    lo, hi = centre.min(axis=0), centre.max(axis=0)
+    cell = np.floor((centre - lo) / np.maximum(hi - lo, 1e-300) * 65535.0).astype(np.int64)
+    return _spread(cell[:, 0]) | (_spread(cell[:, 1]) << 1)
+
+
+def _level(lo: IntArray, hi: IntArray, box: FloatArray, first: IntArray, count: IntArray) -> _Level:
+    """Nodes that group ``count`` consecutive nodes from ``first`` of a level below (vertex
+    ranges ``lo .. hi``, boxes ``box``)."""
+    return _Level(
+        lo[first],
+        hi[first + count - 1],
+        np.column_stack(
+            [
+                np.minimum.reduceat(box[:, 0], first),
+                np.minimum.reduceat(box[:, 1], first),
+                np.maximum.reduceat(box[:, 2], first),
+                np.maximum.reduceat(box[:, 3], first),
+            ]
+        ),
+        first,
+        count,
+    )
+
+
 class RingTree:
     """The rings of ``geometry`` (polygons; exteriors counter-clockwise, holes clockwise).
+
+    Above the rings' roots, groups of :data:`FANOUT` rings (in Z-order of their centres) up to
+    a single root, so that a box far from many small rings (a map's islands) leaves them all
+    out at once.
 
     Examples
     --------
@@ -85,51 +124,39 @@ class RingTree:
         coords, owner = shapely.get_coordinates(rings, return_index=True)
         keep = np.ones(len(coords), dtype=bool)
         keep[np.flatnonzero(np.diff(np.append(owner, -1)))] = False  # closing vertices
-        self.coords: FloatArray = coords[keep]
-        ring = owner[keep]
-        self.ring: IntArray = ring
-        self.n_rings = int(ring.max()) + 1 if len(ring) else 0
+        coords, owner = coords[keep], owner[keep]
+        self.n_rings = len(np.unique(owner))
+        if self.n_rings:
+            # Rings renumbered in Z-order of their boxes' centres, vertices kept in order.
+            ids, owner = np.unique(owner, return_inverse=True)
+            bounds = shapely.bounds(rings[ids])
+            mid = 0.5 * (bounds[:, :2] + bounds[:, 2:])
+            rank = np.empty(self.n_rings, dtype=np.intp)
+            rank[np.argsort(_morton(mid), kind="stable")] = np.arange(self.n_rings)
+            by_ring = np.argsort(rank[owner], kind="stable")
+            coords, owner = coords[by_ring], rank[owner][by_ring]
+        self.coords: FloatArray = coords
+        self.ring: IntArray = owner.astype(np.intp)
+        self._levels: list[_Level] = []
+        self._ring_level = 0
+        if not self.n_rings:
+            return
         x, y = self.coords[:, 0], self.coords[:, 1]
-        first, count = _group(ring, LEAF)
-        levels = [
-            _Level(
-                first,
-                first + count - 1,
-                np.column_stack(
-                    [
-                        np.minimum.reduceat(x, first),
-                        np.minimum.reduceat(y, first),
-                        np.maximum.reduceat(x, first),
-                        np.maximum.reduceat(y, first),
-                    ]
-                )
-                if len(first)
-                else np.empty((0, 4)),
-                np.zeros(len(first), dtype=np.intp),
-                np.zeros(len(first), dtype=np.intp),
-            )
-        ]
-        node_ring = ring[first]
+        first, count = _group(self.ring, LEAF)
+        vertex_box = np.column_stack([x, y, x, y])
+        levels = [_level(np.arange(len(x)), np.arange(len(x)), vertex_box, first, count)]
+        # Within rings up to one node per ring, then across rings up to one node.
+        node_ring = self.ring[first]
         while len(node_ring) > self.n_rings:
-            below = levels[-1]
             first, count = _group(node_ring, FANOUT)
-            levels.append(
-                _Level(
-                    below.lo[first],
-                    below.hi[first + count - 1],
-                    np.column_stack(
-                        [
-                            np.minimum.reduceat(below.box[:, 0], first),
-                            np.minimum.reduceat(below.box[:, 1], first),
-                            np.maximum.reduceat(below.box[:, 2], first),
-                            np.maximum.reduceat(below.box[:, 3], first),
-                        ]
-                    ),
-                    first,
-                    count,
-                )
-            )
+            below = levels[-1]
+            levels.append(_level(below.lo, below.hi, below.box, first, count))
             node_ring = node_ring[first]
+        self._ring_level = len(levels) - 1
+        while len(levels[-1].lo) > 1:
+            below = levels[-1]
+            first, count = _group(np.zeros(len(below.lo), dtype=np.intp), FANOUT)
+            levels.append(_level(below.lo, below.hi, below.box, first, count))
         self._levels = levels
 
     @property
@@ -148,31 +175,41 @@ class RingTree:
         empty = (np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp))
         if len(boxes) == 0 or self.n_rings == 0:
             return empty
-        # Items in ring order: a node still to look at (open), or a final vertex range. The
-        # roots first: a ring wholly beyond one side of a box winds around nothing in it.
+        # Items in ring order: a node still to look at (open), or a final vertex range. From
+        # the single root down: a node of whole rings (at or above the rings' roots) beyond one
+        # side of a box winds around nothing in it and is left out; a run of one ring beyond
+        # one side becomes its chord; a leaf left open keeps all its vertices.
         top = len(self._levels) - 1
-        roots = self._levels[top]
-        box = np.repeat(np.arange(len(boxes)), self.n_rings)
-        node = np.tile(np.arange(self.n_rings), len(boxes))
-        keep = ~_beyond(roots.box[node], boxes[box])
-        box, node = box[keep], node[keep]
-        lo, hi = roots.lo[node], roots.hi[node]
-        chord = np.zeros(len(box), dtype=bool)  # final: keep lo and hi only
-        open_ = np.ones(len(box), dtype=bool)
-        for depth in range(top, 0, -1):
-            # Open nodes become their children, which are then looked at one level down.
-            level, below = self._levels[depth], self._levels[depth - 1]
+        box = np.arange(len(boxes), dtype=np.intp)
+        node = np.zeros(len(boxes), dtype=np.intp)
+        lo = np.zeros(len(boxes), dtype=np.intp)
+        hi = np.zeros(len(boxes), dtype=np.intp)
+        chord = np.zeros(len(boxes), dtype=bool)
+        open_ = np.ones(len(boxes), dtype=bool)
+        for depth in range(top, -1, -1):
+            level = self._levels[depth]
+            at = np.flatnonzero(open_)
+            far = _beyond(level.box[node[at]], boxes[box[at]])
+            lo[at], hi[at] = level.lo[node[at]], level.hi[node[at]]
+            if depth >= self._ring_level:
+                keep = np.ones(len(box), dtype=bool)
+                keep[at[far]] = False
+                box, node, lo, hi, chord, open_ = (
+                    a[keep] for a in (box, node, lo, hi, chord, open_)
+                )
+            else:
+                chord[at[far]] = True
+                open_[at[far]] = False
+            if depth == 0:
+                break
+            # Open nodes become their children, which are looked at one level down.
             count = np.where(open_, level.child_n[node], 1)
             offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+            box, lo, hi, chord = (np.repeat(a, count) for a in (box, lo, hi, chord))
+            node = np.where(
+                np.repeat(open_, count), np.repeat(level.child_lo[node], count) + offset, 0
+            )
             open_ = np.repeat(open_, count)
-            box, chord = np.repeat(box, count), np.repeat(chord, count)
-            node = np.where(open_, np.repeat(level.child_lo[node], count) + offset, 0)
-            lo, hi = np.repeat(lo, count), np.repeat(hi, count)
-            at = np.flatnonzero(open_)
-            lo[at], hi[at] = below.lo[node[at]], below.hi[node[at]]
-            far = _beyond(below.box[node[at]], boxes[box[at]])
-            chord[at] = far
-            open_[at[far]] = False
         # Every item is a vertex range now: a chord (its two ends) or a leaf (all of it).
         ring = self.ring[lo]
         n_out = np.where(chord, np.minimum(hi - lo + 1, 2), hi - lo + 1)
