@@ -11,7 +11,7 @@ import numpy as np
 # benchmarks/ sits beside src/, outside the package: import it from the repository root.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks import peer, step
+from benchmarks import peer, rings, step
 
 
 def test_step_benchmark_runs_on_a_tiny_team(capsys):
@@ -83,3 +83,11 @@ def test_peer_benchmark_terracover_half(capsys):
     assert r["terracover_grid_err_m"] < 1e-2
     assert math.isnan(r["peer_ms"])
     assert "coverage-control" in out
+
+
+def test_rings_benchmark_runs_on_a_few_ponds(capsys):
+    (row,) = rings.main(["--ponds", "9", "--boxes", "20", "--robots", "20", "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert row["rings"] == 10 and row["ponds"] == 9  # the arena's ring and one per pond
+    assert row["partition_ms"] > 0 and 0 < row["mass"] <= 1.0
+    assert "| ponds | ground rings |" in out
