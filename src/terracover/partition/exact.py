@@ -431,15 +431,6 @@ FragmentSource = Callable[[], NDArray[np.object_]]
 _FEW_SITES = 16
 
 
-def _ranges(first: NDArray[np.intp], counts: NDArray[np.intp]) -> NDArray[np.intp]:
-    """``concatenate([arange(f, f + c) for f, c in zip(first, counts)])``, vectorised."""
-    total = int(counts.sum())
-    if total == 0:
-        return np.empty(0, dtype=np.intp)
-    ends = np.cumsum(counts)
-    return np.repeat(first - (ends - counts), counts) + np.arange(total)
-
-
 @dataclass(frozen=True, eq=False)
 class _Diagram:
     """A piece's diagram, kept for culling the robots of later pieces."""

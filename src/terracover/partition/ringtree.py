@@ -8,10 +8,11 @@ half-plane, so the ring winds alike around every point of the box. A ring wholly
 winds around none of it and is left out.
 
 :class:`RingTree` splits every ring into runs of :data:`LEAF` vertices and groups them
-:data:`FANOUT` at a time up to one root per ring, each node with its bounding box (built once per
-piece). :meth:`RingTree.near` walks it for many boxes at once, level by level: a node whose box
-misses the query box on one side becomes its chord, any other node its children, a leaf its
-vertices. The result keeps every ring's order, so it is a valid input for the clipping, and its
+:data:`FANOUT` at a time up to one root per ring, then the rings (in Z-order) up to a single
+root, each node with its bounding box (built once per piece). :meth:`RingTree.near` walks it for
+many boxes at once, level by level: a group of whole rings whose box misses the query box on one
+side is left out, a run of one ring that does becomes its chord, any other node its children, a
+leaf its vertices. The result keeps every ring's order, so it is a valid input for the clipping, and its
 size grows with the boundary near the box, not with the whole terrain.
 """
 
@@ -42,7 +43,7 @@ class _Level:
     lo: IntArray
     hi: IntArray
     box: FloatArray  # (nodes, 4): xmin, ymin, xmax, ymax
-    child_lo: IntArray  # first child in the level below (leaves: unused)
+    child_lo: IntArray  # first child in the level below (leaves: their first vertex)
     child_n: IntArray
 
 
