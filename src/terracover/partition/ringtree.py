@@ -12,8 +12,8 @@ winds around none of it and is left out.
 root, each node with its bounding box (built once per piece). :meth:`RingTree.near` walks it for
 many boxes at once, level by level: a group of whole rings whose box misses the query box on one
 side is left out, a run of one ring that does becomes its chord, any other node its children, a
-leaf its vertices. The result keeps every ring's order, so it is a valid input for the clipping, and its
-size grows with the boundary near the box, not with the whole terrain.
+leaf its vertices. The result keeps every ring's order, so it is a valid input for the clipping,
+and its size grows with the boundary near the box, not with the whole terrain.
 """
 
 from __future__ import annotations
