@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from terracover.errors import ScenarioError
+from terracover.errors import ExpressionError, ScenarioError
 from terracover.export.numpy_code import (
     constraint_derivatives,
     emit_constraint_function,
@@ -154,20 +154,32 @@ def _trees(children: st.SearchStrategy[Expr]) -> st.SearchStrategy[Expr]:
     )
 
 
-def _divides_by_constant_zero(e: Expr) -> bool:
-    """Trees the parser refuses (``x / (1 - 1)``): their emitted constants divide by zero."""
-    if isinstance(e, Div) and e.right.is_constant:
-        with np.errstate(all="ignore"):
-            if float(e.right.evaluate(np.zeros(1), np.zeros(1))[0]) == 0.0:
-                return True
-    return any(_divides_by_constant_zero(c) for c in e.children)
+def _has_infinite_constant(e: Expr) -> bool:
+    """Trees the parser refuses (``x / (1 - 1)``, ``(1 - 1)**-1``): a constant part that is not a
+    finite number, which the emitted code's constants cannot evaluate."""
+    zero = np.zeros(1)
+    with np.errstate(all="ignore"):
+        if e.is_constant and not np.isfinite(e.evaluate(zero, zero)).all():
+            return True
+        if isinstance(e, Div) and e.right.is_constant and e.right.evaluate(zero, zero)[0] == 0.0:
+            return True
+    return any(_has_infinite_constant(c) for c in e.children)
 
 
 TREES = (
     st.recursive(LEAVES, _trees, max_leaves=10)
     .filter(lambda e: not e.is_constant)
-    .filter(lambda e: not _divides_by_constant_zero(e))
+    .filter(lambda e: not _has_infinite_constant(e))
 )
+
+
+def test_trees_with_an_infinite_constant_are_not_generated() -> None:
+    # Found by the property test below: the parser refuses these, so the generator must too.
+    assert _has_infinite_constant(Add(X, Pow(Sub(Const(1.0), Const(1.0)), -1.0)))
+    assert _has_infinite_constant(Add(X, Div(Y, Sub(Const(2.0), Const(2.0)))))
+    assert not _has_infinite_constant(Add(X, Pow(Sub(X, Const(1.0)), -1.0)))
+    with pytest.raises(ExpressionError, match="not a finite number"):
+        parse_inequality("x + (1 - 1)**-1 >= 0")
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
