@@ -57,6 +57,11 @@ def _beyond(node: FloatArray, box: FloatArray) -> NDArray[np.bool_]:
     )
 
 
+def _within(count: IntArray) -> IntArray:
+    """``concatenate([arange(c) for c in count])``: each item's place in its group."""
+    return np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+
+
 def _group(ring: IntArray, size: int) -> tuple[IntArray, IntArray]:
     """Split items (ordered, ``ring`` non-decreasing) into groups of at most ``size`` items of
     one ring: each group's first item and item count."""
@@ -205,7 +210,7 @@ class RingTree:
                 break
             # Open nodes become their children, which are looked at one level down.
             count = np.where(open_, level.child_n[node], 1)
-            offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+            offset = _within(count)
             box, lo, hi, chord = (np.repeat(a, count) for a in (box, lo, hi, chord))
             node = np.where(
                 np.repeat(open_, count), np.repeat(level.child_lo[node], count) + offset, 0
@@ -215,7 +220,7 @@ class RingTree:
         ring = self.ring[lo]
         n_out = np.where(chord, np.minimum(hi - lo + 1, 2), hi - lo + 1)
         item = np.repeat(np.arange(len(lo)), n_out)
-        k = np.arange(int(n_out.sum())) - np.repeat(np.cumsum(n_out) - n_out, n_out)
+        k = _within(n_out)
         vertex = np.where(chord[item], np.where(k == 0, lo[item], hi[item]), lo[item] + k)
         # Rings of the output: one per (box, ring) pair left.
         pair = box[item] * self.n_rings + ring[item]
