@@ -11,12 +11,14 @@ __version__ = "0.1.0"
 from terracover.control.alpha import Cubic, Linear
 from terracover.control.filter import FilterConfig, SafetyFilter
 from terracover.errors import (
+    ArgumentError,
     ExpressionError,
     OutputError,
     PartitionError,
     PlacementError,
     SafetyFilterError,
     ScenarioError,
+    StudyError,
     TerracoverError,
     TerrainError,
 )
@@ -31,6 +33,7 @@ from terracover.world.terrain import TerrainSpec
 from terracover.world.world import World, build_world
 
 __all__ = [
+    "ArgumentError",
     "Arena",
     "CallableDensity",
     "Cubic",
@@ -49,6 +52,7 @@ __all__ = [
     "ScenarioError",
     "SimulationConfig",
     "Species",
+    "StudyError",
     "TerracoverError",
     "TerrainError",
     "TerrainSpec",

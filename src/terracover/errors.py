@@ -13,6 +13,14 @@ class TerracoverError(Exception):
     """Base class of every error raised by terracover."""
 
 
+class ArgumentError(TerracoverError, ValueError):
+    """A function or class of the API called with a value it cannot take.
+
+    Raised for misuse of the Python API (``FilterConfig(speed_limit=-1)``, positions of the
+    wrong shape); values read from a file raise :class:`ScenarioError` instead, located there.
+    """
+
+
 class ExpressionError(TerracoverError, ValueError):
     """An inequality or expression string that the whitelisted parser refuses."""
 
@@ -31,7 +39,27 @@ class ScenarioError(TerracoverError, ValueError):
 
 
 class TerrainError(TerracoverError, ValueError):
-    """Terrains that overlap, leave a hole, are empty, or cannot give a barrier."""
+    """Terrains that overlap, leave a hole, are empty, or cannot give a barrier.
+
+    The fields say where the problem is, so that a scenario can point at its key without
+    reading the message: ``terrain`` the terrain's name, ``region`` the index of its region
+    (``None``: the whole terrain), and ``key`` the terrain's key at fault (``"regions"``,
+    ``"rest"``, ``"map"``), where one is.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        terrain: str | None = None,
+        region: int | None = None,
+        key: str | None = None,
+    ) -> None:
+        self.message = message
+        self.terrain = terrain
+        self.region = region
+        self.key = key
+        super().__init__(message)
 
 
 class PlacementError(TerracoverError, ValueError):
@@ -63,3 +91,7 @@ class SafetyFilterError(TerracoverError, RuntimeError):
 
 class OutputError(TerracoverError, OSError):
     """An output folder that would be overwritten, or a write that failed."""
+
+
+class StudyError(TerracoverError):
+    """A study that cannot run as asked: no scheduler, a folder of another kind, a lost run."""

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from terracover.errors import ScenarioError, TerracoverError
+from terracover.errors import ScenarioError, StudyError
 from terracover.partition.base import BACKENDS, DEFINITIONS
 from terracover.scenario.load import builtin_names, load_scenario
 from terracover.scenario.schema import LIMITS, Scenario, describe_value
@@ -55,10 +55,6 @@ KEY_VERSION = 1
 MAX_RUNS = 1_000_000
 MAX_SAMPLES = 100_000
 MAX_REPLICATES = 100_000
-
-
-class StudyError(TerracoverError):
-    """A study that cannot run as asked: no scheduler, a folder of another kind, a lost run."""
 
 
 # --- canonical data and hashing -------------------------------------------------------------
