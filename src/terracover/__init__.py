@@ -33,8 +33,8 @@ from terracover.world.terrain import TerrainSpec
 from terracover.world.world import World, build_world
 
 __all__ = [
-    "ArgumentError",
     "Arena",
+    "ArgumentError",
     "CallableDensity",
     "Cubic",
     "ExpressionError",

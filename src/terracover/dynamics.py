@@ -8,11 +8,12 @@ near-identity diffeomorphism, under which that point is a single integrator).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.validate import positive_number
+from terracover.settings import setting, validate
 
 __all__ = ["ROBOTARIUM_UNICYCLE", "SingleIntegrator", "Unicycle"]
 
@@ -29,7 +30,8 @@ class SingleIntegrator:
     [[0.5, 0.0]]
     """
 
-    name = "single-integrator"
+    #: The variant's name in a scenario file (``dynamics.kind``).
+    kind: ClassVar[str] = "single-integrator"
 
     def point(self, state: NDArray[np.float64]) -> NDArray[np.float64]:
         """The steered point of each robot, ``(n, 2)``."""
@@ -65,18 +67,21 @@ class Unicycle:
     [[0.1, 0.0]]
     """
 
-    lookahead: float = 0.05
-    body_radius: float = 0.055
-    max_linear: float = 0.2
-    max_angular: float = 2.0 * 0.2 / 0.11
+    kind: ClassVar[str] = "unicycle"
 
-    name = "unicycle"
+    lookahead: float = setting(
+        0.05, "Look-ahead (projection) distance.", unit="m", positive=True, maximum=1.0
+    )
+    body_radius: float = setting(
+        0.055, "Radius of the robot's body.", unit="m", positive=True, maximum=1.0
+    )
+    max_linear: float = setting(0.2, "Largest linear speed.", unit="m/s", positive=True)
+    max_angular: float = setting(
+        2.0 * 0.2 / 0.11, "Largest angular speed.", unit="rad/s", positive=True
+    )
 
     def __post_init__(self) -> None:
-        for field in ("lookahead", "body_radius", "max_linear", "max_angular"):
-            object.__setattr__(
-                self, field, positive_number(getattr(self, field), f"unicycle {field}")
-            )
+        validate(self)
 
     @property
     def margin(self) -> float:

@@ -12,61 +12,93 @@ from numpy.typing import ArrayLike, NDArray
 from terracover.control.coverage import coverage_input, gains
 from terracover.control.filter import FilterConfig, SafetyFilter
 from terracover.dynamics import SingleIntegrator, Unicycle
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 from terracover.partition import DEFINITIONS, Partition, make_partitioner
-from terracover.partition.base import BACKENDS, check_choice
+from terracover.partition.base import BACKENDS
 from terracover.partition.grid import DEFAULT_SHAPE
+from terracover.settings import SettingError, setting, validate
 from terracover.world.arena import as_points
 from terracover.world.world import World
 
 __all__ = ["Result", "SimulationConfig", "simulate"]
 
 
+#: Most steps a run may take, and most raster cells of the grid backend (larger values are
+#: refused as mistakes).
+MAX_STEPS = 1_000_000
+MAX_GRID_CELLS = 25_000_000
+#: Smallest ``max_edge``, relative to the arena's longer side (checked where the arena is known).
+MIN_MAX_EDGE_RATIO = 1e-4
+
+
 @dataclass(frozen=True)
 class SimulationConfig:
     """How to run: step, length, stopping rule, and which partition drives the robots.
 
-    Attributes
-    ----------
-    dt : float
-        Integration step (s); the Robotarium's 0.033 by default.
-    steps : int
-        Most steps to run.
-    tolerance : float
-        Converged when ``max_i |p_i - c_i|`` falls below this (m).
-    definition, backend : str
-        The partition that drives the controller (``capable``/``paper``, ``exact``/``grid``).
-    record_both : bool
-        Also compute the other cell definition's cost at every sample.
-    grid_shape : (int, int)
-        Raster cells of the ``grid`` backend.
-    max_edge, order
-        Boundary quadrature of the ``exact`` backend (see ``polygon_moments``).
+    The ``simulation`` section of a scenario; each field declares its setting once (see
+    :mod:`terracover.settings`). ``grid_shape`` is the raster of the ``grid`` backend;
+    ``max_edge`` and ``order`` the boundary quadrature of the ``exact`` backend (see
+    ``polygon_moments``).
+
+    Examples
+    --------
+    >>> SimulationConfig(dt=0.05, definition="paper").definition
+    'paper'
     """
 
-    dt: float = 0.033
-    steps: int = 1000
-    tolerance: float = 1e-3
-    definition: str = "capable"
-    backend: str = "exact"
-    record_both: bool = True
-    grid_shape: tuple[int, int] = DEFAULT_SHAPE
-    max_edge: float | None = None
-    order: int = 4
+    dt: float = setting(0.033, "Time step.", unit="s", positive=True, alias="dt")
+    steps: int = setting(
+        1000, "Most steps to run.", unit="steps", minimum=0, maximum=MAX_STEPS, alias="steps"
+    )
+    tolerance: float = setting(
+        1e-3,
+        "Converged when every robot is this close to its cell's centroid.",
+        unit="m",
+        minimum=0.0,
+        alias="tolerance",
+    )
+    definition: str = setting(
+        "capable",
+        "Cell definition that drives the robots.",
+        name="partition",
+        choices=DEFINITIONS,
+        alias="partition",
+    )
+    backend: str = setting(
+        "exact", "Geometry backend of the partition.", choices=BACKENDS, alias="backend"
+    )
+    record_both: bool = setting(True, "Also record the other cell definition's cost.")
+    grid_shape: tuple[int, int] = setting(
+        DEFAULT_SHAPE,
+        f"Raster cells [nx, ny] of the grid backend (at most {MAX_GRID_CELLS} in all).",
+        kind="shape",
+        name="grid",
+        unit="cells",
+        minimum=1,
+        maximum=100_000,
+    )
+    max_edge: float | None = setting(
+        None,
+        "Longest sub-edge of the exact backend's boundary quadrature (default: automatic, "
+        "from the density's length scale); at least "
+        f"{MIN_MAX_EDGE_RATIO:g} times the arena's longer side.",
+        kind="number",
+        unit="m",
+        positive=True,
+    )
+    order: int = setting(
+        4, "Gauss-Legendre points per sub-edge of the exact backend.", minimum=1, maximum=64
+    )
 
     def __post_init__(self) -> None:
-        if (
-            isinstance(self.dt, bool)
-            or not isinstance(self.dt, int | float)
-            or not (np.isfinite(self.dt) and self.dt > 0)
-        ):
-            raise ScenarioError(f"dt must be a positive finite number, got {self.dt!r}")
-        if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 0:
-            raise ScenarioError(f"steps must be a non-negative integer, got {self.steps!r}")
-        if not (np.isfinite(self.tolerance) and self.tolerance >= 0):
-            raise ScenarioError(f"tolerance must be finite and >= 0, got {self.tolerance!r}")
-        check_choice(self.definition, DEFINITIONS, "partition definition")
-        check_choice(self.backend, BACKENDS, "partition backend")
+        validate(self)
+        nx, ny = self.grid_shape
+        if nx * ny > MAX_GRID_CELLS:
+            raise SettingError(
+                SimulationConfig,
+                "grid_shape",
+                f"expected at most {MAX_GRID_CELLS} cells, found {nx * ny}",
+            )
 
     def partition_options(self) -> dict[str, object]:
         """The keyword options of this backend's partitioner."""
@@ -164,7 +196,7 @@ def simulate(
     if isinstance(dynamics, Unicycle):
         theta = np.zeros(len(centres)) if headings is None else np.asarray(headings, float)
         if theta.shape != (len(centres),) or not np.all(np.isfinite(theta)):
-            raise ScenarioError(f"headings must be {len(centres)} finite angles (rad)")
+            raise ArgumentError(f"headings must be {len(centres)} finite angles (rad)")
         state = np.column_stack([centres, theta])
         if filter_config.margin < dynamics.margin:
             filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)

@@ -1,13 +1,18 @@
-"""Extended class-K functions ``alpha`` of the barrier condition ``dh/dt >= -alpha(h)``."""
+"""Extended class-K functions ``alpha`` of the barrier condition ``dh/dt >= -alpha(h)``.
+
+Each kind is a variant of the scenario's ``filter.alpha`` (``{kind: cubic, coefficient: 100}``);
+its settings are declared on its fields (:mod:`terracover.settings`).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.validate import positive_number
+from terracover.settings import setting, validate
 
 __all__ = ["Alpha", "Cubic", "Linear"]
 
@@ -15,6 +20,12 @@ __all__ = ["Alpha", "Cubic", "Linear"]
 @dataclass(frozen=True)
 class Alpha:
     """Base class: ``alpha(h)`` for an array of barrier values."""
+
+    #: The variant's name in a scenario file (``filter.alpha.kind``).
+    kind: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        validate(self)
 
     def __call__(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         raise NotImplementedError
@@ -30,12 +41,9 @@ class Cubic(Alpha):
     [0.1, -0.1]
     """
 
-    coefficient: float = 100.0
+    kind: ClassVar[str] = "cubic"
 
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "coefficient", positive_number(self.coefficient, "alpha coefficient")
-        )
+    coefficient: float = setting(100.0, "The coefficient.", unit="1/(s h^2)", positive=True)
 
     def __call__(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.coefficient * np.asarray(h, dtype=float) ** 3
@@ -51,10 +59,9 @@ class Linear(Alpha):
     [1.0]
     """
 
-    gamma: float = 1.0
+    kind: ClassVar[str] = "linear"
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "gamma", positive_number(self.gamma, "alpha gamma"))
+    gamma: float = setting(1.0, "The slope.", unit="1/s", positive=True)
 
     def __call__(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.gamma * np.asarray(h, dtype=float)

@@ -2,13 +2,32 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from terracover.errors import ScenarioError
 from terracover.partition.base import Partition
+from terracover.settings import setting, validate
 
-__all__ = ["coverage_input", "gains"]
+__all__ = ["ControllerConfig", "coverage_input", "gains"]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The coverage controller's settings (the ``controller`` section of a scenario).
+
+    Examples
+    --------
+    >>> ControllerConfig(gain=3).gain
+    3.0
+    """
+
+    gain: float = setting(1.0, "The gain k.", unit="1/s", positive=True, alias="gain")
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def gains(k: ArrayLike, n: int) -> NDArray[np.float64]:

@@ -21,7 +21,7 @@ keeps every ``h`` unchanged under the single integrator, so it is safe) and coun
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,8 +35,8 @@ from terracover.control.barriers.distance import SynthesisReport, domain_barrier
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
 from terracover.control.qp import QP, BatchQP, build_batch_qp, build_qp, solve_batch, solve_qp
-from terracover.errors import PlacementError, SafetyFilterError, ScenarioError
-from terracover.partition.base import check_choice
+from terracover.errors import ArgumentError, PlacementError, SafetyFilterError
+from terracover.settings import setting, validate
 from terracover.world.world import World
 
 __all__ = ["FilterConfig", "FilterOutput", "Predict", "SafetyFilter"]
@@ -48,78 +48,104 @@ _BISECTION_STEPS = 40
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Safety-filter settings.
+    """Safety-filter settings (the ``filter`` section of a scenario).
 
-    Attributes
-    ----------
-    alpha : Alpha
-        The class-K function; the paper's ``100 h^3`` by default.
-    speed_limit : float
-        ``|u_i| <= speed_limit`` (m/s), imposed inside the QP; the Robotarium's 0.2 by default.
-    combine : {"each", "min"}
-        ``"each"``: one row per terrain constraint (default: each row is smooth, so the filter
-        never chatters where two constraints tie, as at experiment 2's corner where the right
-        ground's two inequalities meet); ``"min"``: the paper's ``h_i = min_z h_{i,z}``, one row.
-    walls : bool
-        Arena walls as barriers for every robot.
-    on_infeasible : {"hold", "raise"}
-    terrain_barriers : {"auto", "synthesised"}
-        ``"auto"``: the closed-form inequalities where the domain has them, else a barrier
-        synthesised from its polygon (:mod:`terracover.control.barriers.distance`);
-        ``"synthesised"``: always the synthesised one.
-    smoothing : float or None
-        Smoothing (m) of synthesised barriers; default ``max(2 v_max dt, 2 spacing)``.
-    margin : float
-        Keep the steered point this far (m) inside its domain and the walls; unicycles need
-        their look-ahead distance plus body radius. With a margin, terrain barriers are
-        synthesised from the domain's polygon shrunk by it.
-    collisions : bool
-        Pairwise barriers ``|p_i - p_j|^2 - d^2`` in one coupled QP per cluster of robots in
-        reach of each other (solved by DAQP); the speed disc becomes an inscribed polygon of
-        ``speed_polygon`` sides there.
-    safety_distance : float
-        ``d`` of the collision barriers (m); the Robotarium's 0.17 by default.
-    enabled : bool
-        ``False`` passes ``u_hat`` through, only scaled to the speed limit (for comparisons).
+    Each field declares its setting once (doc, unit, bounds, default); see
+    :mod:`terracover.settings`. On ``combine``: ``"each"`` (the default) gives one row per
+    terrain constraint, each smooth, so the filter never chatters where two constraints tie, as
+    at experiment 2's corner where the right ground's two inequalities meet; ``"min"`` is the
+    paper's ``h_i = min_z h_{i,z}``, one row. With a ``margin``, terrain barriers are synthesised
+    from the domain's polygon shrunk by it. With ``collisions``, pairwise barriers
+    ``|p_i - p_j|^2 - d^2`` couple the robots in reach of each other into one QP per cluster
+    (solved by DAQP), where the speed disc becomes an inscribed polygon of ``speed_polygon``
+    sides.
+
+    Examples
+    --------
+    >>> FilterConfig(speed_limit=0.1).speed_limit
+    0.1
+    >>> FilterConfig(combine="max")
+    Traceback (most recent call last):
+    ...
+    terracover.settings.SettingError: FilterConfig.combine: expected one of each, min, found 'max'
     """
 
-    alpha: Alpha = field(default_factory=Cubic)
-    speed_limit: float = 0.2
-    combine: str = "each"
-    walls: bool = True
-    on_infeasible: str = "hold"
-    terrain_barriers: str = "auto"
-    smoothing: float | None = None
-    margin: float = 0.0
-    collisions: bool = False
-    safety_distance: float = 0.17
-    speed_polygon: int = 16
-    enabled: bool = True
+    alpha: Alpha = setting(
+        None,
+        "The class-K function of the barrier condition dh/dt >= -alpha(h).",
+        kind="variant",
+        factory=Cubic,
+        ref="alpha",
+        choices=("cubic", "linear"),
+        base=Alpha,
+        alias="alpha",
+    )
+    speed_limit: float = setting(
+        0.2,
+        "Largest robot speed, imposed inside the filter.",
+        unit="m/s",
+        positive=True,
+        alias="speed_limit",
+    )
+    combine: str = setting(
+        "each",
+        "'each': one constraint per terrain inequality; 'min': the paper's min over them.",
+        choices=("each", "min"),
+        alias="combine",
+    )
+    walls: bool = setting(True, "The arena walls are barriers too.", alias="walls")
+    on_infeasible: str = setting(
+        "hold",
+        "When the filter has no solution: 'hold' the robot still, or 'raise' an error.",
+        choices=("hold", "raise"),
+    )
+    collisions: bool = setting(
+        False, "Pairwise collision barriers between robots (one coupled QP per cluster)."
+    )
+    safety_distance: float = setting(
+        0.17,
+        "Closest two robots may come (the Robotarium's 0.17 m).",
+        unit="m",
+        minimum=0.0,
+        maximum=10.0,
+    )
+    margin: float = setting(
+        0.0,
+        "Keep robots this far inside their terrain and the walls (unicycles: at least "
+        "lookahead + body_radius, raised to that automatically).",
+        unit="m",
+        minimum=0.0,
+        maximum=1.0,
+    )
+    terrain_barriers: str = setting(
+        "auto",
+        "'auto': the terrain's inequalities where it has them, else synthesised from "
+        "its polygon; 'synthesised': always synthesised.",
+        choices=("auto", "synthesised"),
+    )
+    smoothing: float | None = setting(
+        None,
+        "Smoothing of synthesised barriers (default max(2 speed_limit dt, 10 mm)).",
+        kind="number",
+        unit="m",
+        minimum=0.0,
+        maximum=1.0,
+    )
+    speed_polygon: int = setting(
+        16,
+        "Sides of the polygon inscribed in the speed disc in the coupled (collision) QPs.",
+        unit="sides",
+        minimum=4,
+        maximum=1024,
+    )
+    enabled: bool = setting(
+        True,
+        "false passes the coverage input through (only scaled to the speed limit).",
+        alias="filter",
+    )
 
     def __post_init__(self) -> None:
-        v = self.speed_limit
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
-            raise ScenarioError(f"speed_limit must be a positive finite number, got {v!r}")
-        check_choice(self.combine, ("each", "min"), "barrier combination")
-        check_choice(self.on_infeasible, ("hold", "raise"), "on_infeasible policy")
-        check_choice(self.terrain_barriers, ("auto", "synthesised"), "terrain barrier kind")
-        s = self.smoothing
-        if s is not None and (isinstance(s, bool) or not np.isfinite(s) or s < 0):
-            raise ScenarioError(f"smoothing must be a finite number >= 0, got {s!r}")
-        for name in ("margin", "safety_distance"):
-            x = getattr(self, name)
-            if isinstance(x, bool) or not isinstance(x, int | float) or not np.isfinite(x) or x < 0:
-                raise ScenarioError(f"{name} must be a finite number >= 0, got {x!r}")
-        if (
-            isinstance(self.speed_polygon, bool)
-            or not isinstance(self.speed_polygon, int)
-            or (self.speed_polygon < 4)
-        ):
-            raise ScenarioError(
-                f"speed_polygon must be an integer >= 4, got {self.speed_polygon!r}"
-            )
-        if not isinstance(self.alpha, Alpha):
-            raise ScenarioError(f"alpha must be an Alpha, got {self.alpha!r}")
+        validate(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +182,7 @@ class SafetyFilter:
         self, world: World, access: NDArray[np.intp], config: FilterConfig, dt: float
     ) -> None:
         if not (np.isfinite(dt) and dt > 0):
-            raise ScenarioError(f"dt must be positive and finite, got {dt!r}")
+            raise ArgumentError(f"dt must be positive and finite, got {dt!r}")
         self.world = world
         self.access = np.asarray(access, dtype=np.intp)
         self.config = config

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from terracover.scenario.schema import Scenario
+from terracover.scenario.model import Scenario
 
 __all__ = ["describe"]
 
@@ -54,7 +54,7 @@ def describe(scenario: Scenario) -> str:
     sim = scenario.simulation
     f = scenario.filter
     collisions = "on" if f.collisions else "off"
-    lines.append(f"dynamics: {scenario.dynamics.name}; collisions {collisions}")
+    lines.append(f"dynamics: {scenario.dynamics.kind}; collisions {collisions}")
     lines.append(
         f"simulation: {sim.steps} steps of {sim.dt:g} s, partition {sim.definition}, "
         f"backend {sim.backend}; filter: speed limit {f.speed_limit:g} m/s, combine {f.combine}, "
