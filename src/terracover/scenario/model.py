@@ -1,0 +1,374 @@
+"""The validated scenario: its team, its settings, and the way back to plain data.
+
+:class:`Scenario` holds what a scenario file says, as runtime objects (``Arena``,
+``TerrainSpec``, ``FilterConfig``...); its world is built and checked on first use, and
+geometry errors are located at the key at fault. :meth:`Scenario.to_data` gives the data that
+reads back into an equal scenario; :meth:`Scenario.with_settings` changes settings by their
+path (``filter.speed_limit``), as studies and :func:`terracover.simulate` overrides do.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from terracover.control.coverage import ControllerConfig
+from terracover.control.filter import FilterConfig
+from terracover.dynamics import SingleIntegrator, Unicycle
+from terracover.errors import (
+    ArgumentError,
+    PlacementError,
+    ScenarioError,
+    TerracoverError,
+    TerrainError,
+)
+from terracover.scenario.keys import CONFIGS
+from terracover.scenario.limits import LIMITS, MIN_SEPARATION
+from terracover.scenario.yamlsource import Located, Path, path_text
+from terracover.settings import hint, to_data, variant_data
+from terracover.simulate import SimulationConfig
+from terracover.world.arena import Arena
+from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
+from terracover.world.species import Species
+from terracover.world.terrain import TerrainSpec
+from terracover.world.world import World, build_world
+
+__all__ = ["RobotSpec", "Scenario", "check_separation", "density_to_data"]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot of the team: its species, start position (m) and optional own gain (1/s).
+
+    Raises
+    ------
+    ScenarioError
+        An empty species name, a position that is not two finite numbers, or a gain that is
+        not a positive finite number.
+    """
+
+    species: str
+    position: tuple[float, float]
+    gain: float | None = None
+    heading: float | None = None
+    #: Where the robot was given (``team.csv:4``), for error messages; not part of its value.
+    where: str | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.species, str) or not self.species:
+            raise ScenarioError(f"a robot needs a species name, got {self.species!r}", self.where)
+        try:
+            x, y = (float(v) for v in self.position)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                f"a robot's position must be two numbers, got {self.position!r}", self.where
+            ) from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ScenarioError(f"a robot's position must be finite, got ({x}, {y})", self.where)
+        object.__setattr__(self, "position", (x, y))
+        if self.gain is not None:
+            g = self.gain
+            if isinstance(g, bool) or not isinstance(g, int | float) or not 0 < g < math.inf:
+                raise ScenarioError(
+                    f"a robot's gain must be a positive finite number, got {g!r}", self.where
+                )
+            object.__setattr__(self, "gain", float(g))
+        if self.heading is not None:
+            h = self.heading
+            if isinstance(h, bool) or not isinstance(h, int | float) or not math.isfinite(h):
+                raise ScenarioError(f"a robot's heading must be a finite number, got {h!r}")
+            object.__setattr__(self, "heading", float(h))
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario. ``world`` and ``team`` are built (and checked) on first use.
+
+    Build it with :func:`parse_scenario` (or :func:`terracover.scenario.load.load_scenario`),
+    which checks every value; the constructor itself only checks the team and the gain.
+    """
+
+    name: str
+    description: str
+    arena: Arena
+    tolerance: float
+    resolution: int
+    terrains: tuple[TerrainSpec, ...]
+    species: tuple[Species, ...]
+    density: Density
+    team: tuple[RobotSpec, ...]
+    controller: ControllerConfig
+    filter: FilterConfig
+    simulation: SimulationConfig
+    source: str = "<scenario>"
+    located: Located | None = field(default=None, repr=False)
+    #: Whether the team is the one of ``located`` (so that its key paths have line numbers).
+    team_located: bool = field(default=True, repr=False)
+    dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
+    #: Where map terrains came from, as scenario data: ``{"raster": {...}}`` or
+    #: ``{"map": {terrain: {...}}}`` (for :meth:`to_data`).
+    sources: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.team:
+            raise ScenarioError("the team is empty", self.source)
+        if len(self.team) > LIMITS["robots"]:
+            raise ScenarioError(
+                f"at most {LIMITS['robots']} robots, found {len(self.team)}", self.source
+            )
+        if not all(isinstance(r, RobotSpec) for r in self.team):
+            raise ScenarioError("the team must be RobotSpec objects", self.source)
+        for name, (attr, cls, _) in CONFIGS.items():
+            if not isinstance(getattr(self, attr), cls):
+                raise ArgumentError(f"Scenario.{attr} must be a {cls.__name__} ({name} section)")
+
+    @cached_property
+    def world(self) -> World:
+        """The world, built and checked (terrains tile the arena, each with some area).
+
+        Raises
+        ------
+        ScenarioError
+            Located at the terrain (or region) at fault.
+        """
+        try:
+            # Tracing boundaries near singular points (a zero gradient, x/y at y = 0) overflows
+            # harmlessly (such Newton steps are dropped); no floating-point warning may reach a
+            # user's terminal, whose stderr holds one line per error.
+            with np.errstate(all="ignore"):
+                self._check_boundary_curves()
+                return build_world(
+                    self.terrains,
+                    self.species,
+                    self.density,
+                    self.arena,
+                    tolerance=self.tolerance,
+                    resolution=self.resolution,
+                )
+        except TerrainError as exc:
+            raise self._error(self._terrain_path(exc), str(exc)) from None
+
+    @property
+    def species_of_team(self) -> tuple[str, ...]:
+        return tuple(r.species for r in self.team)
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """``(n, 2)`` start positions (m)."""
+        return np.array([r.position for r in self.team], dtype=float).reshape(-1, 2)
+
+    @property
+    def headings(self) -> NDArray[np.float64]:
+        """``(n,)`` start headings (rad) of unicycles (0 where none is given)."""
+        return np.array([r.heading or 0.0 for r in self.team], dtype=float)
+
+    @property
+    def gains(self) -> NDArray[np.float64]:
+        """``(n,)`` controller gains (1/s): each robot's own, else ``controller.gain``."""
+        k = self.controller.gain
+        return np.array([k if r.gain is None else r.gain for r in self.team], dtype=float)
+
+    def locate_team(self) -> NDArray[np.intp]:
+        """Each robot's accessible domain; errors name the robot's entry in the file.
+
+        Raises
+        ------
+        ScenarioError
+            A robot outside the arena or on a terrain its species cannot use.
+        """
+        try:
+            return self.world.locate(self.species_of_team, self.positions)
+        except PlacementError as exc:
+            raise self.robot_error(exc) from None
+
+    def robot_error(self, exc: PlacementError) -> ScenarioError:
+        """A placement error located at the robot's entry (file line, or team CSV line)."""
+        if exc.robot is not None and self.team[exc.robot].where is not None:
+            return ScenarioError(str(exc), where=self.team[exc.robot].where)
+        path: Path = ("team", exc.robot, "position") if exc.robot is not None else ("team",)
+        return self._error(path, str(exc))
+
+    def with_team(self, team: Sequence[RobotSpec]) -> Scenario:
+        """The same scenario with another team (e.g. from a team CSV); the world is shared.
+
+        Raises
+        ------
+        ScenarioError
+            An empty or too large team, an unknown species or two robots on top of each other.
+        """
+        team = tuple(team)
+        if not team:
+            raise ScenarioError("the team is empty")
+        if len(team) > LIMITS["robots"]:
+            raise ScenarioError(f"at most {LIMITS['robots']} robots, found {len(team)}")
+        known = [s.name for s in self.species]
+        for i, robot in enumerate(team):
+            if not isinstance(robot, RobotSpec):
+                raise ScenarioError(f"robot {i} must be a RobotSpec, got {type(robot).__name__}")
+            if robot.species not in known:
+                raise ScenarioError(
+                    f"robot {i} has unknown species {robot.species!r} (species: "
+                    f"{', '.join(known)}){hint(robot.species, known)}",
+                    where=robot.where,
+                )
+        check_separation(
+            np.array([r.position for r in team]),
+            lambda i, j, d: ScenarioError(
+                f"robot {j} is on top of robot {i} ({d:.3g} m apart; robots must be at least "
+                f"{MIN_SEPARATION:g} m apart)",
+                where=team[j].where,
+            ),
+        )
+        new = dataclasses.replace(self, team=team, team_located=False)
+        if "world" in self.__dict__:
+            new.__dict__["world"] = self.__dict__["world"]
+        return new
+
+    def with_settings(self, settings: Mapping[str, Any] | None = None, **more: Any) -> Scenario:
+        """The same scenario with settings changed by path or alias; the world is shared.
+
+        ``settings`` maps paths (``"filter.speed_limit"``) or aliases (``"speed_limit"``) to
+        values, as in a file or as runtime objects; keyword arguments add aliases.
+
+        Raises
+        ------
+        ArgumentError
+            An unknown setting (with a "did you mean"), or a value its declaration refuses.
+
+        Examples
+        --------
+        >>> from terracover.scenario.load import load_scenario
+        >>> s = load_scenario("paper-exp2").with_settings({"filter.speed_limit": 0.1}, steps=5)
+        >>> s.filter.speed_limit, s.simulation.steps
+        (0.1, 5)
+        """
+        from terracover.scenario.overrides import apply_settings
+
+        changes = {**(settings or {}), **more}
+        if not changes:
+            return self
+        attrs = [attr for attr, _, _ in CONFIGS.values()] + ["dynamics"]
+        new = dataclasses.replace(
+            self, **apply_settings({a: getattr(self, a) for a in attrs}, changes)
+        )
+        if "world" in self.__dict__:
+            new.__dict__["world"] = self.__dict__["world"]
+        return new
+
+    def _error(self, path: Path, message: str) -> ScenarioError:
+        if self.located is not None and (self.team_located or path[:1] != ("team",)):
+            return self.located.error(path, message)
+        return ScenarioError(message, where=f"{self.source}: {path_text(path)}")
+
+    def _terrain_path(self, exc: TerrainError) -> Path:
+        """The key path a :class:`TerrainError` of :func:`build_world` is about."""
+        names = [t.name for t in self.terrains]
+        if exc.terrain not in names:
+            return ("terrains",)
+        path: Path = ("terrains", names.index(exc.terrain))
+        if exc.region is not None:
+            return (*path, "regions", exc.region)
+        return (*path, exc.key) if exc.key in ("rest", "map") else path
+
+    def _check_boundary_curves(self) -> None:
+        """Refuse terrains whose boundaries have too many pieces, before tracing them."""
+        import contourpy
+
+        a = self.arena
+        h = max(a.width, a.height) / self.resolution
+        xs = np.arange(a.xmin - 2 * h, a.xmax + 2.5 * h, h)
+        ys = np.arange(a.ymin - 2 * h, a.ymax + 2.5 * h, h)
+        gx, gy = np.meshgrid(xs, ys)
+        points = np.column_stack([gx.ravel(), gy.ravel()])
+        total = 0
+        for i, t in enumerate(self.terrains):
+            for j, region in enumerate(t.regions):
+                for k, ineq in enumerate(region):
+                    z = ineq.value(points).reshape(gx.shape)
+                    if not (np.any(z < 0) and np.any(z >= 0)):
+                        continue
+                    gen = contourpy.contour_generator(xs, ys, z, line_type="ChunkCombinedOffset")
+                    lines: Any = gen.lines(0.0)  # ([points], [offsets]): one chunk
+                    offsets: list[Any] = list(lines[1])
+                    total += sum(len(o) - 1 for o in offsets if o is not None)
+                    if total > LIMITS["boundary_curves"]:
+                        raise self._error(
+                            ("terrains", i, "regions", j, k),
+                            f"the terrain boundaries have more than "
+                            f"{LIMITS['boundary_curves']} pieces on the geometry grid (found "
+                            f"{total} so far); expected fewer, larger regions",
+                        )
+
+    def _terrain_data(self) -> dict[str, Any]:
+        if "raster" in self.sources:
+            return {"raster": self.sources["raster"]}
+        maps = self.sources.get("map", {})
+        out = []
+        for t in self.terrains:
+            if t.rest:
+                out.append({"name": t.name, "rest": True})
+            elif t.name in maps:
+                out.append({"name": t.name, "map": maps[t.name]})
+            else:
+                out.append({"name": t.name, "regions": [[q.text for q in r] for r in t.regions]})
+        return {"terrains": out}
+
+    def to_data(self) -> dict[str, Any]:
+        """Plain data that :func:`parse_scenario` turns back into an equal scenario."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
+            "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
+            **self._terrain_data(),
+            "species": {s.name: {"terrains": list(s.terrains)} for s in self.species},
+            "density": density_to_data(self.density),
+            "team": [
+                {"species": r.species, "position": list(r.position)}
+                | ({} if r.gain is None else {"gain": r.gain})
+                | ({} if r.heading is None else {"heading": r.heading})
+                for r in self.team
+            ],
+            "dynamics": variant_data(self.dynamics),
+            "controller": to_data(self.controller),
+            "filter": to_data(self.filter),
+            "simulation": to_data(self.simulation),
+        }
+
+
+def density_to_data(d: Density) -> dict[str, Any]:
+    """A density as scenario data (Gaussian, mixture or uniform)."""
+    if isinstance(d, Gaussian):
+        return {"kind": "gaussian", "mean": d.mean.tolist(), "covariance": d.covariance.tolist()}
+    if isinstance(d, GaussianMixture):
+        return {
+            "kind": "mixture",
+            "components": [
+                {"weight": float(w), "mean": g.mean.tolist(), "covariance": g.covariance.tolist()}
+                for w, g in zip(d.weights, d.components, strict=True)
+            ],
+        }
+    if isinstance(d, Uniform):
+        return {"kind": "uniform", "value": d.value}
+    raise ScenarioError(f"density {d!r} cannot be written to a scenario file")
+
+
+def check_separation(
+    positions: NDArray[np.float64], error: Callable[[int, int, float], TerracoverError]
+) -> None:
+    """Raise ``error(i, j, distance)`` for the first pair closer than :data:`MIN_SEPARATION`."""
+    from scipy.spatial import cKDTree
+
+    if len(positions) < 2:
+        return
+    pairs = cKDTree(positions).query_pairs(MIN_SEPARATION, output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))][0])
+        raise error(int(i), int(j), float(np.linalg.norm(positions[i] - positions[j])))
