@@ -48,8 +48,8 @@ from terracover.control.coverage import coverage_input
 from terracover.control.filter import SafetyFilter
 from terracover.dynamics import SingleIntegrator
 from terracover.partition import Partition, Partitioner, make_partitioner
+from terracover.scenario import Scenario
 from terracover.scenario.load import load_scenario
-from terracover.scenario.schema import Scenario
 from terracover.world.world import World, build_world
 
 SCENARIO = "paper-exp2"

@@ -10,8 +10,8 @@ import pytest
 import shapely
 from hypothesis import settings
 
+from terracover.scenario import Scenario
 from terracover.scenario.load import load_scenario
-from terracover.scenario.schema import Scenario
 from terracover.world.world import World
 
 # CI runs the property tests on a fixed seed, so that a run is reproducible; local runs keep

@@ -13,8 +13,8 @@ from terracover.errors import PlacementError
 from terracover.io.output import staged_folder
 from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
+from terracover.scenario import Scenario
 from terracover.scenario.load import load_scenario
-from terracover.scenario.schema import Scenario
 from terracover.simulate import Result, simulate
 
 __all__ = ["PAPER_SCENARIOS", "reproduce", "run_scenario", "write_run"]

@@ -22,7 +22,7 @@ from terracover.export import _runtime as runtime
 from terracover.export.cli import add_commands
 from terracover.export.robotarium import MAX_SECONDS, TIME_STEP
 from terracover.partition import make_partitioner
-from terracover.scenario.schema import RobotSpec, Scenario
+from terracover.scenario import RobotSpec, Scenario
 from terracover.world.arena import Arena
 from terracover.world.density import Gaussian, GaussianMixture, Uniform
 from terracover.world.species import Species

@@ -18,8 +18,8 @@ import pytest
 import shapely
 
 from terracover.export import write_robotarium
+from terracover.scenario import Scenario
 from terracover.scenario.load import load_scenario, scenario_from_text
-from terracover.scenario.schema import Scenario
 
 pytest.importorskip("rps")
 pytest.importorskip("rps.utilities.barrier_certificates")  # and its cvxopt

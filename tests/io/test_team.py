@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from terracover.errors import ScenarioError
 from terracover.io.team import read_team_csv, team_to_csv
+from terracover.scenario import LIMITS, RobotSpec
 from terracover.scenario.load import load_scenario
-from terracover.scenario.schema import LIMITS, RobotSpec
 
 
 def write(tmp_path: Path, text: str, name: str = "team.csv") -> Path:
@@ -88,7 +88,7 @@ def test_a_csv_team_replaces_the_scenario_team(tmp_path: Path) -> None:
         "ground.2",
         "ground+water",
     ]
-    assert other.gains.tolist() == [scenario.gain] * 3
+    assert other.gains.tolist() == [scenario.controller.gain] * 3
 
 
 species_names = st.from_regex(r"[A-Za-z_][A-Za-z0-9_-]{0,10}", fullmatch=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from scenario_cases import BASE, load_checked
 
-from terracover.scenario.schema import Scenario
+from terracover.scenario import Scenario
 
 
 @pytest.fixture(scope="session")

@@ -10,8 +10,8 @@ from typing import Any
 from hypothesis import assume
 from hypothesis import strategies as st
 
+from terracover.scenario import LABEL_PATTERN, NAME_PATTERN, Scenario
 from terracover.scenario.load import scenario_from_text
-from terracover.scenario.schema import LABEL_PATTERN, NAME_PATTERN, Scenario
 
 #: A small valid scenario; the bad-input table edits it. Line numbers matter (see the table).
 BASE = """\

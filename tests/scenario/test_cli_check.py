@@ -24,7 +24,7 @@ def test_check_a_bad_file_prints_one_line_and_exits_2(
     assert err == (
         f"terracover: error: {path}:21:3: filter.speed_limt: unknown key 'speed_limt' (allowed: "
         "alpha, speed_limit, combine, walls, on_infeasible, collisions, safety_distance, margin, "
-        "terrain_barriers, smoothing, enabled); did you mean "
+        "terrain_barriers, smoothing, speed_polygon, enabled); did you mean "
         "'speed_limit'?\n"
     )
 

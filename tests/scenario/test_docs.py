@@ -10,8 +10,8 @@ from scenario_cases import DOCS, doc_yaml_blocks, load_checked
 
 from terracover.expr import CONSTANTS, FUNCTIONS, MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH
 from terracover.io.team import read_team_csv
+from terracover.scenario import LIMITS, SECTIONS
 from terracover.scenario.jsonschema import markdown_table
-from terracover.scenario.schema import LIMITS, SECTIONS
 
 TEXT = DOCS.read_text(encoding="utf-8")
 
@@ -41,8 +41,8 @@ def test_every_key_table_is_current(section: str) -> None:
     marker = f"<!-- table:{section} -->\n"
     assert marker in TEXT, f"no table for {section}"
     assert marker + markdown_table(section) + "\n" in TEXT, (
-        f"the table of {section} is out of date; regenerate it with "
-        f"terracover.scenario.jsonschema.markdown_table({section!r})"
+        f"the table of {section} is out of date; regenerate the tables with "
+        "python -m terracover.doctables docs/scenarios.md"
     )
 
 

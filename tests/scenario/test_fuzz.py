@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 
 from terracover.errors import ScenarioError
 from terracover.expr import CONSTANTS, FUNCTIONS
+from terracover.scenario import SECTIONS
 from terracover.scenario.load import scenario_from_text
-from terracover.scenario.schema import SECTIONS
 
 EXP1 = (resources.files("terracover.scenario") / "builtin" / "paper-exp1.yaml").read_text("utf-8")
 EXP1_DATA = yaml.safe_load(EXP1)

@@ -20,9 +20,9 @@ from scenario_cases import BASE, PAPER, doc_yaml_blocks, valid_scenarios
 from schema_lite import validate
 
 from terracover.errors import ScenarioError
+from terracover.scenario import SECTIONS, parse_scenario
 from terracover.scenario.jsonschema import scenario_json_schema
 from terracover.scenario.load import load_scenario
-from terracover.scenario.schema import SECTIONS, parse_scenario
 from terracover.scenario.yamlsource import Located, load_yaml, path_text
 
 SCHEMA = scenario_json_schema()

@@ -10,8 +10,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from scenario_cases import BASE, PAPER, doc_yaml_blocks, load_checked, valid_scenarios
 
+from terracover.scenario import Scenario, parse_scenario
 from terracover.scenario.load import dump_scenario, load_scenario, scenario_from_text
-from terracover.scenario.schema import Scenario, parse_scenario
 from terracover.scenario.yamlsource import Located, dump_yaml, load_yaml
 
 
@@ -106,7 +106,7 @@ def test_regions_given_as_bare_strings() -> None:
 
 
 def test_with_team_round_trip(base_scenario: Scenario) -> None:
-    from terracover.scenario.schema import RobotSpec
+    from terracover.scenario import RobotSpec
 
     other = base_scenario.with_team([RobotSpec("turtle", (0.1, 0.2), 3.0)])
     assert other.world is base_scenario.world  # shared, not rebuilt

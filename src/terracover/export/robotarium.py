@@ -33,7 +33,7 @@ from terracover.control.alpha import Alpha, Cubic, Linear
 from terracover.errors import OutputError, ScenarioError
 from terracover.export.numpy_code import emit_constraint_function
 from terracover.partition import make_partitioner
-from terracover.scenario.schema import Scenario
+from terracover.scenario import Scenario
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
 from terracover.world.species import Constraint
 from terracover.world.world import World

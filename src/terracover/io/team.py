@@ -3,7 +3,7 @@
 Positions are in metres, gains in 1/s (an empty ``gain`` cell means the scenario's
 ``controller.gain``). Blank lines are skipped. Every error names the file and the line
 (``team.csv:4``) and says what was expected and what was found. Species names are checked
-against a scenario by :meth:`terracover.scenario.schema.Scenario.with_team`.
+against a scenario by :meth:`terracover.scenario.Scenario.with_team`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 
 from terracover.errors import ScenarioError
-from terracover.scenario.schema import LIMITS, RobotSpec
+from terracover.scenario import LIMITS, RobotSpec
 
 __all__ = ["read_team_csv", "team_to_csv"]
 

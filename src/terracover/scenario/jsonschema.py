@@ -1,7 +1,7 @@
 """The JSON Schema (draft 2020-12) of scenario files, printed by ``terracover schema``.
 
 Editors use it to validate and complete scenario files (YAML language servers read JSON
-Schemas). It is generated from :data:`terracover.scenario.schema.SECTIONS`, the same declaration
+Schemas). It is generated from :data:`terracover.scenario.keys.SECTIONS`, the same declaration
 the reader checks against, so the two cannot drift apart: every section lists exactly the keys
 the reader accepts (``additionalProperties: false``), with their types, enumerations, bounds,
 defaults and a description that states the unit.
@@ -18,16 +18,11 @@ from typing import Any
 
 from terracover import __version__
 from terracover.expr import MAX_LENGTH
-from terracover.scenario.schema import (
-    LABEL_PATTERN,
-    LIMITS,
-    NAME_PATTERN,
-    SECTIONS,
-    Key,
-    Section,
-)
+from terracover.scenario.keys import SECTIONS, Section
+from terracover.scenario.limits import LABEL_PATTERN, LIMITS, NAME_PATTERN
+from terracover.settings import Key
 
-__all__ = ["SCHEMA_ID", "markdown_table", "scenario_json_schema"]
+__all__ = ["SCHEMA_ID", "markdown_table", "scenario_json_schema", "type_text"]
 
 SCHEMA_ID = "urn:terracover:scenario"
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -252,6 +247,11 @@ def _num(value: float) -> str:
     return f"{value:g}"
 
 
+def type_text(key: Key) -> str:
+    """A key's type and bounds in words, as the documentation's tables give them."""
+    return _type_text(key)
+
+
 def _type_text(key: Key) -> str:
     kind = key.kind
     if kind in ("number", "integer"):
@@ -297,6 +297,8 @@ def _default_text(key: Key) -> str:
         return f"`{str(key.default).lower()}`"
     if isinstance(key.default, str):
         return f"`{key.default!r}`" if key.default == "" else f"`{key.default}`"
+    if isinstance(key.default, dict):  # a variant: YAML's flow style
+        return "`{" + ", ".join(f"{k}: {v}" for k, v in key.default.items()) + "}`"
     return f"`{key.default}`"
 
 

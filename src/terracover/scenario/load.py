@@ -6,7 +6,8 @@ from importlib import resources
 from pathlib import Path
 
 from terracover.errors import ScenarioError
-from terracover.scenario.schema import Scenario, parse_scenario
+from terracover.scenario.model import Scenario
+from terracover.scenario.parse import parse_scenario
 from terracover.scenario.yamlsource import dump_yaml, load_yaml
 
 __all__ = ["builtin_names", "dump_scenario", "load_scenario", "scenario_from_text"]
@@ -42,7 +43,7 @@ def dump_scenario(scenario: Scenario) -> str:
     """The YAML text of a scenario: every key, defaults included, in the documented order.
 
     Loading the text gives the same scenario: ``scenario_from_text(dump_scenario(s))`` has the
-    same :meth:`~terracover.scenario.schema.Scenario.to_data` as ``s``.
+    same :meth:`~terracover.scenario.Scenario.to_data` as ``s``.
 
     Examples
     --------

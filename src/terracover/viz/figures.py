@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from matplotlib.path import Path as MplPath
 
-    from terracover.scenario.schema import Scenario
+    from terracover.scenario import Scenario
 
 __all__ = [
     "SPECIES_COLORS",
