@@ -144,6 +144,29 @@ def test_base_starts_use_the_base_team(tmp_path):
         np.testing.assert_array_equal(z["positions"][0], study.base.positions)
 
 
+def test_base_starts_of_unicycles_keep_their_headings_and_match_a_run(tmp_path):
+    """A study changes settings exactly as the scenario would: same start, same trajectory."""
+    from terracover.jobs import run_scenario
+    from terracover.scenario import load_scenario
+
+    study = make_study(
+        tmp_path,
+        "name: u\nbase: paper-exp2-robotarium\nfixed: {starts: base, steps: 25}\n"
+        "trajectories: true\n",
+    )
+    out = tmp_path / "out"
+    run_study(study, out, workers=0)
+    t = table_without_wall_time(out).to_pydict()
+    assert t["status"] == ["ok"]
+    base = load_scenario("paper-exp2-robotarium")
+    assert np.ptp(base.headings) > 0  # the scenario's headings are not all 0
+    expected = run_scenario(base.with_settings(steps=25))
+    with np.load(out / t["trajectory"][0]) as z:
+        np.testing.assert_array_equal(z["poses"][0, :, 2], base.headings)
+        np.testing.assert_array_equal(z["poses"], expected.poses)
+        np.testing.assert_array_equal(z["positions"], expected.positions)
+
+
 def test_a_folder_of_something_else_is_refused(tiny, tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(OutputError, match="holds no study"):

@@ -10,6 +10,7 @@ import pytest
 from study_helpers import TINY, make_study
 
 from terracover.errors import ScenarioError
+from terracover.scenario import load_scenario
 from terracover.study import DYNAMICS, study_from_text
 from terracover.study.spec import KEY_VERSION, canonical_json
 
@@ -100,16 +101,19 @@ def test_base_starts_keep_the_base_team(tmp_path):
     assert runs[0].counts == {"rabbit": 6, "turtle": 4}
 
 
-def test_dynamics_is_checked_against_the_known_list(tmp_path):
-    ok = make_study(tmp_path, "name: d\nbase: paper-exp2\ngrid: {dynamics: [single-integrator]}\n")
-    assert ok.grid["dynamics"] == ["single-integrator"] and DYNAMICS == ("single-integrator",)
+def test_dynamics_is_checked_against_the_scenario_kinds(tmp_path):
+    ok = make_study(
+        tmp_path, "name: d\nbase: paper-exp2\ngrid: {dynamics: [single-integrator, unicycle]}\n"
+    )
+    assert ok.grid["dynamics"] == ["single-integrator", "unicycle"]
+    assert DYNAMICS == ("single-integrator", "unicycle")
     with pytest.raises(
         ScenarioError,
-        match=r"study.yaml:3:\d+: grid.dynamics\[1\]: unknown dyn"
-        r"amics 'unicycle'; available: single-integrator",
+        match=r"study.yaml:3:\d+: grid.dynamics\[1\]: expected one of single-integrator, "
+        r"unicycle, found 'unicycel'; did you mean 'unicycle'\?",
     ):
         make_study(
-            tmp_path, "name: d\nbase: paper-exp2\ngrid: {dynamics: [single-integrator, unicycle]}\n"
+            tmp_path, "name: d\nbase: paper-exp2\ngrid: {dynamics: [single-integrator, unicycel]}\n"
         )
 
 
@@ -133,7 +137,7 @@ BAD = [
     (
         "name: x\nbase: paper-exp2\nfixed:\n  gain: -1\n",
         r"study.yaml:4:9: fixed.gain",
-        "must be >= 0",
+        "expected a number > 0, found -1",
     ),
     (
         "name: x\nbase: paper-exp2\ngrid:\n  temperature: [1]\n",
@@ -211,6 +215,6 @@ def test_manifest_is_json(tiny):
 
 
 def test_every_named_dynamics_can_be_built():
-    from terracover.study.runner import _DYNAMICS
-
-    assert set(_DYNAMICS) == set(DYNAMICS)
+    base = load_scenario("paper-exp2")
+    for kind in DYNAMICS:
+        assert base.with_settings(dynamics=kind).dynamics.kind == kind

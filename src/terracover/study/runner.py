@@ -7,26 +7,23 @@ Results travel back to the client, which alone writes files, so workers need no 
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import time
 import traceback
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from terracover import __version__
-from terracover.control.alpha import Alpha, Cubic, Linear
-from terracover.dynamics import SingleIntegrator
+from terracover.jobs import run_scenario
 from terracover.metrics import RunSummary, summarize
 from terracover.partition.base import DEFINITIONS
-from terracover.scenario.schema import Scenario, parse_scenario
+from terracover.scenario import RobotSpec, Scenario, parse_scenario
 from terracover.scenario.yamlsource import Located
-from terracover.simulate import Result, simulate
-from terracover.study.spec import DYNAMICS, START_DEFAULTS, RunSpec, StudyError
+from terracover.simulate import Result
+from terracover.study.spec import PARAMETERS, START_DEFAULTS, RunSpec
 from terracover.study.starts import random_starts, start_region
 
 __all__ = ["RunTask", "execute_run", "run_metrics", "simulate_run"]
@@ -35,8 +32,6 @@ __all__ = ["RunTask", "execute_run", "run_metrics", "simulate_run"]
 _CACHE_SIZE = 4
 _bases: OrderedDict[str, Scenario] = OrderedDict()
 _regions: dict[tuple[str, str, float], Any] = {}
-#: The dynamics a study's ``dynamics`` parameter names (``spec.DYNAMICS``), by name.
-_DYNAMICS: dict[str, Callable[[], Any]] = {"single-integrator": SingleIntegrator}
 
 
 @dataclass(frozen=True)
@@ -63,14 +58,12 @@ def _base(task: RunTask) -> Scenario:
     return sc
 
 
-def _alpha(data: dict[str, Any]) -> Alpha:
-    if data["kind"] == "cubic":
-        return Cubic(data["coefficient"])
-    return Linear(data["gamma"])
-
-
 def simulate_run(task: RunTask) -> Result:
-    """Rebuild a run's team and settings from the base scenario and simulate it.
+    """Rebuild a run's scenario (the base, its settings changed, its team) and simulate it.
+
+    The run's settings are applied by path (:meth:`Scenario.with_settings`), so a study changes
+    a setting exactly as the scenario file would; ``starts: base`` keeps the base team (its
+    positions, headings and own gains).
 
     Raises
     ------
@@ -79,59 +72,26 @@ def simulate_run(task: RunTask) -> Result:
     """
     base = _base(task)
     p = {**START_DEFAULTS, **task.spec.params}
-    world = base.world
-    if p.get("dynamics", DYNAMICS[0]) not in _DYNAMICS:  # validated on load; guards old records
-        raise StudyError(f"unknown dynamics {p['dynamics']!r}")
-    if p["starts"] == "base":
-        species = base.species_of_team
-        positions = base.positions
-        gain = base.gains if "gain" not in p else np.full(len(species), p["gain"])
-    else:
+    scenario = base.with_settings(
+        {name: v for name, v in task.spec.params.items() if not PARAMETERS[name].team}
+    )
+    if p["starts"] != "base":
         species = tuple(s for s in task.species for _ in range(task.spec.counts[s]))
         regions = {}
         for s in set(species):
             ck = (task.base_hash, s, float(p["start_margin"]))
             if ck not in _regions:
-                _regions[ck] = start_region(world, s, float(p["start_margin"]))
+                _regions[ck] = start_region(base.world, s, float(p["start_margin"]))
             regions[s] = _regions[ck]
         rng = np.random.default_rng(task.spec.seed)
         positions = random_starts(regions, species, rng, min_separation=p["min_separation"])
-        gain = np.full(len(species), p.get("gain", base.gain))
-    sim = base.simulation
-    changes: dict[str, Any] = {}
-    for name, field_name in [
-        ("steps", "steps"),
-        ("dt", "dt"),
-        ("tolerance", "tolerance"),
-        ("partition", "definition"),
-        ("backend", "backend"),
-    ]:
-        if name in p:
-            changes[field_name] = p[name]
-    filt = base.filter
-    fchanges: dict[str, Any] = {}
-    for name in ("speed_limit", "combine", "walls"):
-        if name in p:
-            fchanges[name] = p[name]
-    if "filter" in p:
-        fchanges["enabled"] = p["filter"]
-    if "alpha" in p:
-        fchanges["alpha"] = _alpha(p["alpha"])
-    extra: dict[str, Any] = {}
-    # The base scenario's dynamics are passed on (simulate's `dynamics=`, when scenarios have
-    # them); a study's `dynamics` parameter replaces them.
-    own = getattr(base, "dynamics", None)
-    if own is not None:
-        extra["dynamics"] = _DYNAMICS[p["dynamics"]]() if "dynamics" in p else own
-    return simulate(
-        world,
-        species,
-        positions,
-        gain=gain,
-        config=dataclasses.replace(sim, **changes),
-        filter_config=dataclasses.replace(filt, **fchanges),
-        **extra,
-    )
+        scenario = scenario.with_team(
+            [
+                RobotSpec(s, (float(x), float(y)))
+                for s, (x, y) in zip(species, positions, strict=True)
+            ]
+        )
+    return run_scenario(scenario)
 
 
 def _finite(x: Any) -> float | None:
@@ -188,6 +148,8 @@ def _trajectory(result: Result) -> bytes:
         "species": np.array(result.species, dtype=str),
         "access": result.access,
     }
+    if result.poses is not None:  # unicycles: (x, y, theta) besides the steered points
+        arrays["poses"] = result.poses
     for d, c in result.cost.items():
         arrays[f"cost_{d}"] = c
     np.savez_compressed(buf, **arrays)

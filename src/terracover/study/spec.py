@@ -23,10 +23,12 @@ from typing import Any
 import numpy as np
 
 from terracover.errors import ScenarioError, StudyError
-from terracover.partition.base import BACKENDS, DEFINITIONS
-from terracover.scenario.load import builtin_names, load_scenario
-from terracover.scenario.schema import LIMITS, Scenario, describe_value
+from terracover.partition.base import DEFINITIONS
+from terracover.scenario import LIMITS, Scenario, builtin_names, load_scenario
+from terracover.scenario.keys import VARIANTS, SettingPath, setting_paths
+from terracover.scenario.reader import Reader
 from terracover.scenario.yamlsource import Located, Path, load_yaml
+from terracover.settings import describe_value, variant_data
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -45,8 +47,8 @@ __all__ = [
     "study_from_text",
 ]
 
-#: Robot dynamics a study may name; only the paper's single integrator exists so far.
-DYNAMICS: tuple[str, ...] = ("single-integrator",)
+#: Robot dynamics a study may name (the kinds of the scenario's ``dynamics``).
+DYNAMICS: tuple[str, ...] = tuple(c.kind for c in VARIANTS["dynamics"])
 #: Distributions of the ``sample`` section; each takes a list of arguments.
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "loguniform", "integers", "choice")
 #: Bumped if the key derivation ever changes, so that old and new keys never mix silently.
@@ -180,6 +182,11 @@ class ParamDef:
     team: bool
     doc: str
     check: Checker = field(repr=False)
+    #: The scenario setting it changes (``filter.speed_limit``); empty for team parameters.
+    path: str = ""
+    #: Team parameters: the type and unit in words, for the documentation's table.
+    type_text: str = ""
+    unit: str = ""
 
 
 def _float(low: float | None = None, open_: bool = False) -> Checker:
@@ -212,84 +219,127 @@ def _check_mix(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> d
     return {s: out[s] for s in species if s in out}  # base species order: a stable label
 
 
-def _check_alpha(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> dict[str, Any]:
-    if not isinstance(value, dict):  # a bare number is the paper's cubic's coefficient
-        return {"kind": "cubic", "coefficient": c.number(path, value, low=0.0, open_=True)}
-    t = c.table(path, value, ("kind",), ("coefficient", "gamma"))
-    kind = c.string((*path, "kind"), t["kind"], ("cubic", "linear"))
-    arg, default = ("coefficient", 100.0) if kind == "cubic" else ("gamma", 1.0)
-    c.table(path, value, ("kind",), (arg,))  # refuses the other kind's argument
-    return {"kind": kind, arg: c.number((*path, arg), t.get(arg, default), low=0.0, open_=True)}
-
-
-def _check_dynamics(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> str:
-    name = c.string(path, value)
-    if name not in DYNAMICS:
-        raise c.fail(
-            path,
-            f"unknown dynamics {name!r}; available: {', '.join(DYNAMICS)}{_hint(name, DYNAMICS)}",
-        )
-    return name
-
-
-def _bool(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> bool:
-    return c.boolean(path, value)
-
-
 _PARAMS = (
     ParamDef(
-        "team_size", "int", True, "number of robots (random starts)", _int(1, LIMITS["robots"])
+        "team_size",
+        "int",
+        True,
+        "robots in the team (random starts)",
+        _int(1, LIMITS["robots"]),
+        type_text=f"integer, 1 to {LIMITS['robots']}",
     ),
-    ParamDef("mix", "str", True, "species weights, e.g. {rabbit: 3, turtle: 7}", _check_mix),
+    ParamDef(
+        "mix",
+        "str",
+        True,
+        "species weights, e.g. {rabbit: 3, turtle: 7}; robots per species are "
+        "team_size * weight / total, rounded by largest remainder",
+        _check_mix,
+        type_text="mapping of species to weight >= 0",
+    ),
     ParamDef(
         "starts",
         "str",
         True,
-        "'random' valid starts or the base team's 'base' ones",
+        "'random' valid starts, or the base team's own ('base': positions, headings and own "
+        "gains; then team_size and mix cannot be set). Random starts face +x (heading 0).",
         _choice(("random", "base")),
+        type_text="`random` \\| `base`",
     ),
     ParamDef(
         "start_margin",
         "float",
         True,
-        "least distance (m) of a random start from the edge of its accessible domain",
+        "a random start lies at least this far inside its accessible domain",
         _float(0.0),
+        type_text="number ≥ 0",
+        unit="m",
     ),
     ParamDef(
-        "min_separation", "float", True, "least distance (m) between random starts", _float(0.0)
+        "min_separation",
+        "float",
+        True,
+        "random starts are at least this far apart",
+        _float(0.0),
+        type_text="number ≥ 0",
+        unit="m",
     ),
-    ParamDef("gain", "float", False, "controller gain k of every robot", _float(0.0)),
-    ParamDef(
-        "alpha",
-        "str",
-        False,
-        "class-K function: a cubic coefficient, or "
-        "{kind: cubic, coefficient: c} / {kind: linear, gamma: g}",
-        _check_alpha,
-    ),
-    ParamDef("speed_limit", "float", False, "|u| <= speed_limit (m/s)", _float(0.0, True)),
-    ParamDef(
-        "combine",
-        "str",
-        False,
-        "barrier rows: 'each' constraint or their 'min'",
-        _choice(("each", "min")),
-    ),
-    ParamDef("walls", "bool", False, "arena walls as barriers", _bool),
-    ParamDef(
-        "filter", "bool", False, "safety filter on (false: nominal input, speed-limited)", _bool
-    ),
-    ParamDef("partition", "str", False, "cell definition", _choice(DEFINITIONS)),
-    ParamDef("backend", "str", False, "partition geometry backend", _choice(BACKENDS)),
-    ParamDef("dynamics", "str", False, "robot dynamics", _check_dynamics),
-    ParamDef("steps", "int", False, "most steps per run", _int(0, LIMITS["steps"])),
-    ParamDef("dt", "float", False, "integration step (s)", _float(0.0, True)),
-    ParamDef("tolerance", "float", False, "convergence tolerance (m)", _float(0.0)),
 )
-PARAMETERS: dict[str, ParamDef] = {p.name: p for p in _PARAMS}
+
+_COLUMNS = {"number": "float", "integer": "int", "boolean": "bool"}
+
+
+def _setting_check(sp: SettingPath) -> Checker:
+    """The scenario reader's own check of a setting, on a value of a study file."""
+    key = sp.key
+
+    def check(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> Any:
+        r = Reader(c.loc)
+        if sp.path == "dynamics" and isinstance(value, str):
+            return r.choice(path, value, key.choices)  # a kind's name, as in a scenario
+        if key.kind == "variant" or sp.path == "dynamics":
+            family = key.ref or "dynamics"
+            if family == "alpha" and not isinstance(value, dict):  # the cubic's coefficient
+                value = {"kind": "cubic", "coefficient": value}
+            return variant_data(r.variant(path, value, family, key.choices))
+        return r.check(path, value, key)
+
+    return check
+
+
+def _setting_params() -> tuple[ParamDef, ...]:
+    """One parameter per scalar or variant setting of the scenario, named by its alias."""
+    out: dict[str, ParamDef] = {}
+    for sp in setting_paths().values():
+        if sp.key.kind not in (*_COLUMNS, "choice", "variant") or sp.path in out:
+            continue
+        name = sp.key.alias or sp.path
+        column = _COLUMNS.get(sp.key.kind, "str")
+        unit = f" ({sp.key.unit})" if sp.key.unit else ""
+        out[sp.path] = ParamDef(name, column, False, sp.key.doc + unit, _setting_check(sp), sp.path)
+    return tuple(out.values())
+
+
+#: Every parameter by its name: the team parameters above, then every setting of the scenario's
+#: ``controller``, ``filter``, ``simulation`` and ``dynamics`` (``speed_limit``,
+#: ``filter.margin``...), derived from their declarations.
+PARAMETERS: dict[str, ParamDef] = {}
+#: A setting's path names its parameter too: ``filter.speed_limit`` is ``speed_limit``.
+_BY_PATH: dict[str, str] = {}
+
+
+def rebuild_parameters() -> None:
+    """(Re)derive :data:`PARAMETERS` in place from the settings' declarations."""
+    PARAMETERS.clear()
+    PARAMETERS.update({p.name: p for p in (*_PARAMS, *_setting_params())})
+    _BY_PATH.clear()
+    _BY_PATH.update({p.path: p.name for p in PARAMETERS.values() if p.path})
+
+
+rebuild_parameters()
 
 #: Defaults of the start parameters (the other parameters default to the base scenario).
 START_DEFAULTS: dict[str, Any] = {"starts": "random", "start_margin": 0.05, "min_separation": 0.1}
+
+
+def parameter_table() -> str:
+    """The table of every study parameter in ``docs/studies.md`` (a test keeps the two equal).
+
+    The settings' rows come from their declarations; a parameter named by its alias is also
+    accepted under its path. Regenerate the docs with
+    ``python -m terracover.doctables docs/studies.md``.
+    """
+    from terracover.scenario.jsonschema import type_text
+
+    rows = ["| parameter | type | unit | meaning |", "|---|---|---|---|"]
+    for p in PARAMETERS.values():
+        if p.path:
+            key = setting_paths()[p.path].key
+            also = f" (`{p.path}`)" if p.name != p.path else ""
+            rows.append(f"| `{p.name}` | {type_text(key)} | {key.unit or '—'} | {key.doc}{also} |")
+        else:
+            rows.append(f"| `{p.name}` | {p.type_text} | {p.unit or '—'} | {p.doc} |")
+    return "\n".join(rows)
 
 
 def param_label(name: str, value: Any) -> Any:
@@ -304,9 +354,9 @@ def param_label(name: str, value: Any) -> Any:
     """
     if name == "mix":
         return ",".join(f"{s}={w:g}" for s, w in value.items())
-    if name == "alpha":
-        arg = value["coefficient"] if value["kind"] == "cubic" else value["gamma"]
-        return f"{value['kind']}({arg:g})"
+    if isinstance(value, dict) and "kind" in value:  # a variant: its kind and its settings
+        args = ",".join(f"{v:g}" for k, v in value.items() if k != "kind")
+        return f"{value['kind']}({args})"
     return value
 
 
@@ -583,6 +633,7 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
 
     def param(section: str, key: Any) -> ParamDef:
         path: Path = (section, key)
+        key = _BY_PATH.get(key, key)
         if key not in PARAMETERS:
             raise c.fail(
                 path,
@@ -600,13 +651,14 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
 
     fixed: dict[str, Any] = {}
     for key, value in _section(c, top, "fixed").items():
-        fixed[key] = param("fixed", key).check(c, ("fixed", key), value, species)
+        p = param("fixed", key)
+        fixed[p.name] = p.check(c, ("fixed", key), value, species)
 
     grid: dict[str, list[Any]] = {}
     for key, value in _section(c, top, "grid").items():
         p = param("grid", key)
         items = c.sequence(("grid", key), value, min_len=1, max_len=MAX_RUNS)
-        grid[key] = [p.check(c, ("grid", key, i), v, species) for i, v in enumerate(items)]
+        grid[p.name] = [p.check(c, ("grid", key, i), v, species) for i, v in enumerate(items)]
 
     sample: dict[str, tuple[str, list[Any]]] = {}
     samples = 0
@@ -617,7 +669,8 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
         samples = c.integer(("sample", "samples"), raw["samples"], low=1, high=MAX_SAMPLES)
         for key, value in raw.items():
             if key != "samples":
-                sample[key] = _distribution(c, param("sample", key), value, species)
+                sp = param("sample", key)
+                sample[sp.name] = _distribution(c, sp, value, species, key)
         if not sample:
             raise c.fail(("sample",), "names no parameter to sample")
 
@@ -700,9 +753,9 @@ def _load_base(c: _Check, name: str, folder: FilePath | None) -> Scenario:
 
 
 def _distribution(
-    c: _Check, p: ParamDef, value: Any, species: tuple[str, ...]
+    c: _Check, p: ParamDef, value: Any, species: tuple[str, ...], written: str
 ) -> tuple[str, list[Any]]:
-    path: Path = ("sample", p.name)
+    path: Path = ("sample", written)
     if not isinstance(value, dict) or len(value) != 1:
         raise c.fail(
             path,
