@@ -660,5 +660,6 @@ def test_unknown_backend_and_definition_are_refused(exp2_world):
         make_partitioner(exp2_world, "raster")
     with pytest.raises(ScenarioError, match="capable"):
         make_partitioner(exp2_world, "exact", "voronoi")
-    with pytest.raises(ScenarioError, match="no cell polygons"):
-        _ = partition(exp2_world, ["turtle"], [[0.0, 0.0]], backend="grid", shape=(8, 5)).cells
+    # Both backends keep cell polygons (tests/partition/test_partition_queries.py).
+    cells = partition(exp2_world, ["turtle"], [[0.0, 0.0]], backend="grid", shape=(8, 5)).cells
+    assert len(cells) == 1 and cells[0].area > 0

@@ -14,16 +14,20 @@ from terracover.partition.base import (
     Partitioner,
     check_choice,
 )
-from terracover.partition.exact import ExactPartitioner
-from terracover.partition.grid import GridPartitioner
+from terracover.partition.exact import ExactPartition, ExactPartitioner
+from terracover.partition.grid import GridPartition, GridPartitioner
+from terracover.partition.raster import OwnerRaster
 from terracover.world.world import World
 
 __all__ = [
     "BACKENDS",
     "DEFINITIONS",
     "MERGE_DISTANCE",
+    "ExactPartition",
     "ExactPartitioner",
+    "GridPartition",
     "GridPartitioner",
+    "OwnerRaster",
     "Partition",
     "Partitioner",
     "make_partitioner",

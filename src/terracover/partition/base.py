@@ -18,20 +18,26 @@ equally (the limit of the cells of two robots that meet), so masses still add up
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal, get_args
 
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_array
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError, ScenarioError
+from terracover.partition.raster import (
+    Extent,
+    OwnerRaster,
+    check_shape,
+    default_shape,
+    pixel_centres,
+)
 from terracover.world.arena import as_points
 from terracover.world.world import World
 
@@ -39,6 +45,7 @@ __all__ = [
     "MERGE_DISTANCE",
     "Backend",
     "Definition",
+    "OwnerRaster",
     "Partition",
     "Partitioner",
     "access_groups",
@@ -65,8 +72,19 @@ BACKENDS: tuple[str, ...] = get_args(Backend)
 
 
 @dataclass(frozen=True, eq=False)
-class Partition:
+class Partition(ABC):
     """The mobility-constrained Voronoi partition of a team and what it integrates to.
+
+    Each backend makes its own subclass (:class:`~terracover.partition.exact.ExactPartition`,
+    :class:`~terracover.partition.grid.GridPartition`); all answer the same questions, so that
+    nothing above this layer needs to know which backend it got:
+
+    - the moments a controller needs, per robot: ``mass``, ``centroid``, ``cost`` (computed with
+      the partition; everything else is made only when first asked for, so that a control step
+      never pays for it);
+    - :meth:`owner`: which robot's cell holds each of some points;
+    - :meth:`raster`: the robot owning each cell of a raster (an :class:`OwnerRaster`);
+    - :attr:`cells`: each robot's cell as a (multi)polygon.
 
     Attributes
     ----------
@@ -85,13 +103,14 @@ class Partition:
         Cells of zero density mass.
     accessible_mass : float
         The density mass of the union of the robots' accessible domains.
-    fragments, owners
-        Backend detail: pieces of cells and the (fragment, robot, share) triples behind them.
-        The ``exact`` backend makes the fragments' polygons only when they are asked for
-        (``fragment_source`` is then a function); the moments never need them.
-    labels
-        ``grid`` backend: the fragment of each raster cell (``-1``: nobody's), also made on
-        first use (``label_source``).
+    owners : (k, 3) array
+        Backend detail: the ``(fragment, robot, share)`` triples behind the cells. A cell is the
+        union of its robot's fragments; robots at one place share theirs.
+    extent : (xmin, xmax, ymin, ymax), optional
+        The arena the partition covers (matplotlib's ``imshow`` order); :meth:`raster`'s default.
+    raster_shape : (int, int), optional
+        ``(nx, ny)`` of the partition's own raster, for a backend that computes on one (the
+        ``grid`` backend); ``None`` for one whose cells are polygons (``exact``).
     """
 
     definition: str
@@ -103,29 +122,13 @@ class Partition:
     cost: NDArray[np.float64]
     empty: NDArray[np.bool_]
     accessible_mass: float
-    fragment_source: NDArray[np.object_] | Callable[[], NDArray[np.object_]] | None = field(
-        default=None, repr=False
-    )
     owners: NDArray[np.float64] | None = field(default=None, repr=False)
-    label_source: NDArray[np.intp] | Callable[[], NDArray[np.intp]] | None = field(
-        default=None, repr=False
-    )
+    extent: Extent | None = None
+    raster_shape: tuple[int, int] | None = None
 
     @property
     def n(self) -> int:
         return len(self.positions)
-
-    @cached_property
-    def labels(self) -> NDArray[np.intp] | None:
-        """Fragment of each raster cell, ``-1`` for none (``grid`` backend), made on first use."""
-        src = self.label_source
-        return src() if callable(src) else src
-
-    @cached_property
-    def fragments(self) -> NDArray[np.object_] | None:
-        """The pieces of cells as shapely geometries (``exact`` backend), made on first use."""
-        src = self.fragment_source
-        return src() if callable(src) else src
 
     @property
     def total_cost(self) -> float:
@@ -137,27 +140,137 @@ class Partition:
         """Density mass of the robots' accessible domains that no cell holds (0 under capable)."""
         return max(self.accessible_mass - float(self.mass.sum()), 0.0)
 
-    @cached_property
-    def cells(self) -> tuple[BaseGeometry, ...]:
-        """Each robot's cell as a (multi)polygon (``exact`` backend only; ties share a cell).
-
-        Clipping can leave lines and points where a Voronoi cell only touches a piece; they have
-        no area and are dropped, so that cells are polygonal (overlay refuses mixed dimensions).
-        """
-        if self.fragments is None or self.owners is None:
-            raise ScenarioError(f"the {self.backend!r} backend keeps no cell polygons")
-        frag = self.owners[:, 0].astype(np.intp)
-        robot = self.owners[:, 1].astype(np.intp)
-        out = []
-        for i in range(self.n):
-            parts = shapely.get_parts(self.fragments[frag[robot == i]])
-            parts = parts[np.isin(shapely.get_type_id(parts), (3, 6))]  # (Multi)Polygon
-            out.append(shapely.unary_union(parts) if len(parts) else shapely.Polygon())
-        return tuple(out)
-
     def gradient(self) -> NDArray[np.float64]:
         """``2 m_i (p_i - c_i)`` for each robot, ``(n, 2)`` (paper, Section III)."""
         return 2.0 * self.mass[:, None] * (self.positions - self.centroid)
+
+    # -------------------------------------------------------------- geometry, made when asked
+
+    @cached_property
+    def fragment_robot(self) -> NDArray[np.intp]:
+        """The robot of each fragment: the lowest index of the robots sharing it, ``-1`` none."""
+        if self.owners is None or len(self.owners) == 0:
+            return np.empty(0, dtype=np.intp)
+        frag = self.owners[:, 0].astype(np.intp)
+        robot = self.owners[:, 1].astype(np.intp)
+        out = np.full(int(frag.max()) + 1, self.n, dtype=np.intp)
+        np.minimum.at(out, frag, robot)
+        out[out == self.n] = -1
+        return out
+
+    def owner(self, points: ArrayLike) -> NDArray[np.intp]:
+        """The robot whose cell holds each point, ``(m,)``; ``-1`` where no cell does.
+
+        Cells are closed: a point that several cells hold (on an edge between two cells, or in
+        a cell shared by robots at one place) goes to the lowest robot index among them. The
+        ``exact`` backend tests the points against :attr:`cells`; the ``grid`` backend gives the
+        owner of the raster cell under each point (points on an edge between raster cells go to
+        the one above / to the right), so the two differ within a raster cell of a cell's edge.
+
+        Parameters
+        ----------
+        points : (m, 2) array_like
+            Or one point ``(2,)``.
+
+        Returns
+        -------
+        (m,) int array
+
+        Raises
+        ------
+        ArgumentError
+            ``points`` of another shape, or not finite.
+
+        Examples
+        --------
+        >>> from terracover import Arena, Species, TerrainSpec, Uniform, build_world, partition
+        >>> world = build_world([TerrainSpec("ground", rest=True)], [Species("r", ("ground",))],
+        ...                     Uniform(1.0), Arena(0.0, 2.0, 0.0, 1.0))
+        >>> team = (["r", "r"], [[0.5, 0.5], [1.5, 0.5]])
+        >>> probe = [[0.2, 0.3], [1.9, 0.9], [1.0, 0.5], [3.0, 0.5]]
+        >>> partition(world, *team).owner(probe).tolist()  # (1, 0.5) is on both cells' edge
+        [0, 1, 0, -1]
+        >>> partition(world, *team, backend="grid", shape=(8, 4)).owner(probe).tolist()
+        [0, 1, 1, -1]
+        """
+        return self._owner(_points(points, "points"))
+
+    def raster(self, shape: tuple[int, int] | None = None) -> OwnerRaster:
+        """The robot owning each cell of a raster of :attr:`extent`, as an :class:`OwnerRaster`.
+
+        Parameters
+        ----------
+        shape : (int, int), optional
+            ``(nx, ny)``, raster cells along x and y. By default the partition's own raster
+            (:attr:`raster_shape`, returned as it is) if it has one, else about square cells,
+            :data:`~terracover.partition.raster.DEFAULT_RASTER_CELLS` along the longer side.
+            Other shapes sample :meth:`owner` at the raster cells' centres.
+
+        Returns
+        -------
+        OwnerRaster
+            ``owner`` is ``(ny, nx)``, row 0 at ``ymin``; ``-1`` for nobody's raster cells.
+
+        Raises
+        ------
+        ArgumentError
+            A shape that is not two positive integers, or a partition that has no extent.
+
+        Examples
+        --------
+        >>> from terracover import Arena, Species, TerrainSpec, Uniform, build_world, partition
+        >>> world = build_world([TerrainSpec("ground", rest=True)], [Species("r", ("ground",))],
+        ...                     Uniform(1.0), Arena(0.0, 2.0, 0.0, 1.0))
+        >>> r = partition(world, ["r", "r"], [[0.5, 0.5], [1.5, 0.5]]).raster((4, 2))
+        >>> r.owner.tolist(), r.extent
+        ([[0, 0, 1, 1], [0, 0, 1, 1]], (0.0, 2.0, 0.0, 1.0))
+        """
+        if self.extent is None:
+            raise ArgumentError(f"this {self.backend!r} partition has no extent to rasterise")
+        if shape is None:
+            shape = self.raster_shape or default_shape(self.extent)
+        nx, ny = check_shape(shape)
+        owner = self._owner(pixel_centres(self.extent, (nx, ny)))
+        return OwnerRaster(owner.reshape(ny, nx), self.extent)
+
+    @cached_property
+    def cells(self) -> tuple[BaseGeometry, ...]:
+        """Each robot's cell as a (multi)polygon, empty where it owns nothing.
+
+        Robots at one place share one cell. The ``exact`` backend's cells are the clipped
+        Voronoi polygons (up to the terrains' polylines); the ``grid`` backend's are unions of
+        the raster cells each robot owns: exact for the raster, with staircase edges.
+
+        Examples
+        --------
+        >>> from terracover import Arena, Species, TerrainSpec, Uniform, build_world, partition
+        >>> world = build_world([TerrainSpec("ground", rest=True)], [Species("r", ("ground",))],
+        ...                     Uniform(1.0), Arena(0.0, 2.0, 0.0, 1.0))
+        >>> team = (["r", "r"], [[0.5, 0.5], [1.5, 0.5]])
+        >>> [c.area for c in partition(world, *team).cells]
+        [1.0, 1.0]
+        >>> [c.area for c in partition(world, *team, backend="grid", shape=(8, 4)).cells]
+        [1.0, 1.0]
+        """
+        return self._cells()
+
+    @abstractmethod
+    def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
+        """:meth:`owner` of validated ``(m, 2)`` points."""
+
+    @abstractmethod
+    def _cells(self) -> tuple[BaseGeometry, ...]:
+        """:attr:`cells`, made on first use."""
+
+
+def _points(points: ArrayLike, what: str) -> NDArray[np.float64]:
+    """``as_points``, with its complaint as an :class:`ArgumentError`."""
+    try:
+        return as_points(points, what)
+    except ArgumentError:
+        raise
+    except ValueError as exc:
+        raise ArgumentError(str(exc)) from None
 
 
 def merge_sites(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -50,7 +51,57 @@ from terracover.partition.voronoi import Rings, rings_from_polygons, voronoi_rin
 from terracover.world.density import Density
 from terracover.world.world import World
 
-__all__ = ["ExactPartitioner", "voronoi_cells"]
+__all__ = ["ExactPartition", "ExactPartitioner", "voronoi_cells"]
+
+
+@dataclass(frozen=True, eq=False)
+class ExactPartition(Partition):
+    """A partition of the ``exact`` backend: cells are clipped Voronoi polygons.
+
+    The fragments (pieces of cells, one per site and piece) are cut only when first asked for
+    (``fragment_source`` is then a function); the moments never need them.
+    """
+
+    fragment_source: NDArray[np.object_] | Callable[[], NDArray[np.object_]] | None = field(
+        default=None, repr=False
+    )
+
+    @cached_property
+    def fragments(self) -> NDArray[np.object_]:
+        """The pieces of cells as shapely geometries, made on first use."""
+        src = self.fragment_source
+        out = src() if callable(src) else src
+        return np.empty(0, dtype=object) if out is None else out
+
+    def _cells(self) -> tuple[BaseGeometry, ...]:
+        # Clipping can leave lines and points where a Voronoi cell only touches a piece; they
+        # have no area and are dropped, so that cells are polygonal (overlay refuses mixed
+        # dimensions).
+        if self.owners is None:
+            return tuple(shapely.Polygon() for _ in range(self.n))
+        frag = self.owners[:, 0].astype(np.intp)
+        robot = self.owners[:, 1].astype(np.intp)
+        out = []
+        for i in range(self.n):
+            parts = shapely.get_parts(self.fragments[frag[robot == i]])
+            parts = parts[np.isin(shapely.get_type_id(parts), (3, 6))]  # (Multi)Polygon
+            out.append(shapely.unary_union(parts) if len(parts) else shapely.Polygon())
+        return tuple(out)
+
+    def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
+        # Cells in index order, each tested (prepared, boundary included) only on the points of
+        # its bounding box that no lower-indexed cell holds: ties go to the lowest index.
+        out = np.full(len(points), -1, dtype=np.intp)
+        x, y = points[:, 0], points[:, 1]
+        for i, cell in enumerate(self.cells):
+            if cell.is_empty:
+                continue
+            x0, y0, x1, y1 = cell.bounds
+            todo = np.flatnonzero((out < 0) & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
+            if len(todo):
+                shapely.prepare(cell)
+                out[todo[shapely.intersects_xy(cell, x[todo], y[todo])]] = i
+        return out
 
 
 def voronoi_cells(sites: NDArray[np.float64], extent: BaseGeometry) -> NDArray[np.object_]:
@@ -224,7 +275,8 @@ class ExactPartitioner(Partitioner):
         mass, centroid, cost, empty = cell_statistics(
             positions, mom.mass, mom.first, mom.second, owners
         )
-        return Partition(
+        a = self.world.arena
+        return ExactPartition(
             definition=self.definition,
             backend=self.backend,
             positions=positions,
@@ -234,8 +286,9 @@ class ExactPartitioner(Partitioner):
             cost=cost,
             empty=empty,
             accessible_mass=float(self._atom_mass[reach.any(axis=0)].sum()),
-            fragment_source=fragments,
             owners=owners,
+            extent=(a.xmin, a.xmax, a.ymin, a.ymax),
+            fragment_source=fragments,
         )
 
     def _capable(

@@ -17,14 +17,16 @@ triangulation cannot be used, owners come from a KD-tree over the raster centres
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 from terracover.partition.base import (
     Partition,
     Partitioner,
@@ -33,10 +35,11 @@ from terracover.partition.base import (
     merge_sites,
 )
 from terracover.partition.pieces import OUTSIDE, PieceIndex
+from terracover.partition.raster import OwnerRaster, check_shape, pixel_boxes, pixel_of
 from terracover.partition.voronoi import Rings, voronoi_rings
 from terracover.world.world import World
 
-__all__ = ["DEFAULT_SHAPE", "GridPartitioner"]
+__all__ = ["DEFAULT_SHAPE", "GridPartition", "GridPartitioner"]
 
 #: Raster cells ``(nx, ny)`` used when none are given: about 4 mm on the Robotarium's arena.
 DEFAULT_SHAPE = (800, 500)
@@ -54,6 +57,73 @@ def _nearest(sites: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray
     order = np.lexsort((sites[:, 1], sites[:, 0]))
     _, nearest = cKDTree(sites[order]).query(points)
     return order[nearest].astype(np.intp)
+
+
+@dataclass(frozen=True, eq=False)
+class GridPartition(Partition):
+    """A partition of the ``grid`` backend: cells are sets of raster cells.
+
+    ``raster_shape`` and ``extent`` are those of the partitioner's raster. The fragment of each
+    raster cell (``labels``) is filled in only when first asked for (``label_source`` is then a
+    function); the moments never need it.
+    """
+
+    label_source: NDArray[np.intp] | Callable[[], NDArray[np.intp]] | None = field(
+        default=None, repr=False
+    )
+
+    @cached_property
+    def labels(self) -> NDArray[np.intp]:
+        """Fragment of each raster cell, row-major from ``ymin``, ``-1`` for none."""
+        src = self.label_source
+        out = src() if callable(src) else src
+        if out is None:
+            nx, ny = self._shape
+            return np.full(nx * ny, -1, dtype=np.intp)
+        return out
+
+    @property
+    def _shape(self) -> tuple[int, int]:
+        if self.raster_shape is None or self.extent is None:
+            raise ArgumentError("this grid partition has no raster shape or extent")
+        return self.raster_shape
+
+    @cached_property
+    def _own_raster(self) -> OwnerRaster:
+        nx, ny = self._shape
+        labels = self.labels
+        robot = self.fragment_robot
+        if len(labels) and labels.max() >= len(robot):  # fragments nobody owns
+            robot = np.concatenate([robot, np.full(labels.max() + 1 - len(robot), -1)])
+        owner = np.where(labels >= 0, robot[np.maximum(labels, 0)], -1) if len(robot) else labels
+        assert self.extent is not None
+        return OwnerRaster(owner.astype(np.intp).reshape(ny, nx), self.extent)
+
+    def raster(self, shape: tuple[int, int] | None = None) -> OwnerRaster:
+        # The partition's own raster as it is; other shapes are sampled (Partition.raster).
+        if shape is None or check_shape(shape) == self._shape:
+            return self._own_raster
+        return super().raster(shape)
+
+    raster.__doc__ = Partition.raster.__doc__
+
+    def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
+        assert self.extent is not None
+        pixel = pixel_of(points, self.extent, self._shape)
+        own = self._own_raster.owner.ravel()
+        return np.where(pixel >= 0, own[np.maximum(pixel, 0)], -1).astype(np.intp)
+
+    def _cells(self) -> tuple[BaseGeometry, ...]:
+        nx, ny = self._shape
+        assert self.extent is not None and self.owners is not None
+        boxes, frag = pixel_boxes(self.labels.reshape(ny, nx), self.extent)
+        rows_frag = self.owners[:, 0].astype(np.intp)
+        rows_robot = self.owners[:, 1].astype(np.intp)
+        out = []
+        for i in range(self.n):
+            mine = boxes[np.isin(frag, rows_frag[rows_robot == i])]
+            out.append(shapely.union_all(mine) if len(mine) else shapely.Polygon())
+        return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,9 +164,7 @@ class GridPartitioner(Partitioner):
         self, world: World, definition: str = "capable", *, shape: tuple[int, int] = DEFAULT_SHAPE
     ) -> None:
         super().__init__(world, definition)
-        nx, ny = (int(v) for v in shape)
-        if nx < 1 or ny < 1:
-            raise ScenarioError(f"grid shape must be two positive integers, got {shape!r}")
+        nx, ny = check_shape(shape)
         self.shape = (nx, ny)
         a = world.arena
         self._h = (a.width / nx, a.height / ny)
@@ -247,7 +315,8 @@ class GridPartitioner(Partitioner):
         second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(n_frag, 2, 2)
         first = np.stack([sums[1], sums[2]], axis=-1)
         m, c, h, empty = cell_statistics(positions, sums[0], first, second, rows)
-        return Partition(
+        a = self.world.arena
+        return GridPartition(
             definition=self.definition,
             backend=self.backend,
             positions=positions,
@@ -258,6 +327,8 @@ class GridPartitioner(Partitioner):
             empty=empty,
             accessible_mass=float(self._atom_mass[reach.any(axis=0)].sum()),
             owners=rows,
+            extent=(a.xmin, a.xmax, a.ymin, a.ymax),
+            raster_shape=self.shape,
             label_source=labels,
         )
 

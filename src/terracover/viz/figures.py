@@ -11,7 +11,6 @@ numerics never pull it in.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -384,54 +383,13 @@ def _title(ax: Axes, title: str | None, default: str) -> None:
 # Cells
 
 
-def _owner_of_fragment(partition: Partition, n_fragments: int) -> NDArray[np.intp]:
-    """The robot of each fragment (the first, for shared ones); -1 for fragments nobody owns."""
-    out = np.full(n_fragments, -1, dtype=np.intp)
-    if partition.owners is None or len(partition.owners) == 0:
-        return out
-    frag = partition.owners[:, 0].astype(np.intp)
-    robot = partition.owners[:, 1].astype(np.intp)
-    # Reversed so that the first row of a shared fragment is the one that stays.
-    out[frag[::-1]] = robot[::-1]
-    return out
+def _as_pixels(partition: Partition, shape: tuple[int, int] | None) -> bool:
+    """Whether to draw ``partition`` pixel for pixel (its :meth:`~Partition.raster`).
 
-
-def _grid_shape(m: int, world: World, shape: tuple[int, int] | None) -> tuple[int, int]:
-    """``(nx, ny)`` of a raster of ``m`` cells: the given one, else the divisor pair that best
-    matches the arena's aspect ratio (the grid backend keeps square-ish raster cells)."""
-    if shape is not None:
-        nx, ny = (int(v) for v in shape)
-        if nx * ny != m:
-            raise ValueError(f"grid shape {shape} has {nx * ny} cells, the labels have {m}")
-        return nx, ny
-    aspect = world.arena.width / world.arena.height
-    best: tuple[float, int, int] | None = None
-    for ny in range(1, math.isqrt(m) + 1):
-        if m % ny:
-            continue
-        for a, b in ((m // ny, ny), (ny, m // ny)):
-            err = abs(math.log(a / b) - math.log(aspect))
-            if best is None or err < best[0]:
-                best = (err, a, b)
-    if best is None:
-        raise ValueError(f"cannot infer a grid shape for {m} raster cells")
-    return best[1], best[2]
-
-
-def grid_owner_image(
-    partition: Partition, world: World, shape: tuple[int, int] | None = None
-) -> NDArray[np.intp]:
-    """Robot index per raster cell of a ``grid`` partition, as an image ``(ny, nx)``; -1 = none."""
-    if partition.labels is None:
-        raise ValueError(f"the {partition.backend!r} partition keeps no raster labels")
-    labels = np.asarray(partition.labels, dtype=np.intp)
-    nx, ny = _grid_shape(len(labels), world, shape)
-    size = int(labels.max()) + 1 if len(labels) else 0
-    if partition.owners is not None and len(partition.owners):
-        size = max(size, int(partition.owners[:, 0].max()) + 1)
-    owner = _owner_of_fragment(partition, size)
-    robot = np.where(labels >= 0, owner[np.maximum(labels, 0)], -1)
-    return robot.reshape(ny, nx)
+    A partition made on a raster (it has a ``raster_shape``) is drawn as that raster, and any
+    partition on a raster of the ``shape`` asked for; otherwise its cell polygons are drawn.
+    """
+    return shape is not None or partition.raster_shape is not None
 
 
 def _edges(img: NDArray[np.intp]) -> NDArray[np.bool_]:
@@ -445,7 +403,6 @@ def _edges(img: NDArray[np.intp]) -> NDArray[np.bool_]:
 def _draw_cell_boundaries(
     ax: Axes,
     partition: Partition,
-    world: World,
     *,
     shape: tuple[int, int] | None = None,
     color: str = "white",
@@ -454,15 +411,14 @@ def _draw_cell_boundaries(
     from matplotlib.colors import to_rgba
     from matplotlib.patches import PathPatch
 
-    if partition.backend == "grid":
-        img = grid_owner_image(partition, world, shape)
-        rgba = np.zeros((*img.shape, 4))
-        rgba[_edges(img)] = to_rgba(color)
-        a = world.arena
+    if _as_pixels(partition, shape):
+        raster = partition.raster(shape)
+        rgba = np.zeros((*raster.owner.shape, 4))
+        rgba[_edges(raster.owner)] = to_rgba(color)
         ax.imshow(
             rgba,
             origin="lower",
-            extent=(a.xmin, a.xmax, a.ymin, a.ymax),
+            extent=raster.extent,
             interpolation="nearest",
             zorder=3,
             gid="cells",
@@ -565,7 +521,7 @@ def plot_initial(
     labels : bool
         Write each robot's index in its disc.
     cells : bool
-        Also outline the initial cells (a Result only; the ``exact`` and ``grid`` backends).
+        Also outline the initial cells (a Result only).
     density : bool
         Overlay the density (with its colour bar).
     robot_colors : mapping, optional
@@ -582,7 +538,7 @@ def plot_initial(
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
     if cells and result is not None:
-        _draw_cell_boundaries(ax, result.initial, world, shape=result.config.grid_shape)
+        _draw_cell_boundaries(ax, result.initial)
     draw_robots(ax, p, species, palette, labels=labels)
     legend_above(ax, [*handles, *species_handles(species, palette)])
     _title(ax, title, "Initial configuration")
@@ -612,7 +568,8 @@ def plot_final(
     result : Result
     ax : matplotlib Axes, optional
     cells : bool
-        Outline the final cells (``exact``: the cell polygons; ``grid``: the raster boundaries).
+        Outline the final cells: their polygons, or the boundaries of the partition's own
+        raster if it has one (``grid`` backend).
     centroids : bool
         Mark the final cells' centroids.
     labels : bool
@@ -634,7 +591,7 @@ def plot_final(
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
     if cells:
-        _draw_cell_boundaries(ax, result.final, world, shape=result.config.grid_shape)
+        _draw_cell_boundaries(ax, result.final)
     for i in range(result.n):
         ax.plot(
             result.positions[:, i, 0],
@@ -765,12 +722,14 @@ def plot_partition(
     Parameters
     ----------
     partition : Partition
-        Of the ``exact`` backend (cell polygons) or the ``grid`` backend (raster labels).
+        Of any backend: drawn as its own raster if it has one (``raster_shape``, the ``grid``
+        backend), else as its cell polygons.
     world : World
         The world the partition was made in.
     ax : matplotlib Axes, optional
     shape : (int, int), optional
-        ``(nx, ny)`` of a grid partition's raster; inferred from the arena when omitted.
+        ``(nx, ny)``: draw the cells on a raster of this shape (:meth:`Partition.raster`)
+        instead.
     labels : bool
         Write each robot's index in its disc.
     density : bool
@@ -793,8 +752,9 @@ def plot_partition(
     palette = species_colors(world.species_names, robot_colors)
     a = world.arena
     fill_alpha = 0.55
-    if partition.backend == "grid":
-        img = grid_owner_image(partition, world, shape)
+    if _as_pixels(partition, shape):
+        raster = partition.raster(shape)
+        img = raster.owner
         rgba = np.zeros((*img.shape, 4))
         for i, s in enumerate(species):
             rgba[img == i] = to_rgba(palette[s], fill_alpha)
@@ -802,20 +762,17 @@ def plot_partition(
         ax.imshow(
             rgba,
             origin="lower",
-            extent=(a.xmin, a.xmax, a.ymin, a.ymax),
+            extent=raster.extent,
             interpolation="nearest",
             zorder=3,
             gid="cells",
         )
-        ny, nx = img.shape
-        xs = a.xmin + a.width * (np.arange(nx) + 0.5) / nx
-        ys = a.ymin + a.height * (np.arange(ny) + 0.5) / ny
         unowned = (img < 0).astype(float)
         hatched = bool(unowned.any())
         if hatched:
             ax.contourf(
-                xs,
-                ys,
+                raster.x,
+                raster.y,
                 unowned,
                 levels=[0.5, 1.5],
                 colors="none",
