@@ -25,6 +25,7 @@ from terracover.partition import (
     BACKENDS,
     DEFINITIONS,
     MERGE_DISTANCE,
+    PARTITIONERS,
     Partition,
     Partitioner,
     make_partitioner,
@@ -653,6 +654,15 @@ def test_robot_on_a_boundary_is_partitioned(exp2, partitioners, backend, definit
 
 
 # ----------------------------------------------------------------------------- API
+
+
+def test_the_registry_names_every_backend_once(exp2_world):
+    """``make_partitioner`` builds from the registry; its names are the settings' choices."""
+    assert tuple(PARTITIONERS) == BACKENDS
+    for name, cls in PARTITIONERS.items():
+        made = make_partitioner(exp2_world, name, **({"shape": (8, 5)} if name == "grid" else {}))
+        assert type(made) is cls and made.backend == name
+        assert made([[0.0, 0.0]], exp2_world.locate(["turtle"], [[0.0, 0.0]])).backend == name
 
 
 def test_unknown_backend_and_definition_are_refused(exp2_world):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from numpy.typing import ArrayLike
 
@@ -23,6 +23,7 @@ __all__ = [
     "BACKENDS",
     "DEFINITIONS",
     "MERGE_DISTANCE",
+    "PARTITIONERS",
     "ExactPartition",
     "ExactPartitioner",
     "GridPartition",
@@ -35,17 +36,28 @@ __all__ = [
 ]
 
 
+#: The backends by name. A new backend is one entry here (and its name in ``base.Backend``, the
+#: type of the settings that choose it; a test checks that the two agree).
+PARTITIONERS: Mapping[str, type[Partitioner]] = {
+    "exact": ExactPartitioner,
+    "grid": GridPartitioner,
+}
+
+
 def make_partitioner(
     world: World, backend: str = "exact", definition: str = "capable", **options: object
 ) -> Partitioner:
     """A partitioner of ``world`` for the named backend and cell definition.
 
     ``options`` go to the backend: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``.
+
+    Raises
+    ------
+    ScenarioError
+        An unknown backend or cell definition.
     """
-    check_choice(backend, BACKENDS, "partition backend")
-    if backend == "exact":
-        return ExactPartitioner(world, definition, **options)  # type: ignore[arg-type]
-    return GridPartitioner(world, definition, **options)  # type: ignore[arg-type]
+    cls = PARTITIONERS[check_choice(backend, tuple(PARTITIONERS), "partition backend")]
+    return cls(world, definition, **options)
 
 
 def partition(
