@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from scipy.integrate import quad
 from scipy.special import erf
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 from terracover.partition import (
     BACKENDS,
     DEFINITIONS,
@@ -666,9 +666,9 @@ def test_the_registry_names_every_backend_once(exp2_world):
 
 
 def test_unknown_backend_and_definition_are_refused(exp2_world):
-    with pytest.raises(ScenarioError, match="exact"):
+    with pytest.raises(ArgumentError, match="exact"):
         make_partitioner(exp2_world, "raster")
-    with pytest.raises(ScenarioError, match="capable"):
+    with pytest.raises(ArgumentError, match="capable"):
         make_partitioner(exp2_world, "exact", "voronoi")
     # Both backends keep cell polygons (tests/partition/test_partition_queries.py).
     cells = partition(exp2_world, ["turtle"], [[0.0, 0.0]], backend="grid", shape=(8, 5)).cells

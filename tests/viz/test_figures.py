@@ -15,7 +15,7 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from PIL import Image
 
-from terracover.errors import OutputError, ScenarioError
+from terracover.errors import ArgumentError, OutputError
 from terracover.partition import make_partitioner
 from terracover.scenario.load import load_scenario
 from terracover.simulate import Result, simulate
@@ -239,7 +239,7 @@ def test_animate_errors(run2: Result, tmp_path: Path, monkeypatch: pytest.Monkey
         animate(run2, tmp_path / "run.avi")
     with pytest.raises(OutputError, match="does not exist"):
         animate(run2, tmp_path / "missing" / "run.gif")
-    with pytest.raises(ScenarioError, match="max_frames"):
+    with pytest.raises(ArgumentError, match="max_frames"):
         animate(run2, tmp_path / "run.gif", max_frames=0)
     monkeypatch.setattr(FFMpegWriter, "isAvailable", classmethod(lambda cls: False))
     with pytest.raises(OutputError, match="ffmpeg"):

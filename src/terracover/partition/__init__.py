@@ -53,7 +53,7 @@ def make_partitioner(
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         An unknown backend or cell definition.
     """
     cls = PARTITIONERS[check_choice(backend, tuple(PARTITIONERS), "partition backend")]

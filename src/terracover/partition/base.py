@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import ArgumentError, ScenarioError
+from terracover.errors import ArgumentError
 from terracover.partition.raster import (
     Extent,
     OwnerRaster,
@@ -61,9 +61,15 @@ MERGE_DISTANCE = 1e-9
 
 
 def check_choice(value: str, options: Sequence[str], what: str) -> str:
-    """Return ``value`` if it is one of ``options``, else raise a ScenarioError naming them."""
+    """Return ``value`` if it is one of ``options``, else raise an ArgumentError naming them.
+
+    Examples
+    --------
+    >>> check_choice("grid", ("exact", "grid"), "partition backend")
+    'grid'
+    """
     if value not in options:
-        raise ScenarioError(f"unknown {what} {value!r}; choose one of: {', '.join(options)}")
+        raise ArgumentError(f"unknown {what} {value!r}; choose one of: {', '.join(options)}")
     return value
 
 
@@ -369,13 +375,25 @@ class Partitioner(ABC):
         self.definition = check_choice(definition, DEFINITIONS, "partition definition")
 
     def __call__(self, positions: ArrayLike, access: ArrayLike) -> Partition:
-        """Partition the team with positions ``(n, 2)`` and accessible domains ``access``."""
-        p = as_points(positions, "positions")
-        acc = np.asarray(access, dtype=np.intp).reshape(-1)
+        """Partition the team with positions ``(n, 2)`` and accessible domains ``access``.
+
+        Raises
+        ------
+        ArgumentError
+            Positions that are not a finite ``(n, 2)`` array, or ``access`` that is not one
+            accessible domain (an index into ``World.domains``) per robot.
+        PartitionError
+            The geometry backend failed.
+        """
+        p = _points(positions, "positions")
+        try:
+            acc = np.asarray(access, dtype=np.intp).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(f"access must be integers, one per robot: {exc}") from None
         if acc.shape != (len(p),):
-            raise ScenarioError(f"access has shape {acc.shape}, expected ({len(p)},)")
+            raise ArgumentError(f"access has shape {acc.shape}, expected ({len(p)},)")
         if len(acc) and (acc.min() < 0 or acc.max() >= len(self.world.domains)):
-            raise ScenarioError("access holds an index that is not an accessible domain")
+            raise ArgumentError("access holds an index that is not an accessible domain")
         return self._compute(p, acc)
 
     @abstractmethod

@@ -32,7 +32,7 @@ import shapely
 import shapely.errors
 from numpy.typing import NDArray
 
-from terracover.errors import PartitionError
+from terracover.errors import ArgumentError, PartitionError
 from terracover.world.density import Density
 
 __all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
@@ -117,7 +117,7 @@ def polygon_moments(
 
     Raises
     ------
-    ValueError
+    ArgumentError
         If ``geoms`` is not 1-D, holds something that is not a geometry, or has a non-finite
         coordinate; if ``order``, ``triangle_order`` or ``max_edge`` is out of range.
     TypeError
@@ -170,24 +170,24 @@ def polygon_moments(
 
 def _positive_int(value: Any, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        raise ArgumentError(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)
 
 
 def _geometry_array(geoms: Any) -> NDArray[np.object_]:
-    """``geoms`` as a 1-D object array of geometries or ``None``, or a ValueError."""
+    """``geoms`` as a 1-D object array of geometries or ``None``, or an ArgumentError."""
     if isinstance(geoms, shapely.Geometry):
-        raise ValueError("geoms must be a sequence of geometries; wrap a single one in a list")
+        raise ArgumentError("geoms must be a sequence of geometries; wrap a single one in a list")
     try:
         arr = np.asarray(geoms, dtype=object)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"geoms must be a 1-D sequence of geometries: {exc}") from exc
+        raise ArgumentError(f"geoms must be a 1-D sequence of geometries: {exc}") from exc
     if arr.ndim != 1:
-        raise ValueError(f"geoms must be a 1-D sequence of geometries, got shape {arr.shape}")
+        raise ArgumentError(f"geoms must be a 1-D sequence of geometries, got shape {arr.shape}")
     ok = shapely.is_valid_input(arr)
     if not ok.all():
         j = int(np.flatnonzero(~ok)[0])
-        raise ValueError(f"geoms[{j}] is not a shapely geometry or None: {arr[j]!r}")
+        raise ArgumentError(f"geoms[{j}] is not a shapely geometry or None: {arr[j]!r}")
     return arr
 
 
@@ -219,7 +219,7 @@ def _polygons(arr: NDArray[np.object_]) -> tuple[NDArray[np.object_], IntArray]:
 def _check_finite(coords: FloatArray, owner: IntArray) -> None:
     if not np.isfinite(coords).all():
         j = int(owner[np.flatnonzero(~np.isfinite(coords).all(axis=1))[0]])
-        raise ValueError(f"geoms[{j}] has a coordinate that is not finite")
+        raise ArgumentError(f"geoms[{j}] has a coordinate that is not finite")
 
 
 @lru_cache(maxsize=32)
@@ -387,10 +387,10 @@ def _edge_length(density: Density, max_edge: float | None) -> float:
     if isinstance(max_edge, bool) or not isinstance(
         max_edge, int | float | np.integer | np.floating
     ):
-        raise ValueError(f"max_edge must be a number, got {max_edge!r}")
+        raise ArgumentError(f"max_edge must be a number, got {max_edge!r}")
     edge = float(max_edge)
     if not (math.isfinite(edge) and edge > 0.0):
-        raise ValueError(f"max_edge must be positive and finite, got {edge!r}")
+        raise ArgumentError(f"max_edge must be positive and finite, got {edge!r}")
     return edge
 
 
@@ -442,7 +442,7 @@ def _ring_sums(
     f = density.x_primitives(x, y, anchor=(seg[:, 4:5], seg[:, 5:6]))
     if f is None or f.shape != (6, *x.shape):
         got = None if f is None else f.shape
-        raise ValueError(f"{density!r}.x_primitives gave shape {got}, expected {(6, *x.shape)}")
+        raise ArgumentError(f"{density!r}.x_primitives gave shape {got}, expected {(6, *x.shape)}")
     contrib = (f @ wu) * factor
     return np.stack([np.bincount(where, c, minlength=k) for c in contrib])
 

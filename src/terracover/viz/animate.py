@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.errors import OutputError, ScenarioError
+from terracover.errors import ArgumentError, OutputError
 from terracover.simulate import Result
 from terracover.viz.figures import (
     draw_robots,
@@ -59,13 +59,13 @@ def frame_indices(samples: int, max_frames: int) -> NDArray[np.intp]:
 
 def _positive_int(value: object, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ScenarioError(f"{what} must be a positive integer, got {value!r}")
+        raise ArgumentError(f"{what} must be a positive integer, got {value!r}")
     return value
 
 
 def _positive_number(value: object, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ScenarioError(f"{what} must be a positive number, got {value!r}")
+        raise ArgumentError(f"{what} must be a positive number, got {value!r}")
     return float(value)
 
 
@@ -114,7 +114,7 @@ def animate(
     ------
     OutputError
         An unknown file type, ``.mp4`` without ffmpeg, a missing folder, or a failed write.
-    ScenarioError
+    ArgumentError
         ``fps``, ``max_frames`` or ``dpi`` not positive.
     """
     from matplotlib.animation import FFMpegWriter

@@ -20,7 +20,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import OutputError
+from terracover.errors import ArgumentError, OutputError
 from terracover.partition.base import Partition
 from terracover.simulate import Result
 from terracover.world.world import World
@@ -136,7 +136,7 @@ def _target(ax: Axes | None, figsize: tuple[float, float] = _FIGSIZE_MAP) -> tup
         return new_figure(figsize)
     fig = ax.get_figure(root=True)
     if fig is None:  # an axes always has a figure once it exists; this is for the type checker
-        raise ValueError("the axes belongs to no figure")
+        raise ArgumentError("the axes belongs to no figure")
     return fig, ax
 
 
