@@ -100,12 +100,14 @@ class GridPartition(Partition):
         return OwnerRaster(owner.astype(np.intp).reshape(ny, nx), self.extent)
 
     def raster(self, shape: tuple[int, int] | None = None) -> OwnerRaster:
-        # The partition's own raster as it is; other shapes are sampled (Partition.raster).
+        """:meth:`Partition.raster`: the partition's own raster, unless another shape is asked.
+
+        The own raster (``shape`` omitted or equal to :attr:`raster_shape`) is returned as it
+        is, no sampling; other shapes sample :meth:`owner` at their raster cells' centres.
+        """
         if shape is None or check_shape(shape) == self._shape:
             return self._own_raster
         return super().raster(shape)
-
-    raster.__doc__ = Partition.raster.__doc__
 
     def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
         assert self.extent is not None
