@@ -101,10 +101,8 @@ class SimulationConfig:
             )
 
     def partition_options(self) -> dict[str, object]:
-        """The keyword options of this backend's partitioner."""
-        if self.backend == "grid":
-            return {"shape": self.grid_shape}
-        return {"max_edge": self.max_edge, "order": self.order}
+        """The partition backends' options (each backend takes its own)."""
+        return {"shape": self.grid_shape, "max_edge": self.max_edge, "order": self.order}
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 
 from numpy.typing import ArrayLike
 
+from terracover.errors import ArgumentError
 from terracover.partition.base import (
     BACKENDS,
     DEFINITIONS,
@@ -49,15 +50,23 @@ def make_partitioner(
 ) -> Partitioner:
     """A partitioner of ``world`` for the named backend and cell definition.
 
-    ``options`` go to the backend: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``.
+    ``options`` are the backends' keywords (``max_edge`` and ``order`` for ``exact``, ``shape``
+    for ``grid``, each backend's ``OPTIONS``); a backend takes its own and leaves the others',
+    so one set of settings serves whichever backend is chosen.
 
     Raises
     ------
     ArgumentError
-        An unknown backend or cell definition.
+        An unknown backend, cell definition or option.
     """
     cls = PARTITIONERS[check_choice(backend, tuple(PARTITIONERS), "partition backend")]
-    return cls(world, definition, **options)
+    known = {name for c in PARTITIONERS.values() for name in c.OPTIONS}
+    for name in options:
+        if name not in known:
+            raise ArgumentError(
+                f"unknown partition option {name!r} (options: {', '.join(sorted(known))})"
+            )
+    return cls(world, definition, **{k: v for k, v in options.items() if k in cls.OPTIONS})
 
 
 def partition(

@@ -369,6 +369,8 @@ class Partitioner(ABC):
     """Computes partitions of teams in one world; holds what can be reused between steps."""
 
     backend: str
+    #: The keyword options its constructor takes (``make_partitioner`` passes only these).
+    OPTIONS: tuple[str, ...] = ()
 
     def __init__(self, world: World, definition: str = "capable") -> None:
         self.world = world

@@ -219,6 +219,9 @@ class ExactPartitioner(Partitioner):
 
     backend = "exact"
 
+    #: The keyword options of this backend (see :func:`make_partitioner`).
+    OPTIONS = ("max_edge", "order")
+
     def __init__(
         self,
         world: World,

@@ -162,6 +162,9 @@ class GridPartitioner(Partitioner):
 
     backend = "grid"
 
+    #: The keyword options of this backend (see :func:`make_partitioner`).
+    OPTIONS = ("shape",)
+
     def __init__(
         self, world: World, definition: str = "capable", *, shape: tuple[int, int] = DEFAULT_SHAPE
     ) -> None:
