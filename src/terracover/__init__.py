@@ -8,8 +8,8 @@ eq. 4). The numerics never import matplotlib; plotting lives in :mod:`terracover
 
 __version__ = "0.1.0"
 
-from terracover.control.alpha import Cubic, Linear
-from terracover.control.filter import FilterConfig, SafetyFilter
+from terracover.control import Command, Controller, Cubic, FilterConfig, Linear, SafetyFilter
+from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import (
     ArgumentError,
     ExpressionError,
@@ -36,6 +36,8 @@ __all__ = [
     "Arena",
     "ArgumentError",
     "CallableDensity",
+    "Command",
+    "Controller",
     "Cubic",
     "ExpressionError",
     "FilterConfig",
@@ -51,11 +53,13 @@ __all__ = [
     "SafetyFilterError",
     "ScenarioError",
     "SimulationConfig",
+    "SingleIntegrator",
     "Species",
     "StudyError",
     "TerracoverError",
     "TerrainError",
     "TerrainSpec",
+    "Unicycle",
     "Uniform",
     "World",
     "__version__",
