@@ -1,16 +1,15 @@
-"""The closed loop: partition, coverage input, safety filter, one Euler step; pure, no I/O."""
+"""The closed loop: the Controller, a recorder, one step of the dynamics; pure, no I/O."""
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from terracover.control.coverage import coverage_input, gains
-from terracover.control.filter import FilterConfig, SafetyFilter
+from terracover.control.controller import Controller
+from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import ArgumentError
 from terracover.partition import DEFINITIONS, Partition, make_partitioner
@@ -173,11 +172,13 @@ def simulate(
 ) -> Result:
     """Run the safe coverage controller (paper, eq. 4) from ``positions`` ``(n, 2)``.
 
-    Each step: partition (``definition``), ``u_hat = -k (p - c)`` (eq. 3), the safety filter
-    (eq. 4), and one step of the dynamics. It stops after ``config.steps`` steps or once every
-    robot is within ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called
-    after each step. The accessible domains are located once, at the start: the barriers keep
-    every robot in its own.
+    Each step is one call of the online :class:`~terracover.control.Controller` (partition by
+    ``definition``, ``u_hat = -k (p - c)`` (eq. 3), the safety filter (eq. 4)), the sample
+    recorded, and one step of the dynamics under the command's velocity: what is simulated is
+    what a lab's loop runs. It stops after ``config.steps`` steps or once every robot is within
+    ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called after each step.
+    The accessible domains are located once, at the start: the barriers keep every robot in
+    its own (a robot found outside it raises :class:`~terracover.errors.PlacementError`).
 
     With :class:`~terracover.dynamics.Unicycle` dynamics, ``positions`` are the robots' centres
     and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
@@ -186,42 +187,56 @@ def simulate(
     terrain.
     """
     config = config if config is not None else SimulationConfig()
-    filter_config = filter_config if filter_config is not None else FilterConfig()
     dynamics = dynamics if dynamics is not None else SingleIntegrator()
     centres = as_points(positions, "positions").copy()
     species = tuple(species)
-    access = world.locate(species, centres)
-    if isinstance(dynamics, Unicycle):
+    unicycle = isinstance(dynamics, Unicycle)
+    if unicycle:
         theta = np.zeros(len(centres)) if headings is None else np.asarray(headings, float)
         if theta.shape != (len(centres),) or not np.all(np.isfinite(theta)):
             raise ArgumentError(f"headings must be {len(centres)} finite angles (rad)")
         state = np.column_stack([centres, theta])
-        if filter_config.margin < dynamics.margin:
-            filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)
     else:
         state = centres
-    p = dynamics.point(state)
-    k = gains(gain, len(p))
-    drive = make_partitioner(world, config.backend, config.definition, **config.partition_options())
+    ctrl = Controller(
+        world,
+        species,
+        state,
+        gain=gain,
+        filter_config=filter_config,
+        dynamics=dynamics,
+        dt=config.dt,
+        definition=config.definition,
+        backend=config.backend,
+        partition_options=config.partition_options(),
+    )
     others = [d for d in DEFINITIONS if d != config.definition] if config.record_both else []
     watch = {
         d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
     }
-    safety = SafetyFilter(world, access, filter_config, config.dt)
-    safety.check_start(p, species)
-    unicycle = isinstance(dynamics, Unicycle)
 
-    traj, hs, us, nominals = [p.copy()], [], [], []
-    poses = [state.copy()] if unicycle else []
+    traj: list[NDArray[np.float64]] = []
+    hs: list[NDArray[np.float64]] = []
+    us: list[NDArray[np.float64]] = []
+    nominals: list[NDArray[np.float64]] = []
+    poses: list[NDArray[np.float64]] = []
     flags: dict[str, list[NDArray[np.bool_]]] = {"intervened": [], "fallback": [], "corrected": []}
     cost: dict[str, list[float]] = {d: [] for d in [config.definition, *others]}
     robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
     unassigned: dict[str, list[float]] = {d: [] for d in cost}
     initial: Partition | None = None
     for step in range(config.steps + 1):
-        part = drive(p, access)
+        cmd = ctrl.step(state)
+        p, part = cmd.positions, cmd.partition
         initial = initial if initial is not None else part
-        for d, pt in [(config.definition, part), *((d, w(p, access)) for d, w in watch.items())]:
+        traj.append(p)
+        hs.append(cmd.h)
+        if unicycle:
+            poses.append(state)
+        for d, pt in [
+            (config.definition, part),
+            *((d, w(p, ctrl.access)) for d, w in watch.items()),
+        ]:
             cost[d].append(pt.total_cost)
             robot_cost[d].append(pt.cost)
             unassigned[d].append(pt.unassigned_mass)
@@ -229,21 +244,13 @@ def simulate(
             np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
         )
         if converged or step == config.steps:
-            hs.append(safety.barrier_values(p))  # the last sample: no filter call to give it
-            break
-        predict = _predictor(dynamics, state, config.dt) if unicycle else None
-        out = safety(p, coverage_input(part, k), predict)
-        hs.append(out.h)  # the filter evaluated every barrier at p already
-        us.append(out.u)
-        nominals.append(out.nominal)
-        flags["intervened"].append(out.intervened)
-        flags["fallback"].append(out.fallback)
-        flags["corrected"].append(out.corrected)
-        state = dynamics.step(state, out.u, config.dt)
-        p = dynamics.point(state)
-        traj.append(p.copy())
-        if unicycle:
-            poses.append(state.copy())
+            break  # the last sample: its command is not applied
+        us.append(cmd.velocity)
+        nominals.append(cmd.nominal)
+        flags["intervened"].append(cmd.intervened)
+        flags["fallback"].append(cmd.fallback)
+        flags["corrected"].append(cmd.corrected)
+        state = dynamics.step(state, cmd.velocity, config.dt)
         if progress is not None:
             progress(step + 1, config.steps)
     n = len(p)
@@ -255,9 +262,9 @@ def simulate(
     return Result(
         world=world,
         species=species,
-        access=access,
+        access=ctrl.access,
         config=config,
-        filter_config=filter_config,
+        filter_config=ctrl.filter_config,
         times=config.dt * np.arange(steps_run + 1, dtype=float),
         positions=np.array(traj),
         u=stack(us, (n, 2)),
@@ -275,14 +282,3 @@ def simulate(
         dynamics=dynamics,
         poses=np.array(poses) if unicycle else None,
     )
-
-
-def _predictor(
-    dynamics: SingleIntegrator | Unicycle, state: NDArray[np.float64], dt: float
-) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-    """The steered points after one step from ``state`` under a point velocity."""
-
-    def predict(u: NDArray[np.float64]) -> NDArray[np.float64]:
-        return dynamics.point(dynamics.step(state, u, dt))
-
-    return predict
