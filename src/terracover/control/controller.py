@@ -152,6 +152,19 @@ class Controller:
     TerrainError
         A synthesised barrier could not be built.
 
+    Attributes
+    ----------
+    access : (n,) int array
+        Each robot's accessible domain (index into ``world.domains``), located once.
+    gain : (n,) array
+    filter_config : FilterConfig
+        The settings in use (the margin raised for unicycles).
+    partitioner : Partitioner
+    filter : SafetyFilter
+        Kept between calls, with their caches.
+    world, species, dynamics, dt, definition, backend, n
+        As given (``n`` robots).
+
     Notes
     -----
     Each :meth:`step` checks that every steered point is still in its accessible domain, to the
@@ -245,7 +258,6 @@ class Controller:
             self.gain: NDArray[np.float64] = gains(gain, self.n)
         except ScenarioError as exc:
             raise ArgumentError(exc.message) from None
-        #: Each robot's accessible domain (index into ``world.domains``), located once.
         self.access: NDArray[np.intp] = world.locate(self.species, state[:, :2])
         if isinstance(dynamics, Unicycle) and filter_config.margin < dynamics.margin:
             filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)
