@@ -10,22 +10,23 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terracover import SimulationConfig, load_scenario, simulate
+from terracover import SimulationConfig, load_scenario, simulate, simulate_world
 from terracover.metrics import summarize
 
 
 @pytest.fixture(scope="module", params=["paper-exp1", "paper-exp2"])
 def paper_run(request):
     sc = load_scenario(request.param)
-    result = simulate(
-        sc.world,
-        sc.species_of_team,
-        sc.positions,
-        gain=sc.gains,
-        config=sc.simulation,
-        filter_config=sc.filter,
-    )
-    return sc, result
+    return sc, simulate(sc)
+
+
+def test_the_front_door_runs_a_scenario_as_terracover_run_does(paper_run):
+    """The step counts of `terracover reproduce`'s table (capable cells): the same gain,
+    dynamics, filter and partition as the CLI, with nothing unpacked by hand."""
+    sc, result = paper_run
+    assert result.steps == {"paper-exp1": 958, "paper-exp2": 241}[sc.name]
+    assert result.converged and result.definition == "capable"
+    assert np.abs(result.u).max() > 0
 
 
 def test_paper_runs_converge(paper_run):
@@ -67,8 +68,12 @@ def test_both_costs_recorded(paper_run):
 def test_run_is_deterministic():
     sc = load_scenario("paper-exp2")
     cfg = dataclasses.replace(sc.simulation, steps=40)
-    a = simulate(sc.world, sc.species_of_team, sc.positions, config=cfg, filter_config=sc.filter)
-    b = simulate(sc.world, sc.species_of_team, sc.positions, config=cfg, filter_config=sc.filter)
+    a = simulate_world(
+        sc.world, sc.species_of_team, sc.positions, config=cfg, filter_config=sc.filter
+    )
+    b = simulate_world(
+        sc.world, sc.species_of_team, sc.positions, config=cfg, filter_config=sc.filter
+    )
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.cost["capable"], b.cost["capable"])
 
@@ -103,7 +108,7 @@ def test_random_teams_stay_safe(seed, n_rabbits, n_turtles, definition, gain):
     rng = np.random.default_rng(seed)
     species, p = random_team(sc.world, rng, n_rabbits, n_turtles)
     cfg = SimulationConfig(steps=80, definition=definition, record_both=False)
-    result = simulate(sc.world, species, p, gain=gain, config=cfg, filter_config=sc.filter)
+    result = simulate_world(sc.world, species, p, gain=gain, config=cfg, filter_config=sc.filter)
     assert np.all(result.h >= 0.0)
     summary = summarize(result)
     assert summary.stayed(sc.world.locate_tolerance).all()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import shapely
 
-from terracover import FilterConfig, PlacementError, load_scenario, simulate
+from terracover import FilterConfig, PlacementError, load_scenario, simulate_world
 from terracover.dynamics import Unicycle
 
 
@@ -65,7 +65,7 @@ def unicycle_run(request):
     sc = scenario(request.param)
     p = sc.positions
     heading = np.arctan2(-p[:, 1], -p[:, 0])  # facing the arena's centre
-    result = simulate(
+    result = simulate_world(
         sc.world,
         sc.species_of_team,
         p,
@@ -103,7 +103,7 @@ def test_unicycles_never_collide(unicycle_run):
 def test_start_inside_the_margin_is_refused():
     sc = scenario("paper-exp2")
     with pytest.raises(PlacementError, match=r"robot 8 .* starts outside its safe set"):
-        simulate(
+        simulate_world(
             sc.world,
             sc.species_of_team,
             sc.positions,

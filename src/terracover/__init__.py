@@ -8,7 +8,15 @@ eq. 4). The numerics never import matplotlib; plotting lives in :mod:`terracover
 
 __version__ = "0.1.0"
 
-from terracover.control import Command, Controller, Cubic, FilterConfig, Linear, SafetyFilter
+from terracover.control import (
+    Command,
+    Controller,
+    ControllerConfig,
+    Cubic,
+    FilterConfig,
+    Linear,
+    SafetyFilter,
+)
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import (
     ArgumentError,
@@ -24,8 +32,8 @@ from terracover.errors import (
 )
 from terracover.expr import parse_expression, parse_inequality
 from terracover.partition import Partition, make_partitioner, partition
-from terracover.scenario.load import builtin_names, load_scenario
-from terracover.simulate import Result, SimulationConfig, simulate
+from terracover.scenario import RobotSpec, Scenario, builtin_names, load_scenario
+from terracover.simulate import Result, SimulationConfig, simulate, simulate_world
 from terracover.world.arena import Arena
 from terracover.world.density import CallableDensity, Gaussian, GaussianMixture, Uniform
 from terracover.world.species import Species
@@ -38,6 +46,7 @@ __all__ = [
     "CallableDensity",
     "Command",
     "Controller",
+    "ControllerConfig",
     "Cubic",
     "ExpressionError",
     "FilterConfig",
@@ -49,8 +58,10 @@ __all__ = [
     "PartitionError",
     "PlacementError",
     "Result",
+    "RobotSpec",
     "SafetyFilter",
     "SafetyFilterError",
+    "Scenario",
     "ScenarioError",
     "SimulationConfig",
     "SingleIntegrator",
@@ -71,4 +82,5 @@ __all__ = [
     "parse_inequality",
     "partition",
     "simulate",
+    "simulate_world",
 ]

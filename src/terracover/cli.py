@@ -85,19 +85,19 @@ def cmd_cells(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from terracover.io.output import check_target, staged_folder
-    from terracover.jobs import run_scenario, write_run
+    from terracover.jobs import write_run
+    from terracover.simulate import simulate
 
     out = Path(args.out)
     check_target(out, args.force)  # refuse before spending minutes on the run
     scenario = _scenario(args)
     steps = args.steps if args.steps is not None else scenario.simulation.steps
     progress = _progress_factory(args.quiet)(scenario.name, steps)
-    result = run_scenario(
+    overrides = {"steps": args.steps, "partition": args.partition, "backend": args.backend}
+    result = simulate(
         scenario,
-        steps=args.steps,
-        definition=args.partition,
-        backend=args.backend,
         progress=progress,
+        **{name: value for name, value in overrides.items() if value is not None},
     )
     with staged_folder(out, force=args.force) as stage:
         summary = write_run(

@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from terracover.errors import PlacementError
 from terracover.io.output import staged_folder
 from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
-from terracover.scenario import Scenario
 from terracover.scenario.load import load_scenario
 from terracover.simulate import Result, simulate
 
-__all__ = ["PAPER_SCENARIOS", "reproduce", "run_scenario", "write_run"]
+__all__ = ["PAPER_SCENARIOS", "reproduce", "write_run"]
 
 PAPER_SCENARIOS = ("paper-exp1", "paper-exp2")
 Progress = Callable[[str, int], Callable[[int, int], None] | None]
@@ -25,41 +22,6 @@ Progress = Callable[[str, int], Callable[[int, int], None] | None]
 
 def _no_progress(label: str, total: int) -> None:
     return None
-
-
-def run_scenario(
-    scenario: Scenario,
-    *,
-    steps: int | None = None,
-    definition: str | None = None,
-    backend: str | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> Result:
-    """Simulate a scenario, with optional overrides of its simulation settings."""
-    sim = scenario.simulation
-    changes: dict[str, Any] = {}
-    if steps is not None:
-        changes["steps"] = steps
-    if definition is not None:
-        changes["definition"] = definition
-    if backend is not None:
-        changes["backend"] = backend
-    config = dataclasses.replace(sim, **changes) if changes else sim
-    scenario.locate_team()  # errors name the robot's line in the scenario file
-    try:
-        return simulate(
-            scenario.world,
-            scenario.species_of_team,
-            scenario.positions,
-            gain=scenario.gains,
-            config=config,
-            filter_config=scenario.filter,
-            dynamics=scenario.dynamics,
-            headings=scenario.headings,
-            progress=progress,
-        )
-    except PlacementError as exc:  # e.g. a start inside a unicycle's margin
-        raise scenario.robot_error(exc) from None
 
 
 def write_run(
@@ -104,11 +66,11 @@ def reproduce(
             for definition in ("capable", "paper"):
                 total = steps if steps is not None else scenario.simulation.steps
                 start = time.perf_counter()
-                result = run_scenario(
+                result = simulate(
                     scenario,
-                    steps=steps,
-                    definition=definition,
                     progress=progress(f"{name} {definition}", total),
+                    partition=definition,
+                    **({} if steps is None else {"steps": steps}),
                 )
                 wall = time.perf_counter() - start
                 folder = stage / name / definition

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -11,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from terracover.control.controller import Controller
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
-from terracover.errors import ArgumentError
+from terracover.errors import ArgumentError, PlacementError
 from terracover.partition import DEFINITIONS, Partition, make_partitioner
 from terracover.partition.base import BACKENDS
 from terracover.partition.grid import DEFAULT_SHAPE
@@ -19,7 +20,10 @@ from terracover.settings import SettingError, setting, validate
 from terracover.world.arena import as_points
 from terracover.world.world import World
 
-__all__ = ["Result", "SimulationConfig", "simulate"]
+if TYPE_CHECKING:
+    from terracover.scenario.model import Scenario
+
+__all__ = ["Result", "SimulationConfig", "simulate", "simulate_world"]
 
 
 #: Most steps a run may take, and most raster cells of the grid backend (larger values are
@@ -159,6 +163,49 @@ class Result:
 
 
 def simulate(
+    scenario: Scenario,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    **overrides: Any,
+) -> Result:
+    """Run a scenario exactly as ``terracover run`` does: the front door of the simulator.
+
+    ``overrides`` change settings by alias or path before the run (``steps=100``,
+    ``partition="paper"``, ``**{"filter.speed_limit": 0.1}``; see
+    :meth:`Scenario.with_settings <terracover.scenario.Scenario.with_settings>`). The team's
+    start poses, gains, headings, filter, dynamics and partition are the scenario's.
+    ``progress(step, steps)`` is called after each step.
+
+    Raises
+    ------
+    ArgumentError
+        An unknown setting or a value it refuses.
+    ScenarioError
+        A start the scenario's world refuses, located at the robot's entry in the file.
+
+    Examples
+    --------
+    >>> import terracover as tc
+    >>> tc.simulate(tc.load_scenario("paper-exp2"), steps=5).steps
+    5
+    """
+    from terracover.scenario.model import Scenario
+
+    if not isinstance(scenario, Scenario):
+        raise ArgumentError(
+            f"simulate takes a Scenario (terracover.load_scenario), got "
+            f"{type(scenario).__name__}; for a world and a team, call simulate_world"
+        )
+    sc = scenario.with_settings(overrides)
+    sc.locate_team()  # errors name the robot's line in the scenario file
+    try:
+        ctrl = Controller(sc)
+    except PlacementError as exc:  # e.g. a start inside a unicycle's margin
+        raise sc.robot_error(exc) from None
+    return _run(ctrl, sc.simulation, progress)
+
+
+def simulate_world(
     world: World,
     species: Sequence[str],
     positions: ArrayLike,
@@ -170,15 +217,16 @@ def simulate(
     headings: ArrayLike | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Result:
-    """Run the safe coverage controller (paper, eq. 4) from ``positions`` ``(n, 2)``.
+    """Run the safe coverage controller (paper, eq. 4) of a team in a world, from ``positions``.
 
-    Each step is one call of the online :class:`~terracover.control.Controller` (partition by
-    ``definition``, ``u_hat = -k (p - c)`` (eq. 3), the safety filter (eq. 4)), the sample
-    recorded, and one step of the dynamics under the command's velocity: what is simulated is
-    what a lab's loop runs. It stops after ``config.steps`` steps or once every robot is within
-    ``config.tolerance`` of its centroid. ``progress(step, steps)`` is called after each step.
-    The accessible domains are located once, at the start: the barriers keep every robot in
-    its own (a robot found outside it raises :class:`~terracover.errors.PlacementError`).
+    The core of :func:`simulate`, for a world and a team built in Python. Each step is one call
+    of the online :class:`~terracover.control.Controller` (partition by ``definition``,
+    ``u_hat = -k (p - c)`` (eq. 3), the safety filter (eq. 4)), the sample recorded, and one
+    step of the dynamics under the command's velocity: what is simulated is what a lab's loop
+    runs. It stops after ``config.steps`` steps or once every robot is within
+    ``config.tolerance`` of its centroid. The accessible domains are located once, at the
+    start: the barriers keep every robot in its own (a robot found outside it raises
+    :class:`~terracover.errors.PlacementError`).
 
     With :class:`~terracover.dynamics.Unicycle` dynamics, ``positions`` are the robots' centres
     and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
@@ -189,9 +237,7 @@ def simulate(
     config = config if config is not None else SimulationConfig()
     dynamics = dynamics if dynamics is not None else SingleIntegrator()
     centres = as_points(positions, "positions").copy()
-    species = tuple(species)
-    unicycle = isinstance(dynamics, Unicycle)
-    if unicycle:
+    if isinstance(dynamics, Unicycle):
         theta = np.zeros(len(centres)) if headings is None else np.asarray(headings, float)
         if theta.shape != (len(centres),) or not np.all(np.isfinite(theta)):
             raise ArgumentError(f"headings must be {len(centres)} finite angles (rad)")
@@ -210,6 +256,16 @@ def simulate(
         backend=config.backend,
         partition_options=config.partition_options(),
     )
+    return _run(ctrl, config, progress)
+
+
+def _run(
+    ctrl: Controller, config: SimulationConfig, progress: Callable[[int, int], None] | None
+) -> Result:
+    """The loop: the controller's command, the record, one step of the dynamics."""
+    world, species, dynamics = ctrl.world, ctrl.species, ctrl.dynamics
+    unicycle = isinstance(dynamics, Unicycle)
+    state = ctrl.start
     others = [d for d in DEFINITIONS if d != config.definition] if config.record_both else []
     watch = {
         d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others

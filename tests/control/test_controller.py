@@ -20,6 +20,7 @@ from terracover import (
     Unicycle,
     load_scenario,
     simulate,
+    simulate_world,
 )
 from terracover.control.coverage import coverage_input
 
@@ -84,7 +85,7 @@ def own_loop(sc, config, integrate):
 
 
 def run_simulate(sc, config):
-    return simulate(
+    return simulate_world(
         sc.world,
         sc.species_of_team,
         sc.positions,
@@ -291,7 +292,7 @@ def test_unicycle_poses_need_a_heading():
         ({"dt": True}, "dt must be"),
         ({"definition": "voronoi"}, "unknown partition definition"),
         ({"backend": "mesh"}, "unknown partition backend"),
-        ({"partition_options": {"shape": (10, 10)}}, r"unknown option\(s\) shape"),
+        ({"partition_options": {"shap": (10, 10)}}, r"unknown partition option .shap."),
         ({"gain": [1.0, 2.0]}, "one per robot"),
         ({"gain": -1.0}, "gain of robot 0"),
         ({"dynamics": "unicycle"}, "dynamics must be"),
@@ -342,3 +343,26 @@ def test_exported_at_the_top_and_from_control():
     for name in ("Controller", "Command", "SingleIntegrator", "Unicycle"):
         assert name in terracover.__all__
     assert terracover.Controller is control.Controller
+
+
+def test_controller_of_a_scenario_in_a_plain_loop_reproduces_the_front_door():
+    """`Controller(scenario)` and `simulate(scenario)`: one loop body, the same numbers."""
+    sc = scenario("paper-exp2").with_settings({"simulation.record_both": False})
+    result = simulate(sc)
+    ctrl = Controller(sc)
+    p, points = sc.start_poses, []
+    for _ in range(result.steps):
+        cmd = ctrl.step(p)
+        points.append(cmd.positions)
+        p = p + sc.simulation.dt * cmd.velocity  # the caller's own Euler step
+    points.append(p)
+    assert result.steps == 241
+    np.testing.assert_allclose(np.array(points), result.positions, rtol=0, atol=1e-9)
+
+
+def test_controller_of_a_scenario_takes_nothing_else():
+    sc = scenario("paper-exp2")
+    with pytest.raises(ArgumentError, match=r"takes gain from the scenario"):
+        Controller(sc, gain=2.0)
+    with pytest.raises(ArgumentError, match=r"takes a World .* or a Scenario, got str"):
+        Controller("paper-exp2")

@@ -146,7 +146,7 @@ def test_base_starts_use_the_base_team(tmp_path):
 
 def test_base_starts_of_unicycles_keep_their_headings_and_match_a_run(tmp_path):
     """A study changes settings exactly as the scenario would: same start, same trajectory."""
-    from terracover.jobs import run_scenario
+    from terracover import simulate
     from terracover.scenario import load_scenario
 
     study = make_study(
@@ -160,7 +160,7 @@ def test_base_starts_of_unicycles_keep_their_headings_and_match_a_run(tmp_path):
     assert t["status"] == ["ok"]
     base = load_scenario("paper-exp2-robotarium")
     assert np.ptp(base.headings) > 0  # the scenario's headings are not all 0
-    expected = run_scenario(base.with_settings(steps=25))
+    expected = simulate(base, steps=25)
     with np.load(out / t["trajectory"][0]) as z:
         np.testing.assert_array_equal(z["poses"][0, :, 2], base.headings)
         np.testing.assert_array_equal(z["poses"], expected.poses)

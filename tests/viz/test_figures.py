@@ -18,7 +18,7 @@ from PIL import Image
 from terracover.errors import ArgumentError, OutputError
 from terracover.partition import make_partitioner
 from terracover.scenario.load import load_scenario
-from terracover.simulate import Result, simulate
+from terracover.simulate import Result, simulate_world
 from terracover.viz import (
     SPECIES_COLORS,
     TERRAIN_COLORS,
@@ -41,7 +41,7 @@ STEPS = 30
 def _run(name: str, steps: int = STEPS, **options: object) -> Result:
     sc = load_scenario(name)
     config = dataclasses.replace(sc.simulation, steps=steps, **options)
-    return simulate(
+    return simulate_world(
         sc.world,
         sc.species_of_team,
         sc.positions,

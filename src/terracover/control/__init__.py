@@ -6,13 +6,14 @@ commands (:class:`Command`) out. The parts it is built from are here too, for us
 
 from terracover.control.alpha import Alpha, Cubic, Linear
 from terracover.control.controller import Command, Controller
-from terracover.control.coverage import coverage_input, gains
+from terracover.control.coverage import ControllerConfig, coverage_input, gains
 from terracover.control.filter import FilterConfig, FilterOutput, SafetyFilter
 
 __all__ = [
     "Alpha",
     "Command",
     "Controller",
+    "ControllerConfig",
     "Cubic",
     "FilterConfig",
     "FilterOutput",

@@ -11,10 +11,10 @@ filter with their caches -- so that each call only does the per-sample work: the
 from __future__ import annotations
 
 import dataclasses
-import inspect
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -30,17 +30,17 @@ from terracover.errors import (
     SafetyFilterError,
     ScenarioError,
 )
-from terracover.partition import BACKENDS, DEFINITIONS, Partition, Partitioner, make_partitioner
-from terracover.partition.exact import ExactPartitioner
-from terracover.partition.grid import GridPartitioner
+from terracover.partition import Partition, Partitioner, make_partitioner
 from terracover.world.world import World
+
+if TYPE_CHECKING:
+    from terracover.scenario.model import Scenario
 
 __all__ = ["Command", "Controller"]
 
-_PARTITIONERS: dict[str, type[Partitioner]] = {
-    "exact": ExactPartitioner,
-    "grid": GridPartitioner,
-}
+#: Defaults of the world-level settings (also how ``Controller(scenario)`` sees none was given).
+_GAIN = 1.0
+_DT = 0.033
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,9 +114,14 @@ class Controller:
     commands. The accessible domains are located once, at construction: the barriers keep every
     robot in its own, and a robot found outside it later is an error, not a new domain.
 
+    ``Controller(scenario)`` takes everything from a scenario (its world, team, start poses,
+    gains, filter, dynamics, ``dt``, cell definition and backend), exactly as
+    :func:`terracover.simulate` does; change its settings with ``scenario.with_settings(...)``.
+
     Parameters
     ----------
-    world : World
+    world : World or Scenario
+        The world; or a scenario, and then nothing else.
     species : sequence of str
         Each robot's species.
     poses : (n, 2) or (n, 3) array
@@ -162,6 +167,8 @@ class Controller:
     partitioner : Partitioner
     filter : SafetyFilter
         Kept between calls, with their caches.
+    start : (n, 2) or (n, 3) array
+        The start poses.
     world, species, dynamics, dt, definition, backend, n
         As given (``n`` robots).
 
@@ -198,20 +205,38 @@ class Controller:
 
     def __init__(
         self,
-        world: World,
-        species: Sequence[str],
-        poses: ArrayLike,
+        world: World | Scenario,
+        species: Sequence[str] | None = None,
+        poses: ArrayLike | None = None,
         *,
-        gain: ArrayLike = 1.0,
+        gain: ArrayLike = _GAIN,
         filter_config: FilterConfig | None = None,
         dynamics: SingleIntegrator | Unicycle | None = None,
-        dt: float = 0.033,
+        dt: float = _DT,
         definition: str = "capable",
         backend: str = "exact",
         partition_options: Mapping[str, object] | None = None,
     ) -> None:
         if not isinstance(world, World):
-            raise ArgumentError(f"world must be a World, got {type(world).__name__}")
+            given = [
+                name
+                for name, value, default in (
+                    ("species", species, None),
+                    ("poses", poses, None),
+                    ("gain", gain, _GAIN),
+                    ("filter_config", filter_config, None),
+                    ("dynamics", dynamics, None),
+                    ("dt", dt, _DT),
+                    ("definition", definition, "capable"),
+                    ("backend", backend, "exact"),
+                    ("partition_options", partition_options, None),
+                )
+                if value is not default
+            ]
+            self.__init__(**_scenario_arguments(world, given))  # type: ignore[misc]
+            return
+        if species is None or poses is None:
+            raise ArgumentError("Controller(world, species, poses, ...) needs the team")
         dynamics = dynamics if dynamics is not None else SingleIntegrator()
         if not isinstance(dynamics, SingleIntegrator | Unicycle):
             raise ArgumentError(
@@ -226,22 +251,7 @@ class Controller:
             or not (np.isfinite(dt) and dt > 0)
         ):
             raise ArgumentError(f"dt must be a positive finite number (s), got {dt!r}")
-        for value, choices, what in (
-            (definition, DEFINITIONS, "partition definition"),
-            (backend, BACKENDS, "partition backend"),
-        ):
-            if value not in choices:
-                raise ArgumentError(
-                    f"unknown {what} {value!r}; choose one of: {', '.join(choices)}"
-                )
         options = dict(partition_options) if partition_options is not None else {}
-        known = set(inspect.signature(_PARTITIONERS[backend]).parameters) - {"world", "definition"}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ArgumentError(
-                f"unknown option(s) {', '.join(unknown)} of the {backend!r} partition backend; "
-                f"it takes: {', '.join(sorted(known))}"
-            )
 
         self.world = world
         self.species: tuple[str, ...] = tuple(species)
@@ -251,6 +261,8 @@ class Controller:
         self.backend = backend
         self._unicycle = isinstance(dynamics, Unicycle)
         state = self._state(poses, None)
+        #: The start poses, as given (``(n, 2)`` or ``(n, 3)``).
+        self.start: NDArray[np.float64] = state
         self.n = len(state)
         if len(self.species) != self.n:
             raise ArgumentError(f"{len(self.species)} species for {self.n} robots")
@@ -373,6 +385,34 @@ class Controller:
             f"(tolerance {tol:.3g} m); a robot keeps the domain it started in",
             robot=i,
         )
+
+
+def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:
+    """The world-level arguments of ``Controller(scenario)``; ``given``: others passed too."""
+    from terracover.scenario.model import Scenario
+
+    if not isinstance(scenario, Scenario):
+        raise ArgumentError(
+            f"Controller takes a World (with the team) or a Scenario, got {type(scenario).__name__}"
+        )
+    if given:
+        raise ArgumentError(
+            f"Controller(scenario) takes {', '.join(given)} from the scenario; change it there "
+            "(scenario.with_settings(...), scenario.with_team(...))"
+        )
+    sim = scenario.simulation
+    return {
+        "world": scenario.world,
+        "species": scenario.species_of_team,
+        "poses": scenario.start_poses,
+        "gain": scenario.gains,
+        "filter_config": scenario.filter,
+        "dynamics": scenario.dynamics,
+        "dt": sim.dt,
+        "definition": sim.definition,
+        "backend": sim.backend,
+        "partition_options": sim.partition_options(),
+    }
 
 
 def _predictor(

@@ -170,6 +170,13 @@ class Scenario:
         return np.array([r.heading or 0.0 for r in self.team], dtype=float)
 
     @property
+    def start_poses(self) -> NDArray[np.float64]:
+        """The team's start: ``(n, 2)`` positions, or ``(n, 3)`` ``(x, y, theta)`` of unicycles."""
+        if isinstance(self.dynamics, Unicycle):
+            return np.column_stack([self.positions, self.headings])
+        return self.positions
+
+    @property
     def gains(self) -> NDArray[np.float64]:
         """``(n,)`` controller gains (1/s): each robot's own, else ``controller.gain``."""
         k = self.controller.gain

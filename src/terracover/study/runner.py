@@ -17,12 +17,11 @@ from typing import Any
 import numpy as np
 
 from terracover import __version__
-from terracover.jobs import run_scenario
 from terracover.metrics import RunSummary, summarize
 from terracover.partition.base import DEFINITIONS
 from terracover.scenario import RobotSpec, Scenario, parse_scenario
 from terracover.scenario.yamlsource import Located
-from terracover.simulate import Result
+from terracover.simulate import Result, simulate
 from terracover.study.spec import PARAMETERS, START_DEFAULTS, RunSpec
 from terracover.study.starts import random_starts, start_region
 
@@ -91,7 +90,7 @@ def simulate_run(task: RunTask) -> Result:
                 for s, (x, y) in zip(species, positions, strict=True)
             ]
         )
-    return run_scenario(scenario)
+    return simulate(scenario)
 
 
 def _finite(x: Any) -> float | None:
