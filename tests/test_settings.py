@@ -14,7 +14,7 @@ from terracover.errors import ArgumentError, ScenarioError
 from terracover.scenario import keys, load_scenario, scenario_from_text
 from terracover.scenario.jsonschema import markdown_table, scenario_json_schema
 from terracover.settings import Key, check, keys_of, setting, to_data, validate
-from terracover.study import spec
+from terracover.study import parameters, spec
 
 SCENARIO = """\
 name: s
@@ -48,11 +48,11 @@ def with_dither(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     _, _, doc = keys.CONFIGS["filter"]
     monkeypatch.setitem(keys.CONFIGS, "filter", ("filter", _FilterWithDither, doc))
     keys.rebuild_sections()
-    spec.rebuild_parameters()
+    parameters.rebuild_parameters()
     yield
     monkeypatch.undo()
     keys.rebuild_sections()
-    spec.rebuild_parameters()
+    parameters.rebuild_parameters()
 
 
 def test_a_new_setting_is_seen_everywhere(with_dither: None, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -75,7 +75,7 @@ def test_a_new_setting_is_seen_everywhere(with_dither: None, tmp_path) -> None: 
     )
     # Overrides by path, and the study parameters (named by the path: it has no alias).
     assert sc.with_settings({"filter.dither": 0.25}).filter.dither == 0.25
-    param = spec.PARAMETERS["filter.dither"]
+    param = parameters.PARAMETERS["filter.dither"]
     assert (param.column, param.path) == ("float", "filter.dither")
     study = tmp_path / "study.yaml"
     study.write_text("name: d\nbase: paper-exp2\ngrid: {filter.dither: [0.1, 0.2]}\n")

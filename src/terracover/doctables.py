@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from terracover.scenario.jsonschema import markdown_table
-from terracover.study.spec import parameter_table
+from terracover.study.parameters import parameter_table
 
 __all__ = ["table", "update_tables"]
 

@@ -8,15 +8,14 @@ the same table however it was run. :func:`write_report` draws the metrics agains
 parameters. Dask and pyarrow are imported only when needed (the ``study`` extra).
 """
 
+from terracover.errors import StudyError
 from terracover.study.engine import StudyOutcome, dask_client, run_study
+from terracover.study.parameters import DYNAMICS, PARAMETERS
 from terracover.study.report import write_report
 from terracover.study.spec import (
-    DYNAMICS,
     METRICS,
-    PARAMETERS,
     RunSpec,
     Study,
-    StudyError,
     load_study,
     study_from_text,
 )

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from terracover.errors import OutputError
+from terracover.errors import OutputError, StudyError
 from terracover.study.runner import RunTask, execute_run
-from terracover.study.spec import RunSpec, Study, StudyError
+from terracover.study.spec import RunSpec, Study
 from terracover.study.table import (
     RUNS,
     read_record,

@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from terracover.errors import OutputError
-from terracover.study.spec import METRICS, StudyError
+from terracover.errors import OutputError, StudyError
+from terracover.study.spec import METRICS
 from terracover.study.table import TABLE, atomic_target, write_bytes_atomic
 
 if TYPE_CHECKING:

@@ -22,7 +22,8 @@ from terracover.partition.base import DEFINITIONS
 from terracover.scenario import RobotSpec, Scenario, parse_scenario
 from terracover.scenario.yamlsource import Located
 from terracover.simulate import Result, simulate
-from terracover.study.spec import PARAMETERS, START_DEFAULTS, RunSpec
+from terracover.study.parameters import PARAMETERS, START_DEFAULTS
+from terracover.study.spec import RunSpec
 from terracover.study.starts import random_starts, start_region
 
 __all__ = ["RunTask", "execute_run", "run_metrics", "simulate_run"]

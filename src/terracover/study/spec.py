@@ -9,46 +9,44 @@ resumed, distributed and compared run by run.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
 
-from terracover.errors import ScenarioError, StudyError
+from terracover.errors import ScenarioError
 from terracover.partition.base import DEFINITIONS
-from terracover.scenario import LIMITS, Scenario, builtin_names, load_scenario
-from terracover.scenario.keys import VARIANTS, SettingPath, setting_paths
-from terracover.scenario.reader import Reader
-from terracover.scenario.yamlsource import Located, Path, load_yaml
-from terracover.settings import describe_value, variant_data
+from terracover.scenario import Scenario, builtin_names, load_scenario
+from terracover.scenario.yamlsource import Path, load_yaml
+from terracover.settings import describe_value, hint
+from terracover.study.parameters import (
+    PARAMETERS,
+    START_DEFAULTS,
+    Check,
+    ParamDef,
+    canonical_name,
+    param_label,
+)
 
 __all__ = [
     "DISTRIBUTIONS",
-    "DYNAMICS",
     "KEY_VERSION",
     "METRICS",
-    "PARAMETERS",
-    "ParamDef",
     "RunSpec",
     "Study",
-    "StudyError",
     "canonical_json",
     "load_study",
     "metric_columns",
-    "param_label",
     "study_from_text",
 ]
 
-#: Robot dynamics a study may name (the kinds of the scenario's ``dynamics``).
-DYNAMICS: tuple[str, ...] = tuple(c.kind for c in VARIANTS["dynamics"])
 #: Distributions of the ``sample`` section; each takes a list of arguments.
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "loguniform", "integers", "choice")
 #: Bumped if the key derivation ever changes, so that old and new keys never mix silently.
@@ -77,287 +75,6 @@ def canonical_json(data: Any) -> str:
 
 def _digest(data: Any) -> str:
     return hashlib.sha256(canonical_json(data).encode("utf-8")).hexdigest()
-
-
-# --- the parameter vocabulary ----------------------------------------------------------------
-
-
-class _Check:
-    """Typed checks of located values; every failure is a located :class:`ScenarioError`."""
-
-    def __init__(self, located: Located) -> None:
-        self.loc = located
-
-    def fail(self, path: Path, message: str) -> ScenarioError:
-        return self.loc.error(path, message)
-
-    def table(
-        self, path: Path, value: Any, required: Sequence[str], optional: Sequence[str]
-    ) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (key: value), found {describe_value(value)}")
-        allowed = [*required, *optional]
-        for key in value:
-            if key not in allowed:
-                raise self.fail((*path, key), f"unknown key {key!r}{_hint(key, allowed)}")
-        for key in required:
-            if key not in value:
-                raise self.fail(path, f"missing required key {key!r}")
-        return value
-
-    def number(
-        self, path: Path, value: Any, *, low: float | None = None, open_: bool = False
-    ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"expected a number, found {describe_value(value)}")
-        try:
-            x = float(value)
-        except OverflowError:
-            raise self.fail(path, f"number {value} is too large") from None
-        if not math.isfinite(x):
-            raise self.fail(path, f"expected a finite number, found {value!r}")
-        if low is not None and (x <= low if open_ else x < low):
-            raise self.fail(path, f"must be {'>' if open_ else '>='} {low:g}, found {value!r}")
-        return x
-
-    def integer(self, path: Path, value: Any, *, low: int, high: int) -> int:
-        x = self.number(path, value)
-        if not x.is_integer():
-            raise self.fail(path, f"expected an integer, found {value!r}")
-        n = value if isinstance(value, int) else int(x)  # large seeds must not go via float
-        if not low <= n <= high:
-            raise self.fail(path, f"must be an integer from {low} to {high}, found {value!r}")
-        return n
-
-    def string(self, path: Path, value: Any, choices: Sequence[str] | None = None) -> str:
-        if not isinstance(value, str):
-            raise self.fail(path, f"expected a string, found {describe_value(value)}")
-        if choices is not None and value not in choices:
-            raise self.fail(
-                path,
-                f"expected one of {', '.join(choices)}, found {value!r}{_hint(value, choices)}",
-            )
-        return value
-
-    def boolean(self, path: Path, value: Any) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(path, f"expected true or false, found {describe_value(value)}")
-        return value
-
-    def sequence(self, path: Path, value: Any, *, min_len: int, max_len: int) -> list[Any]:
-        if not isinstance(value, list):
-            raise self.fail(path, f"expected a list, found {describe_value(value)}")
-        if not min_len <= len(value) <= max_len:
-            raise self.fail(path, f"expected {min_len} to {max_len} entries, found {len(value)}")
-        return value
-
-
-def _hint(word: str, choices: Sequence[str]) -> str:
-    hint = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
-    return f"; did you mean {hint[0]!r}?" if hint else ""
-
-
-#: ``check(c, path, value, species) -> canonical value``
-Checker = Callable[[_Check, Path, Any, tuple[str, ...]], Any]
-
-
-@dataclass(frozen=True)
-class ParamDef:
-    """One parameter a study may set or vary.
-
-    Attributes
-    ----------
-    name : str
-    column : {"int", "float", "str", "bool"}
-        Its column type in the results table (mappings are written as labels).
-    team : bool
-        It shapes the team or its start positions, so it feeds the run's seed.
-    doc : str
-    check : callable
-        Validates a value and returns it in canonical form (floats as floats, and so on).
-    """
-
-    name: str
-    column: str
-    team: bool
-    doc: str
-    check: Checker = field(repr=False)
-    #: The scenario setting it changes (``filter.speed_limit``); empty for team parameters.
-    path: str = ""
-    #: Team parameters: the type and unit in words, for the documentation's table.
-    type_text: str = ""
-    unit: str = ""
-
-
-def _float(low: float | None = None, open_: bool = False) -> Checker:
-    return lambda c, p, v, sp: c.number(p, v, low=low, open_=open_)
-
-
-def _int(low: int, high: int) -> Checker:
-    return lambda c, p, v, sp: c.integer(p, v, low=low, high=high)
-
-
-def _choice(choices: Sequence[str]) -> Checker:
-    return lambda c, p, v, sp: c.string(p, v, choices)
-
-
-def _check_mix(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> dict[str, float]:
-    if not isinstance(value, dict) or not value:
-        raise c.fail(
-            path, f"expected a mapping of species to weights, found {describe_value(value)}"
-        )
-    out: dict[str, float] = {}
-    for name, w in value.items():
-        if name not in species:
-            raise c.fail(
-                (*path, name),
-                f"unknown species {name!r} (species: {', '.join(species)}){_hint(name, species)}",
-            )
-        out[name] = c.number((*path, name), w, low=0.0)
-    if sum(out.values()) <= 0:
-        raise c.fail(path, "the weights of a mix must not all be zero")
-    return {s: out[s] for s in species if s in out}  # base species order: a stable label
-
-
-_PARAMS = (
-    ParamDef(
-        "team_size",
-        "int",
-        True,
-        "robots in the team (random starts)",
-        _int(1, LIMITS["robots"]),
-        type_text=f"integer, 1 to {LIMITS['robots']}",
-    ),
-    ParamDef(
-        "mix",
-        "str",
-        True,
-        "species weights, e.g. {rabbit: 3, turtle: 7}; robots per species are "
-        "team_size * weight / total, rounded by largest remainder",
-        _check_mix,
-        type_text="mapping of species to weight >= 0",
-    ),
-    ParamDef(
-        "starts",
-        "str",
-        True,
-        "'random' valid starts, or the base team's own ('base': positions, headings and own "
-        "gains; then team_size and mix cannot be set). Random starts face +x (heading 0).",
-        _choice(("random", "base")),
-        type_text="`random` \\| `base`",
-    ),
-    ParamDef(
-        "start_margin",
-        "float",
-        True,
-        "a random start lies at least this far inside its accessible domain",
-        _float(0.0),
-        type_text="number ≥ 0",
-        unit="m",
-    ),
-    ParamDef(
-        "min_separation",
-        "float",
-        True,
-        "random starts are at least this far apart",
-        _float(0.0),
-        type_text="number ≥ 0",
-        unit="m",
-    ),
-)
-
-_COLUMNS = {"number": "float", "integer": "int", "boolean": "bool"}
-
-
-def _setting_check(sp: SettingPath) -> Checker:
-    """The scenario reader's own check of a setting, on a value of a study file."""
-    key = sp.key
-
-    def check(c: _Check, path: Path, value: Any, species: tuple[str, ...]) -> Any:
-        r = Reader(c.loc)
-        if sp.path == "dynamics" and isinstance(value, str):
-            return r.choice(path, value, key.choices)  # a kind's name, as in a scenario
-        if key.kind == "variant" or sp.path == "dynamics":
-            family = key.ref or "dynamics"
-            if family == "alpha" and not isinstance(value, dict):  # the cubic's coefficient
-                value = {"kind": "cubic", "coefficient": value}
-            return variant_data(r.variant(path, value, family, key.choices))
-        return r.check(path, value, key)
-
-    return check
-
-
-def _setting_params() -> tuple[ParamDef, ...]:
-    """One parameter per scalar or variant setting of the scenario, named by its alias."""
-    out: dict[str, ParamDef] = {}
-    for sp in setting_paths().values():
-        if sp.key.kind not in (*_COLUMNS, "choice", "variant") or sp.path in out:
-            continue
-        name = sp.key.alias or sp.path
-        column = _COLUMNS.get(sp.key.kind, "str")
-        unit = f" ({sp.key.unit})" if sp.key.unit else ""
-        out[sp.path] = ParamDef(name, column, False, sp.key.doc + unit, _setting_check(sp), sp.path)
-    return tuple(out.values())
-
-
-#: Every parameter by its name: the team parameters above, then every setting of the scenario's
-#: ``controller``, ``filter``, ``simulation`` and ``dynamics`` (``speed_limit``,
-#: ``filter.margin``...), derived from their declarations.
-PARAMETERS: dict[str, ParamDef] = {}
-#: A setting's path names its parameter too: ``filter.speed_limit`` is ``speed_limit``.
-_BY_PATH: dict[str, str] = {}
-
-
-def rebuild_parameters() -> None:
-    """(Re)derive :data:`PARAMETERS` in place from the settings' declarations."""
-    PARAMETERS.clear()
-    PARAMETERS.update({p.name: p for p in (*_PARAMS, *_setting_params())})
-    _BY_PATH.clear()
-    _BY_PATH.update({p.path: p.name for p in PARAMETERS.values() if p.path})
-
-
-rebuild_parameters()
-
-#: Defaults of the start parameters (the other parameters default to the base scenario).
-START_DEFAULTS: dict[str, Any] = {"starts": "random", "start_margin": 0.05, "min_separation": 0.1}
-
-
-def parameter_table() -> str:
-    """The table of every study parameter in ``docs/studies.md`` (a test keeps the two equal).
-
-    The settings' rows come from their declarations; a parameter named by its alias is also
-    accepted under its path. Regenerate the docs with
-    ``python -m terracover.doctables docs/studies.md``.
-    """
-    from terracover.scenario.jsonschema import type_text
-
-    rows = ["| parameter | type | unit | meaning |", "|---|---|---|---|"]
-    for p in PARAMETERS.values():
-        if p.path:
-            key = setting_paths()[p.path].key
-            also = f" (`{p.path}`)" if p.name != p.path else ""
-            rows.append(f"| `{p.name}` | {type_text(key)} | {key.unit or '—'} | {key.doc}{also} |")
-        else:
-            rows.append(f"| `{p.name}` | {p.type_text} | {p.unit or '—'} | {p.doc} |")
-    return "\n".join(rows)
-
-
-def param_label(name: str, value: Any) -> Any:
-    """A parameter's value as it appears in the results table (mappings become labels).
-
-    Examples
-    --------
-    >>> param_label("mix", {"rabbit": 2.0, "turtle": 8.0})
-    'rabbit=2,turtle=8'
-    >>> param_label("alpha", {"kind": "cubic", "coefficient": 100.0})
-    'cubic(100)'
-    """
-    if name == "mix":
-        return ",".join(f"{s}={w:g}" for s, w in value.items())
-    if isinstance(value, dict) and "kind" in value:  # a variant: its kind and its settings
-        args = ",".join(f"{v:g}" for k, v in value.items() if k != "kind")
-        return f"{value['kind']}({args})"
-    return value
 
 
 # --- metrics -----------------------------------------------------------------------------------
@@ -617,7 +334,7 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
         The first problem found, with its file, line, column and key path.
     """
     loc = load_yaml(text, source)
-    c = _Check(loc)
+    c = Check(loc)
     top = c.table((), loc.data, _TOP_REQUIRED, _TOP_OPTIONAL)
     name = c.string(("name",), top["name"])
     if not name.strip() or len(name) > 64:
@@ -633,12 +350,12 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
 
     def param(section: str, key: Any) -> ParamDef:
         path: Path = (section, key)
-        key = _BY_PATH.get(key, key)
+        key = canonical_name(key)
         if key not in PARAMETERS:
             raise c.fail(
                 path,
                 f"unknown parameter {key!r} (parameters: "
-                f"{', '.join(PARAMETERS)}){_hint(key, list(PARAMETERS))}",
+                f"{', '.join(PARAMETERS)}){hint(key, list(PARAMETERS))}",
             )
         if key in names_seen:
             raise c.fail(
@@ -724,14 +441,14 @@ def load_study(path: str | FilePath) -> Study:
     return study_from_text(text, str(p), p.parent)
 
 
-def _section(c: _Check, top: dict[str, Any], name: str) -> dict[str, Any]:
+def _section(c: Check, top: dict[str, Any], name: str) -> dict[str, Any]:
     value = top.get(name, {})
     if not isinstance(value, dict):
         raise c.fail((name,), f"expected a mapping of parameters, found {describe_value(value)}")
     return value
 
 
-def _load_base(c: _Check, name: str, folder: FilePath | None) -> Scenario:
+def _load_base(c: Check, name: str, folder: FilePath | None) -> Scenario:
     local = (folder / name) if folder is not None else FilePath(name)
     try:
         if local.is_file():
@@ -753,7 +470,7 @@ def _load_base(c: _Check, name: str, folder: FilePath | None) -> Scenario:
 
 
 def _distribution(
-    c: _Check, p: ParamDef, value: Any, species: tuple[str, ...], written: str
+    c: Check, p: ParamDef, value: Any, species: tuple[str, ...], written: str
 ) -> tuple[str, list[Any]]:
     path: Path = ("sample", written)
     if not isinstance(value, dict) or len(value) != 1:
@@ -788,7 +505,7 @@ def _distribution(
 
 
 def _check_starts(
-    c: _Check,
+    c: Check,
     fixed: dict[str, Any],
     grid: dict[str, list[Any]],
     sample: dict[str, tuple[str, list[Any]]],

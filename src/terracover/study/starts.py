@@ -9,7 +9,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from terracover.study.spec import StudyError
+from terracover.errors import StudyError
 from terracover.world.world import World
 
 __all__ = ["random_starts", "start_region"]

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from terracover.errors import OutputError
-from terracover.study.spec import PARAMETERS, RunSpec, Study, metric_columns, param_label
+from terracover.study.parameters import PARAMETERS, param_label
+from terracover.study.spec import RunSpec, Study, metric_columns
 
 __all__ = [
     "RUNS",
