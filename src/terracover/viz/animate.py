@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError, OutputError
 from terracover.simulate import Result
-from terracover.viz.figures import (
+from terracover.viz.drawing import (
     draw_robots,
     draw_world,
     legend_above,

@@ -1,0 +1,440 @@
+"""Drawing on matplotlib axes: the colours, the world, robots, centroids and cell boundaries.
+
+The pieces the figures (:mod:`terracover.viz.figures`) and the animation
+(:mod:`terracover.viz.animate`) are drawn with. matplotlib is imported inside the functions only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from terracover.errors import ArgumentError
+from terracover.partition.base import Partition
+from terracover.world.world import World
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.path import Path as MplPath
+
+
+__all__ = [
+    "FIGSIZE_COST",
+    "SPECIES_COLORS",
+    "TERRAIN_COLORS",
+    "draw_cell_boundaries",
+    "draw_centroids",
+    "draw_robots",
+    "draw_world",
+    "draws_pixels",
+    "geometry_path",
+    "legend_above",
+    "map_figsize",
+    "new_figure",
+    "raster_edges",
+    "set_title",
+    "species_colors",
+    "species_handles",
+    "target_axes",
+    "terrain_colors",
+]
+
+#: Terrain colours of the paper's figures: ground light blue, water dark blue.
+TERRAIN_COLORS: Mapping[str, str] = {"ground": "#9fd3ee", "water": "#1d3f86"}
+#: Species colours of the paper's figures: rabbits red, turtles blue.
+SPECIES_COLORS: Mapping[str, str] = {"rabbit": "#e8242b", "turtle": "#1565ff"}
+
+# Colours for terrains and species the paper does not have, chosen to stay apart from the
+# blues of ground and water and from each other.
+_OTHER_TERRAINS = ("#e3cf94", "#9cc98a", "#b9b9b9", "#d7b6e3", "#f0a978", "#7fc6b6", "#d9d97a")
+_OTHER_SPECIES = ("#ff8c00", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf")
+
+_FIGSIZE_MAP = (6.4, 4.3)
+FIGSIZE_COST = (6.4, 3.2)
+_DENSITY_ALPHA = (0.2, 0.8)  # opacity of the density overlay at phi = 0 and at its peak
+_DENSITY_SAMPLES = 360  # along the arena's longer side
+
+
+def terrain_colors(
+    names: Sequence[str], overrides: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """A colour per terrain name: the paper's for ``ground``/``water``, distinct ones otherwise.
+
+    Examples
+    --------
+    >>> terrain_colors(["ground", "water", "sand"])["sand"]
+    '#e3cf94'
+    """
+    return _palette(names, TERRAIN_COLORS, _OTHER_TERRAINS, overrides)
+
+
+def species_colors(
+    names: Sequence[str], overrides: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """A colour per species name: rabbits red, turtles blue (Fig. 6a), others distinct.
+
+    Examples
+    --------
+    >>> species_colors(["turtle", "rabbit", "frog"])
+    {'turtle': '#1565ff', 'rabbit': '#e8242b', 'frog': '#ff8c00'}
+    """
+    return _palette(names, SPECIES_COLORS, _OTHER_SPECIES, overrides)
+
+
+def _palette(
+    names: Sequence[str],
+    known: Mapping[str, str],
+    others: Sequence[str],
+    overrides: Mapping[str, str] | None,
+) -> dict[str, str]:
+    fixed = {**known, **(overrides or {})}
+    out: dict[str, str] = {}
+    k = 0
+    for name in dict.fromkeys(names):  # unique, in order of first appearance
+        if name in fixed:
+            out[name] = fixed[name]
+        else:
+            out[name] = others[k % len(others)]
+            k += 1
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Helpers shared with animate.py
+
+
+def new_figure(figsize: tuple[float, float] = _FIGSIZE_MAP) -> tuple[Figure, Axes]:
+    """A figure on its own Agg canvas (no pyplot, no GUI) with one axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot()
+
+
+def map_figsize(
+    world: World, width: float = _FIGSIZE_MAP[0], *, colorbar: bool = True
+) -> tuple[float, float]:
+    """A figure size that fits the arena's aspect ratio, a colour bar, a title and a legend."""
+    aspect = world.arena.width / world.arena.height
+    # About 1.2 in of the width go to the colour bar and the y labels (0.6 in without the
+    # bar), 0.9 in of the height to the title, the legend row and the x labels.
+    side = 1.2 if colorbar else 0.6
+    return width, float(np.clip((width - side) / aspect + 0.9, 2.5, 9.0))
+
+
+def target_axes(
+    ax: Axes | None, figsize: tuple[float, float] = _FIGSIZE_MAP
+) -> tuple[Figure, Axes]:
+    if ax is None:
+        return new_figure(figsize)
+    fig = ax.get_figure(root=True)
+    if fig is None:  # an axes always has a figure once it exists; this is for the type checker
+        raise ArgumentError("the axes belongs to no figure")
+    return fig, ax
+
+
+def geometry_path(geom: BaseGeometry) -> MplPath:
+    """A matplotlib path of the polygons of ``geom`` (holes included; other parts dropped)."""
+    from matplotlib.path import Path as MplPath
+
+    verts: list[NDArray[np.float64]] = []
+    codes: list[NDArray[np.uint8]] = []
+    for poly in shapely.get_parts(geom):
+        if poly.geom_type == "MultiPolygon" or poly.geom_type == "GeometryCollection":
+            sub = geometry_path(poly)
+            verts.append(np.asarray(sub.vertices, dtype=float))
+            codes.append(np.asarray(sub.codes, dtype=np.uint8))
+            continue
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            continue
+        for ring in [poly.exterior, *poly.interiors]:
+            xy = np.asarray(ring.coords, dtype=float)
+            if len(xy) < 3:
+                continue
+            c = np.full(len(xy), MplPath.LINETO, dtype=np.uint8)
+            c[0] = MplPath.MOVETO
+            c[-1] = MplPath.CLOSEPOLY
+            verts.append(xy)
+            codes.append(c)
+    if not verts:
+        return MplPath(np.zeros((0, 2)))
+    return MplPath(np.concatenate(verts), np.concatenate(codes))
+
+
+def _density_image(world: World, samples: int = _DENSITY_SAMPLES) -> NDArray[np.float64]:
+    a = world.arena
+    scale = samples / max(a.width, a.height)
+    nx, ny = max(2, round(a.width * scale)), max(2, round(a.height * scale))
+    # Pixel centres, so that imshow's extent (the arena) is exact.
+    xs = a.xmin + a.width * (np.arange(nx) + 0.5) / nx
+    ys = a.ymin + a.height * (np.arange(ny) + 0.5) / ny
+    X, Y = np.meshgrid(xs, ys)
+    return np.asarray(world.density(np.column_stack([X.ravel(), Y.ravel()]))).reshape(ny, nx)
+
+
+def draw_world(
+    ax: Axes,
+    world: World,
+    *,
+    density: bool = True,
+    colorbar: bool = True,
+    terrain_alpha: float = 1.0,
+    colors: Mapping[str, str] | None = None,
+) -> list[Artist]:
+    """Terrains, density and frame on ``ax``; returns the legend handles of the terrains."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Patch, PathPatch
+
+    a = world.arena
+    palette = terrain_colors([t.name for t in world.terrains], colors)
+    handles: list[Artist] = []
+    for t in world.terrains:
+        ax.add_patch(
+            PathPatch(
+                geometry_path(t.geometry),
+                facecolor=palette[t.name],
+                edgecolor="none",
+                alpha=terrain_alpha,
+                zorder=0,
+                gid=f"terrain:{t.name}",
+            )
+        )
+        handles.append(Patch(facecolor=palette[t.name], edgecolor="0.3", lw=0.5, label=t.name))
+    if density:
+        img = _density_image(world)
+        norm = Normalize(vmin=0.0, vmax=float(img.max()) if img.max() > 0 else 1.0)
+        cmap = colormaps["viridis"]
+        rgba = cmap(norm(img))
+        # Opacity grows with the density: the gradation of Fig. 6a where phi matters, the
+        # terrains' own colours where it does not.
+        rgba[..., 3] = _DENSITY_ALPHA[0] + (_DENSITY_ALPHA[1] - _DENSITY_ALPHA[0]) * norm(img)
+        ax.imshow(
+            rgba,
+            origin="lower",
+            extent=(a.xmin, a.xmax, a.ymin, a.ymax),
+            interpolation="bilinear",
+            zorder=1,
+            gid="density",
+        )
+        if colorbar:
+            fig = ax.get_figure(root=True)
+            if fig is not None:
+                cb = fig.colorbar(
+                    ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.85, pad=0.02, aspect=25
+                )
+                cb.set_label(r"density $\phi(q)$", fontsize=9)
+                cb.ax.tick_params(labelsize=8)
+    # Terrain boundaries as thin dark lines, so that they read on top of the density too.
+    for atom in world.atoms:
+        ax.add_patch(
+            PathPatch(
+                geometry_path(atom.geometry),
+                facecolor="none",
+                edgecolor="#0b1a3a",
+                lw=0.7,
+                zorder=2,
+                gid="terrain-boundary",
+            )
+        )
+    ax.set_xlim(a.xmin, a.xmax)
+    ax.set_ylim(a.ymin, a.ymax)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)", fontsize=9)
+    ax.set_ylabel("y (m)", fontsize=9)
+    ax.tick_params(labelsize=8)
+    return handles
+
+
+def draw_robots(
+    ax: Axes,
+    positions: NDArray[np.float64],
+    species: Sequence[str],
+    palette: Mapping[str, str],
+    *,
+    labels: bool = False,
+    size: float = 60.0,
+    gid: str = "robots",
+    zorder: float = 6,
+    hollow: bool = False,
+) -> list[Any]:
+    """One scatter per species (in order of first appearance); returns the collections."""
+    out = []
+    sp = np.asarray(species, dtype=object)
+    if labels:
+        size = max(size, 110.0)  # room for the index inside the disc
+    for name in dict.fromkeys(species):
+        mine = np.flatnonzero(sp == name)
+        color = palette[name]
+        coll = ax.scatter(
+            positions[mine, 0],
+            positions[mine, 1],
+            s=size,
+            marker="o",
+            facecolors="none" if hollow else color,
+            edgecolors=color if hollow else "white",
+            linewidths=1.4 if hollow else 1.0,
+            zorder=zorder,
+            label=name,
+            gid=gid,
+        )
+        out.append(coll)
+    if labels:
+        for i, (x, y) in enumerate(positions):
+            ax.text(
+                x,
+                y,
+                str(i),
+                ha="center",
+                va="center",
+                fontsize=6.5,
+                fontweight="bold",
+                color="white",
+                zorder=zorder + 0.1,
+                gid="robot-label",
+            )
+    return out
+
+
+def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[Artist]:
+    """Legend entries of the species present, in order of first appearance."""
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D(
+            [],
+            [],
+            ls="none",
+            marker="o",
+            markersize=7,
+            markerfacecolor=palette[s],
+            markeredgecolor="white",
+            label=s,
+        )
+        for s in dict.fromkeys(species)
+    ]
+
+
+def legend_above(ax: Axes, handles: Sequence[Artist]) -> None:
+    """One row of legend entries above the axes, out of the way of the robots."""
+    ax.legend(
+        handles=list(handles),
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncol=min(len(handles), 6),
+        frameon=False,
+        fontsize=8,
+        handlelength=1.4,
+        columnspacing=1.2,
+        borderaxespad=0.3,
+    )
+
+
+def draw_centroids(
+    ax: Axes, positions: NDArray[np.float64], centroids: NDArray[np.float64], world: World
+) -> Artist:
+    """Black crosses at the centroids, each dotted to its robot where the two are visibly apart
+    (which robot a centroid is of, and how far a robot is from converging); returns the legend
+    handle."""
+    from matplotlib.lines import Line2D
+
+    # "Visibly": about a marker radius on the Robotarium's arena.
+    apart = np.linalg.norm(positions - centroids, axis=1) > 0.02 * max(
+        world.arena.width, world.arena.height
+    )
+    for j in np.flatnonzero(apart):
+        ax.plot(
+            [positions[j, 0], centroids[j, 0]],
+            [positions[j, 1], centroids[j, 1]],
+            ls=":",
+            lw=1.0,
+            color="black",
+            zorder=5.5,  # under the robots' discs and labels
+            gid="centroid-link",
+        )
+    ax.scatter(
+        centroids[:, 0],
+        centroids[:, 1],
+        s=26,
+        marker="x",
+        color="black",
+        lw=1.2,
+        zorder=7,
+        gid="centroids",
+    )
+    return Line2D([], [], ls="none", marker="x", color="black", markersize=5, label="centroid")
+
+
+def set_title(ax: Axes, title: str | None, default: str) -> None:
+    text = default if title is None else title
+    if text:
+        ax.set_title(text, fontsize=10, pad=22)  # pad: the legend row sits between
+
+
+# ----------------------------------------------------------------------------------------------
+# Cells
+
+
+def draws_pixels(partition: Partition, shape: tuple[int, int] | None) -> bool:
+    """Whether to draw ``partition`` pixel for pixel (its :meth:`~Partition.raster`).
+
+    A partition made on a raster (it has a ``raster_shape``) is drawn as that raster, and any
+    partition on a raster of the ``shape`` asked for; otherwise its cell polygons are drawn.
+    """
+    return shape is not None or partition.raster_shape is not None
+
+
+def raster_edges(img: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """Raster cells next to a cell of another owner (right or above): the cells' boundaries."""
+    edge = np.zeros(img.shape, dtype=bool)
+    edge[:, :-1] |= img[:, 1:] != img[:, :-1]
+    edge[:-1, :] |= img[1:, :] != img[:-1, :]
+    return edge
+
+
+def draw_cell_boundaries(
+    ax: Axes,
+    partition: Partition,
+    *,
+    shape: tuple[int, int] | None = None,
+    color: str = "white",
+    lw: float = 0.9,
+) -> None:
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import PathPatch
+
+    if draws_pixels(partition, shape):
+        raster = partition.raster(shape)
+        rgba = np.zeros((*raster.owner.shape, 4))
+        rgba[raster_edges(raster.owner)] = to_rgba(color)
+        ax.imshow(
+            rgba,
+            origin="lower",
+            extent=raster.extent,
+            interpolation="nearest",
+            zorder=3,
+            gid="cells",
+        )
+        return
+    for cell in partition.cells:
+        ax.add_patch(
+            PathPatch(
+                geometry_path(cell),
+                facecolor="none",
+                edgecolor=color,
+                lw=lw,
+                alpha=0.9,
+                zorder=3,
+                gid="cells",
+            )
+        )
