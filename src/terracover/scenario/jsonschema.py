@@ -249,10 +249,6 @@ def _num(value: float) -> str:
 
 def type_text(key: Key) -> str:
     """A key's type and bounds in words, as the documentation's tables give them."""
-    return _type_text(key)
-
-
-def _type_text(key: Key) -> str:
     kind = key.kind
     if kind in ("number", "integer"):
         low, high = key.minimum, key.maximum
@@ -318,7 +314,7 @@ def markdown_table(section: str) -> str:
     ]
     for key in SECTIONS[section].keys:
         rows.append(
-            f"| `{key.name}` | {_type_text(key)} | {key.unit or '—'} | {_default_text(key)} "
+            f"| `{key.name}` | {type_text(key)} | {key.unit or '—'} | {_default_text(key)} "
             f"| {key.doc} |"
         )
     return "\n".join(rows)
