@@ -18,7 +18,14 @@ class ArgumentError(TerracoverError, ValueError):
 
     Raised for misuse of the Python API (``FilterConfig(speed_limit=-1)``, positions of the
     wrong shape); values read from a file raise :class:`ScenarioError` instead, located there.
+
+    ``message`` is the text alone, as for :class:`ScenarioError`, so that a reader of a file
+    that builds objects from its values can locate the message at its own key.
     """
+
+    def __init__(self, message: str) -> None:
+        self.message = message
+        super().__init__(message)
 
 
 class ExpressionError(TerracoverError, ValueError):
@@ -36,6 +43,10 @@ class ScenarioError(TerracoverError, ValueError):
         self.message = message
         self.where = where
         super().__init__(f"{where}: {message}" if where else message)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Rebuilt from the fields, so that a copy sent between processes keeps them.
+        return (type(self), (self.message, self.where))
 
 
 class TerrainError(TerracoverError, ValueError):
@@ -61,6 +72,10 @@ class TerrainError(TerracoverError, ValueError):
         self.key = key
         super().__init__(message)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        fields = {"terrain": self.terrain, "region": self.region, "key": self.key}
+        return (_rebuild, (type(self), (self.message,), fields))
+
 
 class PlacementError(TerracoverError, ValueError):
     """A robot outside the arena, on a terrain its species cannot use, or of an unknown species.
@@ -71,6 +86,9 @@ class PlacementError(TerracoverError, ValueError):
     def __init__(self, message: str, robot: int | None = None) -> None:
         self.robot = robot
         super().__init__(message)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (str(self), self.robot))
 
 
 class PartitionError(TerracoverError, RuntimeError):
@@ -88,6 +106,9 @@ class SafetyFilterError(TerracoverError, RuntimeError):
         self.problem = problem
         super().__init__(message)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (str(self), self.problem))
+
 
 class OutputError(TerracoverError, OSError):
     """An output folder that would be overwritten, or a write that failed."""
@@ -95,3 +116,8 @@ class OutputError(TerracoverError, OSError):
 
 class StudyError(TerracoverError):
     """A study that cannot run as asked: no scheduler, a folder of another kind, a lost run."""
+
+
+def _rebuild(cls: type[TerrainError], args: tuple[str], fields: dict[str, Any]) -> TerrainError:
+    """Unpickle an error whose fields are keyword-only."""
+    return cls(*args, **fields)
