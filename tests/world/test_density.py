@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 from scipy.stats import multivariate_normal
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 from terracover.world.density import (
     CallableDensity,
     Density,
@@ -212,7 +212,7 @@ def test_gaussian_equality_and_hash() -> None:
     ],
 )
 def test_gaussian_validation(mean: object, cov: object, match: str) -> None:
-    with pytest.raises(ScenarioError, match=match):
+    with pytest.raises(ArgumentError, match=match):
         Gaussian(mean, cov)  # type: ignore[arg-type]
 
 
@@ -222,7 +222,7 @@ def test_gaussian_validation(mean: object, cov: object, match: str) -> None:
 )
 def test_call_validates_points(points: object) -> None:
     for density in (Gaussian([0, 0], np.eye(2)), Uniform(), CallableDensity(lambda q: q[:, 0])):
-        with pytest.raises(ValueError, match=r"shape \(m, 2\)|not finite"):
+        with pytest.raises(ArgumentError, match=r"shape \(m, 2\)|not finite"):
             density(points)  # type: ignore[arg-type]
 
 
@@ -235,7 +235,7 @@ def test_primitives_broadcast_and_check_the_anchor() -> None:
     g = Gaussian([0, 0], np.eye(2))
     out = g.x_primitives(np.zeros((3, 4)), np.zeros(4), anchor=(np.zeros((3, 1)), 0.0))
     assert out.shape == (6, 3, 4)
-    with pytest.raises(ValueError, match="anchor"):
+    with pytest.raises(ArgumentError, match="anchor"):
         g.x_primitives(np.zeros(4), np.zeros(4), anchor=(np.zeros(5), 0.0))
 
 
@@ -257,15 +257,15 @@ def test_mixture_is_the_weighted_sum(mix: GaussianMixture, seed: int) -> None:
 
 def test_mixture_validation_and_equality() -> None:
     g = Gaussian([0, 0], np.eye(2))
-    with pytest.raises(ScenarioError, match="non-empty"):
+    with pytest.raises(ArgumentError, match="non-empty"):
         GaussianMixture([], ())
-    with pytest.raises(ScenarioError, match="2 weights but 1"):
+    with pytest.raises(ArgumentError, match="2 weights but 1"):
         GaussianMixture([1.0, 2.0], (g,))
-    with pytest.raises(ScenarioError, match="positive"):
+    with pytest.raises(ArgumentError, match="positive"):
         GaussianMixture([0.0], (g,))
-    with pytest.raises(ScenarioError, match="positive"):
+    with pytest.raises(ArgumentError, match="positive"):
         GaussianMixture([np.inf], (g,))
-    with pytest.raises(ScenarioError, match="must be a Gaussian"):
+    with pytest.raises(ArgumentError, match="must be a Gaussian"):
         GaussianMixture([1.0], (Uniform(),))  # type: ignore[arg-type]
     mix = GaussianMixture([1, 2], [g, g])  # type: ignore[arg-type]
     assert mix.components == (g, g) and mix.weights.dtype == np.float64
@@ -288,7 +288,7 @@ def test_uniform() -> None:
     at_anchor = u.x_primitives(np.array([0.7]), y)
     np.testing.assert_allclose(anchored, want - at_anchor, rtol=1e-14)
     for bad in (0.0, -1.0, math.inf, math.nan, True, "1"):
-        with pytest.raises(ScenarioError):
+        with pytest.raises(ArgumentError):
             Uniform(bad)  # type: ignore[arg-type]
 
 
@@ -312,16 +312,16 @@ def test_callable_density() -> None:
 )
 def test_callable_density_checks_its_output(func: Callable[..., object], match: str) -> None:
     d = CallableDensity(func, name="wobbly")
-    with pytest.raises(ScenarioError, match=match) as info:
+    with pytest.raises(ArgumentError, match=match) as info:
         d(np.zeros((2, 2)))
     assert "wobbly" in str(info.value)
 
 
 def test_callable_density_validation() -> None:
-    with pytest.raises(ScenarioError, match="callable"):
+    with pytest.raises(ArgumentError, match="callable"):
         CallableDensity(3.0)  # type: ignore[arg-type]
-    with pytest.raises(ScenarioError, match="name"):
+    with pytest.raises(ArgumentError, match="name"):
         CallableDensity(np.sum, name=" ")
     for bad in (0.0, -1.0, math.nan):
-        with pytest.raises(ScenarioError, match="length_scale"):
+        with pytest.raises(ArgumentError, match="length_scale"):
             CallableDensity(np.sum, length_scale=bad)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from numbers import Real
 
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 
 __all__ = ["ROBOTARIUM", "Arena", "as_points"]
 
@@ -20,22 +21,26 @@ def as_points(points: ArrayLike, what: str = "points") -> NDArray[np.float64]:
 
     Raises
     ------
-    ValueError
-        If the shape is not ``(m, 2)`` or ``(2,)``, or a value is not finite.
+    ArgumentError
+        If ``points`` is not numeric, its shape is not ``(m, 2)`` or ``(2,)``, or a value is not
+        finite (the message names ``what``).
 
     Examples
     --------
     >>> as_points([0.5, 1.0]).shape
     (1, 2)
     """
-    arr = np.asarray(points, dtype=float)
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{what} must be an (n, 2) array of numbers: {exc}") from None
     if arr.ndim == 1 and arr.shape == (2,):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"{what} must have shape (n, 2), one row per point; got {arr.shape}")
+        raise ArgumentError(f"{what} must have shape (n, 2), one row per point; got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
-        raise ValueError(f"{what}[{bad}] is not finite: {arr[bad].tolist()}")
+        raise ArgumentError(f"{what}[{bad}] is not finite: {arr[bad].tolist()}")
     return arr
 
 
@@ -44,6 +49,11 @@ class Arena:
     """An axis-aligned rectangle ``[xmin, xmax] x [ymin, ymax]`` in metres.
 
     The default is the Robotarium's testbed, ``[-1.6, 1.6] x [-1, 1]`` (paper, Section V).
+
+    Raises
+    ------
+    ArgumentError
+        A bound that is not a finite number, or ``xmax <= xmin`` or ``ymax <= ymin``.
 
     Examples
     --------
@@ -63,12 +73,12 @@ class Arena:
         for name in ("xmin", "xmax", "ymin", "ymax"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ScenarioError(f"arena.{name} must be a number, got {value!r}")
+                raise ArgumentError(f"arena.{name} must be a number, got {value!r}")
             if not math.isfinite(value):
-                raise ScenarioError(f"arena.{name} must be finite, got {value!r}")
+                raise ArgumentError(f"arena.{name} must be finite, got {value!r}")
             object.__setattr__(self, name, float(value))
         if not (self.xmax > self.xmin and self.ymax > self.ymin):
-            raise ScenarioError(
+            raise ArgumentError(
                 "arena must have xmax > xmin and ymax > ymin, got "
                 f"[{self.xmin}, {self.xmax}] x [{self.ymin}, {self.ymax}]"
             )
@@ -98,6 +108,8 @@ class Arena:
     def contains(self, points: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         """Whether each point of an ``(m, 2)`` array lies in the closed arena, up to ``tol``."""
         p = as_points(points)
+        if isinstance(tol, bool) or not isinstance(tol, Real) or not 0 <= tol < math.inf:
+            raise ArgumentError(f"tol must be a finite number >= 0, got {tol!r}")
         return (
             (p[:, 0] >= self.xmin - tol)
             & (p[:, 0] <= self.xmax + tol)

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 
 __all__ = ["CallableDensity", "Density", "Gaussian", "GaussianMixture", "Uniform"]
 
@@ -38,16 +38,24 @@ _SYMMETRY_RTOL = 1e-12
 Anchor = tuple[ArrayLike, ArrayLike]
 
 
+def _floats(value: Any, what: str, *, copy: bool = False) -> NDArray[np.float64]:
+    """``value`` as a float array (a new one if ``copy``), or an ArgumentError naming ``what``."""
+    try:
+        return np.array(value, dtype=np.float64) if copy else np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{what} must be an array of numbers: {exc}") from None
+
+
 def _as_points(points: ArrayLike) -> NDArray[np.float64]:
-    """``points`` as a finite float ``(m, 2)`` array, or a ValueError saying what is wrong."""
-    arr = np.asarray(points, dtype=np.float64)
+    """``points`` as a finite float ``(m, 2)`` array, or an ArgumentError saying what is wrong."""
+    arr = _floats(points, "density points")
     if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(
+        raise ArgumentError(
             f"density points must have shape (m, 2), one row per point; got shape {arr.shape}"
         )
     if not np.isfinite(arr).all():
         bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
-        raise ValueError(f"density points[{bad}] is not finite: {arr[bad].tolist()}")
+        raise ArgumentError(f"density points[{bad}] is not finite: {arr[bad].tolist()}")
     return arr
 
 
@@ -64,15 +72,16 @@ def _broadcast(
     The anchor is only checked to broadcast against that shape, not expanded: it is typically
     one point per curve, and densities work on it at its own (smaller) shape.
     """
-    ax, ay = (0.0, 0.0) if anchor is None else anchor
-    xa = np.asarray(x, dtype=np.float64)
-    ya = np.asarray(y, dtype=np.float64)
-    axa = np.asarray(ax, dtype=np.float64)
-    aya = np.asarray(ay, dtype=np.float64)
+    try:
+        ax, ay = (0.0, 0.0) if anchor is None else anchor
+    except (TypeError, ValueError):
+        raise ArgumentError(f"anchor must be a pair (ax, ay), got {anchor!r}") from None
+    xa, ya = _floats(x, "x"), _floats(y, "y")
+    axa, aya = _floats(ax, "anchor x"), _floats(ay, "anchor y")
     try:
         shape = np.broadcast_shapes(xa.shape, ya.shape)
     except ValueError:
-        raise ValueError(
+        raise ArgumentError(
             f"x of shape {xa.shape} and y of shape {ya.shape} do not broadcast"
         ) from None
     try:
@@ -80,7 +89,7 @@ def _broadcast(
     except ValueError:
         fits = False
     if not fits:
-        raise ValueError(
+        raise ArgumentError(
             f"anchor of shapes {axa.shape}, {aya.shape} does not broadcast to the points' "
             f"shape {shape}"
         )
@@ -113,7 +122,7 @@ class Density(abc.ABC):
 
         Raises
         ------
-        ValueError
+        ArgumentError
             If ``points`` is not an ``(m, 2)`` array of finite numbers.
         """
         return self._evaluate(_as_points(points))
@@ -175,7 +184,7 @@ class Gaussian(Density):
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         If a shape is wrong, a value is not finite, or ``Sigma`` is not symmetric positive
         definite.
 
@@ -200,24 +209,24 @@ class Gaussian(Density):
     _lmin: float = field(init=False, repr=False, compare=False)
 
     def __init__(self, mean: ArrayLike, covariance: ArrayLike) -> None:
-        mu = np.array(mean, dtype=np.float64)
-        cov = np.array(covariance, dtype=np.float64)
+        mu = _floats(mean, "Gaussian mean", copy=True)
+        cov = _floats(covariance, "Gaussian covariance", copy=True)
         if mu.shape != (2,):
-            raise ScenarioError(f"Gaussian mean must have shape (2,), got {mu.shape}")
+            raise ArgumentError(f"Gaussian mean must have shape (2,), got {mu.shape}")
         if not np.isfinite(mu).all():
-            raise ScenarioError(f"Gaussian mean must be finite, got {mu.tolist()}")
+            raise ArgumentError(f"Gaussian mean must be finite, got {mu.tolist()}")
         if cov.shape != (2, 2):
-            raise ScenarioError(f"Gaussian covariance must have shape (2, 2), got {cov.shape}")
+            raise ArgumentError(f"Gaussian covariance must have shape (2, 2), got {cov.shape}")
         if not np.isfinite(cov).all():
-            raise ScenarioError(f"Gaussian covariance must be finite, got {cov.tolist()}")
+            raise ArgumentError(f"Gaussian covariance must be finite, got {cov.tolist()}")
         scale = float(np.abs(cov).max())
         if abs(cov[0, 1] - cov[1, 0]) > _SYMMETRY_RTOL * scale:
-            raise ScenarioError(f"Gaussian covariance must be symmetric, got {cov.tolist()}")
+            raise ArgumentError(f"Gaussian covariance must be symmetric, got {cov.tolist()}")
         cov[0, 1] = cov[1, 0] = 0.5 * (cov[0, 1] + cov[1, 0])
         sxx, sxy, syy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
         det = sxx * syy - sxy * sxy
         if not (sxx > 0.0 and syy > 0.0 and det > 0.0):
-            raise ScenarioError(
+            raise ArgumentError(
                 f"Gaussian covariance must be positive definite, got {cov.tolist()} "
                 f"(determinant {det:.6g})"
             )
@@ -318,7 +327,7 @@ class GaussianMixture(Density):
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         If there are no components, the counts differ, a weight is not positive and finite,
         or a component is not a :class:`Gaussian`.
 
@@ -334,17 +343,22 @@ class GaussianMixture(Density):
     components: tuple[Gaussian, ...]
 
     def __init__(self, weights: ArrayLike, components: tuple[Gaussian, ...]) -> None:
-        w = np.array(weights, dtype=np.float64)
-        comps = tuple(components)
+        w = _floats(weights, "mixture weights", copy=True)
+        try:
+            comps = tuple(components)
+        except TypeError:
+            raise ArgumentError(
+                f"mixture components must be a sequence of Gaussians, got {components!r}"
+            ) from None
         if w.ndim != 1 or len(w) == 0:
-            raise ScenarioError(f"mixture weights must be a non-empty 1-D array, got {w.shape}")
+            raise ArgumentError(f"mixture weights must be a non-empty 1-D array, got {w.shape}")
         if len(comps) != len(w):
-            raise ScenarioError(f"mixture has {len(w)} weights but {len(comps)} components")
+            raise ArgumentError(f"mixture has {len(w)} weights but {len(comps)} components")
         if not (np.isfinite(w).all() and (w > 0.0).all()):
-            raise ScenarioError(f"mixture weights must be positive and finite, got {w.tolist()}")
+            raise ArgumentError(f"mixture weights must be positive and finite, got {w.tolist()}")
         for j, c in enumerate(comps):
             if not isinstance(c, Gaussian):
-                raise ScenarioError(
+                raise ArgumentError(
                     f"mixture component {j} must be a Gaussian, got {type(c).__name__}"
                 )
         object.__setattr__(self, "weights", _readonly(w))
@@ -388,7 +402,7 @@ class GaussianMixture(Density):
             f = w * c.x_primitives(x, y, anchor=anchor)
             out = f if out is None else out + f
         if out is None:  # unreachable: a mixture has at least one component
-            raise ScenarioError("mixture has no components")
+            raise ArgumentError("mixture has no components")
         return out
 
 
@@ -398,7 +412,7 @@ class Uniform(Density):
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         If ``value`` is not a positive finite number.
 
     Examples
@@ -414,9 +428,9 @@ class Uniform(Density):
     def __post_init__(self) -> None:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
-            raise ScenarioError(f"uniform density value must be a number, got {v!r}")
+            raise ArgumentError(f"uniform density value must be a number, got {v!r}")
         if not (math.isfinite(v) and v > 0):
-            raise ScenarioError(f"uniform density value must be positive and finite, got {v!r}")
+            raise ArgumentError(f"uniform density value must be positive and finite, got {v!r}")
         object.__setattr__(self, "value", float(v))
 
     @property
@@ -457,7 +471,7 @@ class CallableDensity(Density):
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         At construction if ``func`` is not callable, ``name`` is empty or ``length_scale`` is
         not positive; when called, if ``func`` returns the wrong shape or a value that is
         negative or not finite.
@@ -477,12 +491,12 @@ class CallableDensity(Density):
 
     def __post_init__(self) -> None:
         if not callable(self.func):
-            raise ScenarioError(f"density {self.name!r}: func must be callable, got {self.func!r}")
+            raise ArgumentError(f"density {self.name!r}: func must be callable, got {self.func!r}")
         if not isinstance(self.name, str) or not self.name.strip():
-            raise ScenarioError(f"a callable density needs a non-empty name, got {self.name!r}")
+            raise ArgumentError(f"a callable density needs a non-empty name, got {self.name!r}")
         ls = self.length_scale
         if isinstance(ls, bool) or not isinstance(ls, int | float) or not ls > 0:
-            raise ScenarioError(
+            raise ArgumentError(
                 f"density {self.name!r}: length_scale must be positive (inf allowed), got {ls!r}"
             )
         object.__setattr__(self, "length_scale", float(ls))
@@ -492,18 +506,18 @@ class CallableDensity(Density):
         try:
             out = np.asarray(raw, dtype=np.float64)
         except (TypeError, ValueError) as exc:
-            raise ScenarioError(
+            raise ArgumentError(
                 f"density {self.name!r} returned {type(raw).__name__}, not numbers: {exc}"
             ) from exc
         if out.shape != (len(points),):
-            raise ScenarioError(
+            raise ArgumentError(
                 f"density {self.name!r} returned shape {out.shape} for {len(points)} points; "
                 f"expected ({len(points)},)"
             )
         bad = ~(np.isfinite(out) & (out >= 0.0))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise ScenarioError(
+            raise ArgumentError(
                 f"density {self.name!r} must be finite and >= 0, got {out[i]!r} at "
                 f"point {points[i].tolist()}"
             )
