@@ -11,7 +11,7 @@ import pytest
 import shapely
 from scipy.integrate import quad
 
-from terracover.errors import PlacementError, TerrainError
+from terracover.errors import ArgumentError, PlacementError, TerrainError
 from terracover.expr import parse_inequality
 from terracover.world.arena import Arena
 from terracover.world.density import Gaussian
@@ -171,7 +171,6 @@ def test_unknown_terrain_in_a_species_is_refused():
         lambda: world_of(spec("a", rest=True), spec("b", rest=True)),
         lambda: world_of(spec("ground", rest=True), species=(RABBIT, RABBIT)),
         lambda: Species("rabbit", ()),
-        lambda: world_of(spec("ground", rest=True), tolerance=0.0),
     ],
     ids=[
         "rest-and-regions",
@@ -180,12 +179,17 @@ def test_unknown_terrain_in_a_species_is_refused():
         "two-rests",
         "dup-species",
         "no-terrain",
-        "bad-tolerance",
     ],
 )
 def test_malformed_worlds_are_refused(build):
     with pytest.raises(TerrainError):
         build()
+
+
+@pytest.mark.parametrize("tolerance", [0.0, -1e-6, math.nan, math.inf, "2e-6", True])
+def test_a_bad_geometry_tolerance_is_an_argument_error(tolerance):
+    with pytest.raises(ArgumentError, match="geometry tolerance must be positive and finite"):
+        world_of(spec("ground", rest=True), tolerance=tolerance)
 
 
 def test_robot_outside_the_arena(exp2_world):
@@ -331,3 +335,103 @@ def test_region_with_two_components():
     assert w.locate(["rabbit", "rabbit", "turtle"], [[-1, 0], [1, 0], [0, 0]]).tolist() == [0, 1, 2]
     with pytest.raises(PlacementError, match="water"):
         w.locate(["rabbit"], [[0.0, 0.0]])
+
+
+# ----------------------------------------------------------------------------- where errors are
+
+
+def _located(message: str) -> tuple[str | None, int | None, str | None]:
+    """What a reader of messages alone could locate: the regexes a scenario once used."""
+    m = re.match(r"terrain '([^']+)', region (\d+) ", message)
+    if m:
+        return m[1], int(m[2]), "regions"
+    m = re.match(r"terrains '([^']+)' and '([^']+)' overlap", message)
+    if m:
+        return m[2], None, None
+    m = re.match(r"terrain '([^']+)' \('the rest'\)", message)
+    if m:
+        return m[1], None, "rest"
+    return None, None, None
+
+
+BOWTIE = shapely.Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])
+
+
+@pytest.mark.parametrize(
+    ("build", "where", "message"),
+    [
+        (
+            lambda: world_of(spec("ground", ["x >= 0"], ["x >= 5"]), spec("water", rest=True)),
+            ("ground", 1, "regions"),
+            "terrain 'ground', region 1 (x >= 5) has no area in the arena",
+        ),
+        (
+            lambda: world_of(
+                spec("ground", ["x >= 0"]), spec("mud", ["x >= 0.5"]), spec("water", rest=True)
+            ),
+            ("mud", None, None),
+            "terrains 'ground' and 'mud' overlap",
+        ),
+        (
+            lambda: world_of(spec("ground", ["x >= -2"]), spec("water", rest=True)),
+            ("water", None, "rest"),
+            "terrain 'water' ('the rest') has no area in the arena",
+        ),
+        (
+            lambda: world_of(spec("ground", rest=True), spec("water", rest=True)),
+            ("water", None, "rest"),
+            "only one terrain can be 'the rest of the arena'",
+        ),
+        (
+            lambda: world_of(spec("ground", ["x >= 0"]), spec("ground", rest=True)),
+            ("ground", None, None),
+            "terrain names must be unique; repeated: ground",
+        ),
+        (
+            lambda: world_of(
+                TerrainSpec("ground", geometry=shapely.box(5.0, 5.0, 6.0, 6.0)),
+                spec("water", rest=True),
+            ),
+            ("ground", None, "map"),
+            "terrain 'ground': its map has no area in the arena",
+        ),
+        (
+            lambda: TerrainSpec("lake", geometry=BOWTIE),
+            ("lake", None, "map"),
+            "terrain 'lake': invalid polygon (Self-intersection",
+        ),
+        (
+            lambda: TerrainSpec("lake", rest=True, geometry=shapely.box(0.0, 0.0, 1.0, 1.0)),
+            ("lake", None, None),
+            "terrain 'lake' needs exactly one of",
+        ),
+        (
+            lambda: world_of(
+                spec("ground", ["x >= 1"], ["x*y/(x**2 + y**2 - 0.25) >= 0", "x <= 0"]),
+                spec("water", rest=True),
+            ),
+            ("ground", 1, "regions"),
+            "the boundary of 'x*y/(x**2 + y**2 - 0.25) >= 0' crosses itself",
+        ),
+    ],
+    ids=[
+        "region-no-area",
+        "overlap",
+        "rest-no-area",
+        "two-rests",
+        "duplicate",
+        "map-no-area",
+        "invalid-map",
+        "two-kinds",
+        "boundary-crosses",
+    ],
+)
+def test_terrain_errors_say_where_in_their_fields(build, where, message):
+    with np.errstate(all="ignore"), pytest.raises(TerrainError) as err:
+        build()
+    exc = err.value
+    assert (exc.terrain, exc.region, exc.key) == where
+    assert exc.message == str(exc) and str(exc).startswith(message)
+    # The fields carry at least what the message's text told a reader before they existed.
+    for field, parsed in zip(where, _located(str(exc)), strict=True):
+        assert parsed is None or field == parsed

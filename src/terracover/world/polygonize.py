@@ -11,7 +11,9 @@ the faces; a face belongs to the set when ``g`` is non-negative at its represent
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from numbers import Integral, Real
 from typing import Protocol
 
 import contourpy
@@ -20,10 +22,16 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import TerrainError
+from terracover.errors import ArgumentError, TerrainError
 from terracover.world.arena import Arena
 
-__all__ = ["DEFAULT_RESOLUTION", "DEFAULT_TOLERANCE", "inequality_set", "intersection_set"]
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "DEFAULT_TOLERANCE",
+    "check_geometry_settings",
+    "inequality_set",
+    "intersection_set",
+]
 
 #: Largest distance (m) between a boundary polyline and the true curve.
 DEFAULT_TOLERANCE = 2e-6
@@ -116,6 +124,32 @@ def _describe(g: _Function) -> str:
     return repr(text) if isinstance(text, str) else "an inequality"
 
 
+def check_geometry_settings(tolerance: object, resolution: object) -> None:
+    """Refuse a tolerance that is not a positive finite number or a resolution below 4."""
+    if (
+        isinstance(tolerance, bool)
+        or not isinstance(tolerance, Real)
+        or not 0 < float(tolerance) < math.inf
+    ):
+        raise ArgumentError(f"geometry tolerance must be positive and finite, got {tolerance!r}")
+    if isinstance(resolution, bool) or not isinstance(resolution, Integral) or resolution < 4:
+        raise ArgumentError(f"geometry resolution must be an integer >= 4, got {resolution!r}")
+
+
+def _check_set_arguments(
+    functions: Sequence[object], arena: object, tolerance: object, resolution: object
+) -> None:
+    for g in functions:
+        if not (callable(getattr(g, "value", None)) and callable(getattr(g, "gradient", None))):
+            raise ArgumentError(
+                f"{g!r} has no value(points) and gradient(points); pass a parsed inequality "
+                "(terracover.parse_inequality)"
+            )
+    if not isinstance(arena, Arena):
+        raise ArgumentError(f"arena must be an Arena, got {arena!r}")
+    check_geometry_settings(tolerance, resolution)
+
+
 def _grid(arena: Arena, resolution: int) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     # The grid overhangs the arena by two cells so that curves leave it cleanly; the faces are
     # cut back to the arena exactly by noding with its edges.
@@ -145,7 +179,16 @@ def inequality_set(
     resolution : int
         Grid cells along the arena's longer side used to find the curves; features smaller than
         one cell (``max(width, height) / resolution``) may be missed.
+
+    Raises
+    ------
+    TerrainError
+        A boundary curve that crosses itself, needs too many vertices or cannot be traced.
+    ArgumentError
+        ``g`` without ``value`` and ``gradient``, ``arena`` not an :class:`Arena`, or a
+        tolerance or resolution out of range.
     """
+    _check_set_arguments([g], arena, tolerance, resolution)
     xs, ys, h = _grid(arena, resolution)
     X, Y = np.meshgrid(xs, ys)
     Z = g.value(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
@@ -182,7 +225,13 @@ def intersection_set(
     tolerance: float = DEFAULT_TOLERANCE,
     resolution: int = DEFAULT_RESOLUTION,
 ) -> BaseGeometry:
-    """The part of the arena where every ``g >= 0`` (an empty sequence gives the whole arena)."""
+    """The part of the arena where every ``g >= 0`` (an empty sequence gives the whole arena).
+
+    Raises as :func:`inequality_set`.
+    """
+    if isinstance(functions, str) or not isinstance(functions, Sequence):
+        raise ArgumentError(f"functions must be a sequence of inequalities, got {functions!r}")
+    _check_set_arguments(functions, arena, tolerance, resolution)
     geom: BaseGeometry = arena.polygon
     for g in functions:
         geom = shapely.intersection(

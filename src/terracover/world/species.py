@@ -18,7 +18,7 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import TerrainError
+from terracover.errors import ArgumentError, TerrainError
 from terracover.expr import Inequality
 from terracover.world.terrain import Terrain, TerrainComponent, _solid
 
@@ -41,7 +41,17 @@ class Species:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
             raise TerrainError(f"a species needs a non-empty name, got {self.name!r}")
-        object.__setattr__(self, "terrains", tuple(self.terrains))
+        terrains = self.terrains
+        if isinstance(terrains, str) or not isinstance(terrains, Sequence):
+            raise ArgumentError(
+                f"species {self.name!r}: terrains must be a sequence of terrain names, got "
+                f"{terrains!r}"
+            )
+        if not all(isinstance(t, str) for t in terrains):
+            raise ArgumentError(
+                f"species {self.name!r}: terrains must be names (strings), got {terrains!r}"
+            )
+        object.__setattr__(self, "terrains", tuple(terrains))
         if not self.terrains:
             raise TerrainError(f"species {self.name!r} names no terrain")
         if len(set(self.terrains)) != len(self.terrains):

@@ -14,13 +14,14 @@ from dataclasses import dataclass, field
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import TerrainError
+from terracover.errors import ArgumentError, TerrainError
 from terracover.expr import Inequality
 from terracover.world.arena import Arena
 from terracover.world.polygonize import (
     DEFAULT_RESOLUTION,
     DEFAULT_TOLERANCE,
     _polygonal,
+    check_geometry_settings,
     intersection_set,
 )
 
@@ -52,14 +53,58 @@ class TerrainSpec:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
             raise TerrainError(f"a terrain needs a non-empty name, got {self.name!r}")
+        self._check_types()
         given = sum([bool(self.regions), self.rest, self.geometry is not None])
         if given != 1:
             raise TerrainError(
-                f"terrain {self.name!r} needs exactly one of: regions, 'rest', a map geometry"
+                f"terrain {self.name!r} needs exactly one of: regions, 'rest', a map geometry",
+                terrain=self.name,
             )
         if self.geometry is not None and not shapely.is_valid(self.geometry):
             reason = shapely.is_valid_reason(self.geometry)
-            raise TerrainError(f"terrain {self.name!r}: invalid polygon ({reason})")
+            raise TerrainError(
+                f"terrain {self.name!r}: invalid polygon ({reason})", terrain=self.name, key="map"
+            )
+
+    def _check_types(self) -> None:
+        """Refuse values of the wrong type (API misuse) before anything looks at them."""
+        what = f"terrain {self.name!r}"
+        if not isinstance(self.rest, bool):
+            raise ArgumentError(f"{what}: rest must be True or False, got {self.rest!r}")
+        regions = self.regions
+        if isinstance(regions, str) or not isinstance(regions, Sequence):
+            raise ArgumentError(
+                f"{what}: regions must be a sequence of regions (each a sequence of parsed "
+                f"inequalities), got {regions!r}"
+            )
+        for k, region in enumerate(regions):
+            if isinstance(region, str) or not isinstance(region, Sequence) or not region:
+                raise ArgumentError(
+                    f"{what}: region {k} must be a non-empty sequence of parsed inequalities "
+                    f"(terracover.parse_inequality), got {region!r}"
+                )
+            for q in region:
+                if not isinstance(q, Inequality):
+                    raise ArgumentError(
+                        f"{what}: region {k} holds {q!r}, not a parsed inequality "
+                        "(terracover.parse_inequality)"
+                    )
+        object.__setattr__(self, "regions", tuple(tuple(r) for r in regions))
+        if self.geometry is not None and not isinstance(self.geometry, BaseGeometry):
+            raise ArgumentError(
+                f"{what}: geometry must be a shapely (multi)polygon, got {self.geometry!r}"
+            )
+        if self.components is not None:
+            if isinstance(self.components, BaseGeometry) or not isinstance(
+                self.components, Sequence
+            ):
+                raise ArgumentError(
+                    f"{what}: components must be a sequence of shapely polygons, got "
+                    f"{self.components!r}"
+                )
+            if not all(isinstance(c, BaseGeometry) for c in self.components):
+                raise ArgumentError(f"{what}: components must all be shapely polygons")
+            object.__setattr__(self, "components", tuple(self.components))
 
     @property
     def kind(self) -> str:
@@ -176,15 +221,23 @@ def build_terrains(
         arena; two terrains that overlap; or a part of the arena covered by none (each names the
         terrains and a point where it happens).
     """
+    _check_arguments(specs, arena, tolerance, resolution)
     if not specs:
         raise TerrainError("at least one terrain is needed")
     names = [s.name for s in specs]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
-        raise TerrainError(f"terrain names must be unique; repeated: {', '.join(dupes)}")
+        raise TerrainError(
+            f"terrain names must be unique; repeated: {', '.join(dupes)}", terrain=dupes[0]
+        )
     rests = [s.name for s in specs if s.rest]
     if len(rests) > 1:
-        raise TerrainError(f"only one terrain can be 'the rest of the arena'; got {rests}")
+        # Located at the second: the first one is the rest, the second is one too many.
+        raise TerrainError(
+            f"only one terrain can be 'the rest of the arena'; got {rests}",
+            terrain=rests[1],
+            key="rest",
+        )
     # Slivers below this width come from the polylines' tolerance, not from the user.
     sliver = 10.0 * tolerance + 1e-9
 
@@ -196,17 +249,33 @@ def build_terrains(
         if spec.geometry is not None:
             g = _polygonal(shapely.intersection(spec.geometry, arena.polygon))
             if _solid(g, sliver).is_empty:
-                raise TerrainError(f"terrain {spec.name!r}: its map has no area in the arena")
+                raise TerrainError(
+                    f"terrain {spec.name!r}: its map has no area in the arena",
+                    terrain=spec.name,
+                    key="map",
+                )
             regions[spec.name] = ()
             geoms[spec.name] = g
             continue
         rs = []
         for k, ineqs in enumerate(spec.regions):
-            g = intersection_set(ineqs, arena, tolerance=tolerance, resolution=resolution)
+            try:
+                g = intersection_set(ineqs, arena, tolerance=tolerance, resolution=resolution)
+            except TerrainError as exc:
+                if exc.terrain is not None:
+                    raise
+                # A boundary that cannot be traced: the message names the inequality; the
+                # fields add whose region it is.
+                raise TerrainError(
+                    exc.message, terrain=spec.name, region=k, key="regions"
+                ) from None
             if _solid(g, sliver).is_empty:
                 text = " and ".join(i.text for i in ineqs)
                 raise TerrainError(
-                    f"terrain {spec.name!r}, region {k} ({text}) has no area in the arena"
+                    f"terrain {spec.name!r}, region {k} ({text}) has no area in the arena",
+                    terrain=spec.name,
+                    region=k,
+                    key="regions",
                 )
             rs.append(Region(spec.name, k, tuple(ineqs), g))
         regions[spec.name] = tuple(rs)
@@ -217,15 +286,21 @@ def build_terrains(
         for b in explicit[i + 1 :]:
             overlap = _solid(shapely.intersection(geoms[a], geoms[b]), sliver)
             if not overlap.is_empty:
+                # Located at the later terrain, the one that overlaps what came before.
                 raise TerrainError(
                     f"terrains {a!r} and {b!r} overlap, for example at {_point(overlap)}"
-                    f" (area {overlap.area:.3g} m^2)"
+                    f" (area {overlap.area:.3g} m^2)",
+                    terrain=b,
                 )
     union = shapely.unary_union(list(geoms.values())) if geoms else shapely.Polygon()
     left = _polygonal(shapely.difference(arena.polygon, union))
     if rests:
         if _solid(left, sliver).is_empty:
-            raise TerrainError(f"terrain {rests[0]!r} ('the rest') has no area in the arena")
+            raise TerrainError(
+                f"terrain {rests[0]!r} ('the rest') has no area in the arena",
+                terrain=rests[0],
+                key="rest",
+            )
         geoms[rests[0]] = left
         regions[rests[0]] = ()
     else:
@@ -246,6 +321,18 @@ def build_terrains(
         comps = _components(spec.name, geom, regions[spec.name], sliver, given)
         out.append(Terrain(spec.name, spec.rest, regions[spec.name], geom, comps, spec.kind))
     return tuple(out)
+
+
+def _check_arguments(specs: object, arena: object, tolerance: object, resolution: object) -> None:
+    """Refuse arguments of :func:`build_terrains` that are not what it takes (API misuse)."""
+    if isinstance(specs, str) or not isinstance(specs, Sequence):
+        raise ArgumentError(f"terrains must be a sequence of TerrainSpec, got {specs!r}")
+    for k, spec in enumerate(specs):
+        if not isinstance(spec, TerrainSpec):
+            raise ArgumentError(f"terrains[{k}] must be a TerrainSpec, got {spec!r}")
+    if not isinstance(arena, Arena):
+        raise ArgumentError(f"arena must be an Arena, got {arena!r}")
+    check_geometry_settings(tolerance, resolution)
 
 
 def component_table(terrains: Sequence[Terrain]) -> tuple[TerrainComponent, ...]:

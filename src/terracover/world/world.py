@@ -11,10 +11,14 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from terracover.errors import PlacementError, TerrainError
+from terracover.errors import ArgumentError, PlacementError, TerrainError
 from terracover.world.arena import Arena, as_points
 from terracover.world.density import Density
-from terracover.world.polygonize import DEFAULT_RESOLUTION, DEFAULT_TOLERANCE
+from terracover.world.polygonize import (
+    DEFAULT_RESOLUTION,
+    DEFAULT_TOLERANCE,
+    check_geometry_settings,
+)
 from terracover.world.species import AccessibleDomain, Species, adjacency, build_domains
 from terracover.world.terrain import (
     Terrain,
@@ -72,10 +76,14 @@ class World:
         PlacementError
             Naming the robot (its row) whose species is unknown.
         """
+        if isinstance(names, str) or not isinstance(names, Sequence | np.ndarray):
+            raise ArgumentError(
+                f"species must be a sequence of names, one per robot, got {names!r}"
+            )
         lookup = {s: k for k, s in enumerate(self.species_names)}
         out = np.empty(len(names), dtype=np.intp)
         for i, name in enumerate(names):
-            if name not in lookup:
+            if not isinstance(name, str) or name not in lookup:
                 hint = difflib.get_close_matches(str(name), self.species_names, n=1)
                 extra = f"; did you mean {hint[0]!r}?" if hint else ""
                 raise PlacementError(
@@ -109,6 +117,10 @@ class World:
             its species, its position and the terrain component it is on).
         """
         p = as_points(positions, "positions")
+        if isinstance(species, str) or not isinstance(species, Sequence | np.ndarray):
+            raise ArgumentError(
+                f"species must be a sequence of names, one per robot, got {species!r}"
+            )
         if len(species) != len(p):
             raise PlacementError(f"{len(species)} species for {len(p)} positions")
         sp = self.species_index(species)
@@ -162,11 +174,24 @@ def build_world(
     ------
     TerrainError
         Terrains that overlap, leave a hole or have no area; species with unknown terrains or
-        repeated names.
+        repeated names. Its fields name the terrain (and region) at fault where there is one.
+    ArgumentError
+        An argument of the wrong type, or a tolerance or resolution out of range.
     """
     arena = arena if arena is not None else Arena()
-    if not (np.isfinite(tolerance) and tolerance > 0):
-        raise TerrainError(f"geometry tolerance must be positive and finite, got {tolerance!r}")
+    if not isinstance(arena, Arena):
+        raise ArgumentError(f"arena must be an Arena, got {arena!r}")
+    check_geometry_settings(tolerance, resolution)
+    if isinstance(species, str) or not isinstance(species, Sequence):
+        raise ArgumentError(f"species must be a sequence of Species, got {species!r}")
+    for k, sp in enumerate(species):
+        if not isinstance(sp, Species):
+            raise ArgumentError(f"species[{k}] must be a Species, got {sp!r}")
+    if not isinstance(density, Density):
+        raise ArgumentError(
+            f"density must be a Density (Gaussian, GaussianMixture, Uniform, CallableDensity), "
+            f"got {density!r}"
+        )
     if not species:
         raise TerrainError("at least one species is needed")
     names = [s.name for s in species]
