@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from terracover.errors import ExpressionError
+from terracover.errors import ArgumentError, ExpressionError
 from terracover.expr import (
     FUNCTIONS,
     MAX_DEPTH,
@@ -123,14 +123,14 @@ def test_single_point_shapes() -> None:
 def test_bad_point_shapes(points: Any) -> None:
     q = parse_inequality("x >= 0")
     for method in (q.value, q.gradient, q.hessian, q.contains):
-        with pytest.raises(ValueError, match="points"):
+        with pytest.raises(ArgumentError, match="points"):
             method(points)
-        with pytest.raises(ValueError):
+        with pytest.raises(ArgumentError):
             method([[1.0, 2.0], [3.0]])
 
 
 def test_contains_rejects_negative_tol() -> None:
-    with pytest.raises(ValueError, match="tol"):
+    with pytest.raises(ArgumentError, match="tol"):
         parse_inequality("x >= 0").contains(PTS, tol=-1.0)
 
 
@@ -145,7 +145,7 @@ def test_inequality_is_frozen_and_hashable() -> None:
         q.strict = True  # type: ignore[misc]
     assert q == parse_inequality("x + y >= 0")
     assert len({q, parse_inequality("x + y >= 0")}) == 1
-    with pytest.raises(TypeError):
+    with pytest.raises(ArgumentError):
         Inequality("x", "x", False)  # type: ignore[arg-type]
 
 
@@ -259,12 +259,20 @@ def test_each_function_value_and_derivatives(name: str) -> None:
 
 
 def test_bad_constructions() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ArgumentError):
         parse_expression("x").diff("z")
-    with pytest.raises(ValueError):
+    with pytest.raises(ArgumentError):
         Var("z")  # type: ignore[arg-type]
-    with pytest.raises(ValueError):
+    with pytest.raises(ArgumentError):
         Call("eval", X)
+    with pytest.raises(ArgumentError, match="must be an Expr"):
+        Add(X, 1.0)  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="must be an Expr"):
+        Call("sin", "x")  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="real number"):
+        Pow(X, "2")  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="do not broadcast"):
+        X.evaluate([1.0, 2.0], [1.0, 2.0, 3.0])
 
 
 # ------------------------------------------------------------------------------ bounds

@@ -61,12 +61,13 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import ClassVar, Literal, NamedTuple, NoReturn
 
 import numpy as np
 import numpy.typing as npt
 
-from terracover.errors import ExpressionError
+from terracover.errors import ArgumentError, ExpressionError
 
 __all__ = [
     "CONSTANTS",
@@ -126,6 +127,17 @@ def _number(value: float) -> str:
 # --------------------------------------------------------------------------- expression tree
 
 
+def _check_expr(value: object, what: str) -> None:
+    if not isinstance(value, Expr):
+        raise ArgumentError(f"{what} must be an Expr, not {type(value).__name__}")
+
+
+def _float(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ArgumentError(f"{what} must be a real number, not {value!r}")
+    return float(value)
+
+
 class Expr:
     """Base class of the expression tree; subclasses are frozen (hashable) dataclasses."""
 
@@ -172,9 +184,17 @@ class Expr:
         >>> parse_expression("pi").evaluate(0.0, [0.0, 1.0]).shape
         (2,)
         """
-        xs = np.asarray(x, dtype=np.float64)
-        ys = np.asarray(y, dtype=np.float64)
-        shape = np.broadcast_shapes(xs.shape, ys.shape)
+        try:
+            xs = np.asarray(x, dtype=np.float64)
+            ys = np.asarray(y, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(f"x and y must be numbers or arrays of numbers: {exc}") from None
+        try:
+            shape = np.broadcast_shapes(xs.shape, ys.shape)
+        except ValueError:
+            raise ArgumentError(
+                f"x of shape {xs.shape} and y of shape {ys.shape} do not broadcast"
+            ) from None
         with np.errstate(all="ignore"):  # domain errors give nan/inf; that is the contract
             result = self._eval(xs, ys)
         return np.array(np.broadcast_to(result, shape), dtype=np.float64)
@@ -186,7 +206,7 @@ class Expr:
         """Symbolic partial derivative with respect to ``var`` (``'x'`` or ``'y'``).
 
         The result is lightly simplified (``0*a = 0``, ``1*a = a``, ``a + 0 = a``, constants
-        folded).  Raises ``ValueError`` for another ``var``.
+        folded).  Raises :class:`~terracover.errors.ArgumentError` for another ``var``.
 
         Examples
         --------
@@ -196,7 +216,7 @@ class Expr:
         'cos(x*y)*x'
         """
         if var not in VARIABLES:
-            raise ValueError(f"can only differentiate with respect to 'x' or 'y', not {var!r}")
+            raise ArgumentError(f"can only differentiate with respect to 'x' or 'y', not {var!r}")
         return self._diff(var)
 
     def _diff(self, var: str) -> Expr:
@@ -240,7 +260,7 @@ class Const(Expr):
     value: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "value", float(self.value))
+        object.__setattr__(self, "value", _float(self.value, "a constant"))
 
     @property
     def precedence(self) -> int:
@@ -264,7 +284,7 @@ class Var(Expr):
 
     def __post_init__(self) -> None:
         if self.name not in VARIABLES:
-            raise ValueError(f"a variable is 'x' or 'y', not {self.name!r}")
+            raise ArgumentError(f"a variable is 'x' or 'y', not {self.name!r}")
 
     @property
     def variables(self) -> frozenset[str]:
@@ -288,6 +308,9 @@ class Neg(Expr):
     """Unary minus ``-operand``."""
 
     operand: Expr
+
+    def __post_init__(self) -> None:
+        _check_expr(self.operand, "the operand of -")
 
     @property
     def children(self) -> tuple[Expr, ...]:
@@ -319,6 +342,10 @@ class _Binary(Expr):
     symbol: ClassVar[str]
     tightness: ClassVar[int]
     ufunc: ClassVar[np.ufunc]
+
+    def __post_init__(self) -> None:
+        _check_expr(self.left, f"the left operand of {type(self).__name__}")
+        _check_expr(self.right, f"the right operand of {type(self).__name__}")
 
     @property
     def children(self) -> tuple[Expr, ...]:
@@ -411,7 +438,8 @@ class Pow(Expr):
     exponent: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "exponent", float(self.exponent))
+        _check_expr(self.base, "the base of **")
+        object.__setattr__(self, "exponent", _float(self.exponent, "an exponent"))
 
     @property
     def children(self) -> tuple[Expr, ...]:
@@ -447,8 +475,9 @@ class Call(Expr):
     arg: Expr
 
     def __post_init__(self) -> None:
-        if self.func not in _UFUNCS:
-            raise ValueError(f"unknown function {self.func!r}; allowed: {', '.join(FUNCTIONS)}")
+        if not isinstance(self.func, str) or self.func not in _UFUNCS:
+            raise ArgumentError(f"unknown function {self.func!r}; allowed: {', '.join(FUNCTIONS)}")
+        _check_expr(self.arg, f"the argument of {self.func}")
 
     @property
     def children(self) -> tuple[Expr, ...]:
@@ -907,13 +936,13 @@ def parse_inequality(text: str) -> Inequality:
 
 
 def _coordinates(points: npt.ArrayLike) -> tuple[Array, Array]:
-    """Split ``(m, 2)`` points (or one ``(2,)`` point) into x and y; ValueError otherwise."""
+    """Split ``(m, 2)`` points (or one ``(2,)`` point) into x and y; ArgumentError otherwise."""
     try:
         array = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"points must be a numeric (m, 2) array: {exc}") from exc
+        raise ArgumentError(f"points must be a numeric (m, 2) array: {exc}") from None
     if array.shape[-1:] != (2,) or array.ndim not in (1, 2):
-        raise ValueError(f"points must be an (m, 2) array or one (2,) point, got {array.shape}")
+        raise ArgumentError(f"points must be an (m, 2) array or one (2,) point, got {array.shape}")
     return array[..., 0], array[..., 1]
 
 
@@ -923,7 +952,8 @@ class Inequality:
 
     Methods take points as an ``(m, 2)`` array, one row per point, and then return arrays with
     a leading axis of length ``m``; a single ``(2,)`` point drops that axis.  Other shapes
-    raise ``ValueError`` (not :class:`ExpressionError`, which is only for parsing).
+    raise :class:`~terracover.errors.ArgumentError` (not :class:`ExpressionError`, which is
+    only for parsing).
 
     Examples
     --------
@@ -947,7 +977,9 @@ class Inequality:
 
     def __post_init__(self) -> None:
         if not isinstance(self.function, Expr):
-            raise TypeError(f"function must be an Expr, not {type(self.function).__name__}")
+            raise ArgumentError(f"function must be an Expr, not {type(self.function).__name__}")
+        if not isinstance(self.text, str):
+            raise ArgumentError(f"text must be a string, not {type(self.text).__name__}")
         # Differentiate once here; the controller evaluates these at every step.
         gx, gy = self.function.diff("x"), self.function.diff("y")
         object.__setattr__(self, "_gradient", (gx, gy))
@@ -976,8 +1008,8 @@ class Inequality:
         Strict and non-strict inequalities are treated alike: a terrain boundary has zero
         area, so strictness only matters on the boundary itself, where ``tol`` decides anyway.
         """
-        if not tol >= 0.0:
-            raise ValueError(f"tol must be a non-negative number, got {tol!r}")
+        if isinstance(tol, bool) or not isinstance(tol, Real) or not tol >= 0.0:
+            raise ArgumentError(f"tol must be a non-negative number, got {tol!r}")
         return self.value(points) >= -tol
 
     def __str__(self) -> str:
