@@ -24,7 +24,7 @@ from terracover.control.qp import (
     solve_batch_or_raise,
     solve_qp,
 )
-from terracover.errors import SafetyFilterError, TerracoverError
+from terracover.errors import ArgumentError, SafetyFilterError, TerracoverError
 
 TOL = 1e-10
 INF = np.inf
@@ -276,6 +276,8 @@ def test_build_batch_qp_defaults_and_read_only_copies() -> None:
         ({"target": [[0.0, 0.0], [np.inf, 0.0]]}, r"target\[1, 0\] is not finite"),
         ({"b": [[0.0], [np.nan]]}, r"b\[1, 0\] is not finite"),
         ({"A": [[["x", 0.0]], [[0.0, 0.0]]]}, "A must be an array of real numbers"),
+        ({"b": [[0.0], [0.0, 1.0]]}, "b must be an array of real numbers"),
+        ({"mask": [[True], [True, False]]}, "mask must be an array of booleans"),
     ],
 )
 def test_build_batch_qp_rejects_bad_input(kwargs: dict[str, Any], message: str) -> None:
@@ -287,12 +289,12 @@ def test_build_batch_qp_rejects_bad_input(kwargs: dict[str, Any], message: str) 
         "speed_limit": 0.2,
     }
     args.update(kwargs)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ArgumentError, match=message):
         build_batch_qp(**args)
 
 
 def test_dataclass_constructor_validates_too() -> None:
-    with pytest.raises(ValueError, match="mask must have shape"):
+    with pytest.raises(ArgumentError, match="mask must have shape"):
         BatchQP(
             np.zeros((1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1)), np.ones(1, bool), np.ones(1)
         )
@@ -308,9 +310,23 @@ def test_subset_accepts_int_mask_and_slice() -> None:
 
 def test_bad_tol_is_rejected() -> None:
     qp = build_batch_qp(np.zeros((1, 2)), np.zeros((1, 0, 2)), np.zeros((1, 0)))
-    for tol in (0.0, -1.0, np.nan, np.inf):
-        with pytest.raises(ValueError, match="tol"):
-            solve_batch(qp, tol=tol)
+    for tol in (0.0, -1.0, np.nan, np.inf, "1e-10", None):
+        with pytest.raises(ArgumentError, match="tol"):
+            solve_batch(qp, tol=tol)  # type: ignore[arg-type]
+
+
+def test_solvers_refuse_what_is_not_their_problem() -> None:
+    qp = build_qp(np.eye(1), [0.0])
+    with pytest.raises(ArgumentError, match="BatchQP"):
+        solve_batch(qp)  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="must be a QP"):
+        solve_qp(build_batch_qp(np.zeros((1, 2)), np.zeros((1, 0, 2)), np.zeros((1, 0))))  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="iter_limit"):
+        solve_qp(qp, iter_limit=0)
+    with pytest.raises(ArgumentError, match="primal_tol"):
+        solve_qp(qp, primal_tol=-1.0)
+    with pytest.raises(ArgumentError, match="does not select"):
+        build_batch_qp(np.zeros((2, 2)), np.zeros((2, 0, 2)), np.zeros((2, 0))).subset(5)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -531,7 +547,7 @@ def test_qp_rejects_bad_input(kwargs: dict[str, Any], message: str) -> None:
         "upper": np.ones(1),
     }
     args.update(kwargs)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ArgumentError, match=message):
         QP(**args)
 
 

@@ -68,6 +68,7 @@ limit binds, so ``u_hat`` is scaled onto the disc.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Integral, Real
 from typing import Any, Final
 
 import daqp
@@ -75,7 +76,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from terracover.errors import SafetyFilterError
+from terracover.errors import ArgumentError, SafetyFilterError
 
 __all__ = [
     "QP",
@@ -112,23 +113,36 @@ def _float_array(value: Any, name: str) -> FloatArray:
         # Always a fresh copy, so that freezing it never touches the caller's array.
         return np.array(value, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of real numbers: {exc}") from exc
+        raise ArgumentError(f"{name} must be an array of real numbers: {exc}") from None
+
+
+def _bool_array(value: Any, name: str) -> NDArray[Any]:
+    try:
+        return np.array(value, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{name} must be an array of booleans: {exc}") from None
+
+
+def _check_positive(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real) or not 0 < float(value) < np.inf:
+        raise ArgumentError(f"{name} must be a positive finite number; got {value!r}")
+    return float(value)
 
 
 def _check_shape(arr: NDArray[Any], name: str, expected: tuple[int | str, ...]) -> None:
-    """Raise ValueError unless ``arr.shape`` matches ``expected`` (strings name free sizes)."""
+    """Raise ArgumentError unless ``arr.shape`` matches ``expected`` (strings name free sizes)."""
     ok = arr.ndim == len(expected) and all(
         isinstance(e, str) or e == s for e, s in zip(expected, arr.shape, strict=True)
     )
     if not ok:
         want = "(" + ", ".join(str(e) for e in expected) + ("," if len(expected) == 1 else "") + ")"
-        raise ValueError(f"{name} must have shape {want}; got {arr.shape}")
+        raise ArgumentError(f"{name} must have shape {want}; got {arr.shape}")
 
 
 def _check_finite(arr: FloatArray, name: str) -> None:
     if not np.all(np.isfinite(arr)):
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
-        raise ValueError(f"{name}{list(bad)} is not finite: {arr[bad]}")
+        raise ArgumentError(f"{name}{list(bad)} is not finite: {arr[bad]}")
 
 
 def _format_indices(index: IntArray) -> str:
@@ -166,7 +180,7 @@ class BatchQP:
 
     Raises
     ------
-    ValueError
+    ArgumentError
         On a wrong shape, a non-finite entry (``speed_limit`` may be ``inf``), or a
         non-positive speed limit.
 
@@ -190,7 +204,7 @@ class BatchQP:
         A = _float_array(self.A, "A")
         b = _float_array(self.b, "b")
         speed_limit = _float_array(self.speed_limit, "speed_limit")
-        mask = np.array(self.mask, copy=True)
+        mask = _bool_array(self.mask, "mask")
         _check_shape(target, "target", ("n", 2))
         n = target.shape[0]
         _check_shape(A, "A", (n, "K", 2))
@@ -199,13 +213,13 @@ class BatchQP:
         _check_shape(mask, "mask", (n, K))
         _check_shape(speed_limit, "speed_limit", (n,))
         if mask.dtype != np.bool_:
-            raise ValueError(f"mask must be a boolean array; got dtype {mask.dtype}")
+            raise ArgumentError(f"mask must be a boolean array; got dtype {mask.dtype}")
         _check_finite(target, "target")
         _check_finite(A, "A")
         _check_finite(b, "b")
         if np.any(np.isnan(speed_limit)) or np.any(speed_limit <= 0.0):
             bad = int(np.flatnonzero(~(speed_limit > 0.0))[0])
-            raise ValueError(
+            raise ArgumentError(
                 f"speed_limit must be > 0 (np.inf for none); speed_limit[{bad}] = "
                 f"{speed_limit[bad]}"
             )
@@ -240,7 +254,10 @@ class BatchQP:
         >>> qp.subset(1).target.tolist()
         [[0.0, 1.0]]
         """
-        rows = np.atleast_1d(np.arange(self.n)[index])  # type: ignore[index]
+        try:
+            rows = np.atleast_1d(np.arange(self.n)[index])  # type: ignore[index]
+        except (IndexError, TypeError, ValueError) as exc:
+            raise ArgumentError(f"index does not select problems of {self.n}: {exc}") from None
         return BatchQP(
             target=self.target[rows],
             A=self.A[rows],
@@ -328,7 +345,7 @@ def build_batch_qp(
 
     Raises
     ------
-    ValueError
+    ArgumentError
         Naming the argument and the expected and actual shapes, a non-finite entry, or a
         non-positive speed limit.
 
@@ -340,7 +357,7 @@ def build_batch_qp(
     >>> build_batch_qp([[0.1, 0.2]], [[1.0, 0.0]], [[0.0]])
     Traceback (most recent call last):
         ...
-    ValueError: A must have shape (1, K, 2); got (1, 2)
+    terracover.errors.ArgumentError: A must have shape (1, K, 2); got (1, 2)
     """
     target_arr = _float_array(target, "target")
     _check_shape(target_arr, "target", ("n", 2))
@@ -351,12 +368,14 @@ def build_batch_qp(
     if mask is None:
         mask_arr = np.ones((n, K), dtype=np.bool_)
     else:
-        mask_arr = np.asarray(mask)
+        mask_arr = _bool_array(mask, "mask")
         _check_shape(mask_arr, "mask", (n, K))
     limit = _float_array(speed_limit, "speed_limit")
     if limit.ndim == 0:
         limit = np.full(n, float(limit))
-    return BatchQP(target=target_arr, A=A_arr, b=np.asarray(b), mask=mask_arr, speed_limit=limit)
+    return BatchQP(
+        target=target_arr, A=A_arr, b=_float_array(b, "b"), mask=mask_arr, speed_limit=limit
+    )
 
 
 def _solve_enumerated(
@@ -460,8 +479,8 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
 
     Raises
     ------
-    ValueError
-        If ``tol`` is not a positive finite number.
+    ArgumentError
+        If ``qp`` is not a :class:`BatchQP` or ``tol`` is not a positive finite number.
 
     Examples
     --------
@@ -472,8 +491,9 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
     >>> sol.u.tolist(), sol.active.tolist()
     ([[1.0, 1.0]], [[True, True]])
     """
-    if not (np.isfinite(tol) and tol > 0.0):
-        raise ValueError(f"tol must be a positive finite number; got {tol}")
+    _check_positive(tol, "tol")
+    if not isinstance(qp, BatchQP):
+        raise ArgumentError(f"qp must be a BatchQP (see build_batch_qp), got {type(qp).__name__}")
     n, K = qp.n, qp.K
     t, r = qp.target, qp.speed_limit
     tnorm = np.hypot(t[:, 0], t[:, 1])
@@ -600,7 +620,7 @@ class QP:
 
     Raises
     ------
-    ValueError
+    ArgumentError
         On a wrong shape, a non-finite entry in ``P``, ``q`` or ``G``, a NaN bound, or a bound
         of the wrong infinite sign.
 
@@ -636,7 +656,7 @@ class QP:
         for name, arr, forbidden in (("lower", lower, np.inf), ("upper", upper, -np.inf)):
             bad = np.flatnonzero(np.isnan(arr) | (arr == forbidden))
             if bad.size:
-                raise ValueError(f"{name}[{int(bad[0])}] = {arr[bad[0]]} is not allowed")
+                raise ArgumentError(f"{name}[{int(bad[0])}] = {arr[bad[0]]} is not allowed")
         P = 0.5 * (P + P.T)
         for name, arr in (("P", P), ("q", q), ("G", G), ("lower", lower), ("upper", upper)):
             object.__setattr__(self, name, _readonly(arr))
@@ -724,6 +744,8 @@ def solve_qp(qp: QP, *, primal_tol: float = 1e-10, iter_limit: int = 10_000) -> 
         With ``problem = qp``, if the problem is infeasible (including a row with
         ``lower > upper``), unbounded or nonconvex, if DAQP fails or raises, or if its answer is
         not finite or violates a row. Never returns a placeholder.
+    ArgumentError
+        If ``qp`` is not a :class:`QP`, or a tolerance or the iteration limit is not positive.
 
     Examples
     --------
@@ -735,6 +757,11 @@ def solve_qp(qp: QP, *, primal_tol: float = 1e-10, iter_limit: int = 10_000) -> 
         ...
     terracover.errors.SafetyFilterError: QP infeasible (daqp exit flag -1: infeasible: ...
     """
+    if not isinstance(qp, QP):
+        raise ArgumentError(f"qp must be a QP (see build_qp), got {type(qp).__name__}")
+    primal_tol = _check_positive(primal_tol, "primal_tol")
+    if isinstance(iter_limit, bool) or not isinstance(iter_limit, Integral) or iter_limit < 1:
+        raise ArgumentError(f"iter_limit must be a positive integer; got {iter_limit!r}")
     nx, m = qp.n_variables, qp.n_constraints
     crossed = np.flatnonzero(qp.lower > qp.upper)
     if crossed.size:
