@@ -30,6 +30,13 @@ def test_reach_is_where_rows_stop_binding():
     assert max(-100 * h_in**3, -h_in / DT) > -4 * r_in * 0.2
 
 
+def test_a_speed_that_binds_every_pair_keeps_every_pair():
+    # The search for the reach ends 10 m out; beyond it the reach used to index past its grid.
+    cb = CollisionBarrier(0.17, Cubic(), DT, 1e6)
+    assert cb.reach == np.inf
+    assert cb.pairs(np.array([[0.0, 0.0], [50.0, 0.0]])).tolist() == [[0, 1]]
+
+
 def test_clusters_link_chains():
     pairs = np.array([[0, 1], [1, 2], [4, 5]])
     assert _clusters(7, pairs).tolist() == [0, 0, 0, -1, 1, 1, -1]

@@ -21,8 +21,10 @@ domain left outside ``{h >= 0}`` lies.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
+from numbers import Integral, Real
 
 import numpy as np
 import shapely
@@ -32,8 +34,8 @@ from scipy.interpolate import RectBivariateSpline
 from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
-from terracover.control.barriers.base import Barrier
-from terracover.errors import TerrainError
+from terracover.control.barriers.base import Barrier, points_array
+from terracover.errors import ArgumentError, TerrainError
 from terracover.world.arena import Arena
 from terracover.world.world import World
 
@@ -88,14 +90,16 @@ class DistanceBarrier(Barrier):
         return False
 
     def value(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(self.spline.ev(points[:, 0], points[:, 1])) - self.margin
+        p = points_array(points)
+        return np.asarray(self.spline.ev(p[:, 0], p[:, 1])) - self.margin
 
     def gradient(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        x, y = points[:, 0], points[:, 1]
+        p = points_array(points)
+        x, y = p[:, 0], p[:, 1]
         return np.column_stack([self.spline.ev(x, y, dx=1), self.spline.ev(x, y, dy=1)])
 
     def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.full(len(points), self.bend)
+        return np.full(len(points_array(points)), self.bend)
 
 
 def _bend(spline: _XY, x: NDArray[np.float64], y: NDArray[np.float64]) -> float:
@@ -146,9 +150,28 @@ def synthesise_barrier(
     ------
     TerrainError
         The domain is too thin for the smoothing: nothing of it is left with ``h >= 0``.
+    ArgumentError
+        ``geometry`` not a non-empty shapely polygon, ``arena`` not an :class:`Arena`, or a
+        length that is not a finite number (``spacing``, ``check_spacing`` and ``band`` > 0,
+        ``smoothing`` >= 0).
     """
-    if not (spacing > 0 and check_spacing > 0 and smoothing >= 0 and band > 0):
-        raise TerrainError("spacing, check_spacing and band must be > 0, smoothing >= 0")
+    lengths = {"spacing": spacing, "check_spacing": check_spacing, "band": band}
+    if not all(
+        not isinstance(v, bool) and isinstance(v, Real) and 0 < v < math.inf
+        for v in lengths.values()
+    ) or not (
+        not isinstance(smoothing, bool)
+        and isinstance(smoothing, Real)
+        and 0 <= smoothing < math.inf
+    ):
+        raise ArgumentError(
+            "spacing, check_spacing and band must be > 0, smoothing >= 0 (finite numbers); got "
+            + ", ".join(f"{k} {v!r}" for k, v in {**lengths, "smoothing": smoothing}.items())
+        )
+    if not isinstance(geometry, BaseGeometry) or geometry.is_empty or geometry.area <= 0:
+        raise ArgumentError(f"geometry must be a shapely polygon with area, got {geometry!r}")
+    if not isinstance(arena, Arena):
+        raise ArgumentError(f"arena must be an Arena, got {arena!r}")
     step = min(check_spacing, spacing) / 2
     pad = 4 * spacing + 3 * smoothing
     xs = np.arange(arena.xmin - pad, arena.xmax + pad + spacing / 2, spacing)
@@ -215,7 +238,6 @@ class _XY:
         return np.asarray(self._s.ev(y, x, dx=dy, dy=dx))
 
 
-@lru_cache(maxsize=64)
 def domain_barrier(
     world: World,
     domain: int,
@@ -228,7 +250,38 @@ def domain_barrier(
 
     With ``erode > 0`` the barrier is for the domain shrunk by that distance (m): its zero set
     keeps the steered point at least ``erode`` inside the true domain.
+
+    Raises
+    ------
+    TerrainError
+        The domain vanishes when eroded, or is too thin for the smoothing.
+    ArgumentError
+        ``world`` not a :class:`World`, ``domain`` not the index of one of its domains, or a
+        length out of range (see :func:`synthesise_barrier`; ``erode`` >= 0).
     """
+    if not isinstance(world, World):
+        raise ArgumentError(f"world must be a World, got {type(world).__name__}")
+    if isinstance(domain, bool) or not isinstance(domain, Integral):
+        raise ArgumentError(f"domain must be an index into world.domains, got {domain!r}")
+    if not 0 <= domain < len(world.domains):
+        raise ArgumentError(f"domain {domain} is not one of the {len(world.domains)} domains")
+    if isinstance(erode, bool) or not isinstance(erode, Real) or not 0 <= erode < math.inf:
+        raise ArgumentError(f"erode must be a finite number >= 0, got {erode!r}")
+    for name, value in (("smoothing", smoothing), ("spacing", spacing), ("check", check_spacing)):
+        if not isinstance(value, Real) or isinstance(value, bool):  # unhashable ones too
+            raise ArgumentError(f"{name} must be a number, got {value!r}")
+    return _domain_barrier(world, int(domain), smoothing, spacing, check_spacing, erode)
+
+
+@lru_cache(maxsize=64)
+def _domain_barrier(
+    world: World,
+    domain: int,
+    smoothing: float,
+    spacing: float,
+    check_spacing: float,
+    erode: float,
+) -> tuple[DistanceBarrier, SynthesisReport]:
     d = world.domains[domain]
     geometry = d.geometry if erode == 0 else shapely.buffer(d.geometry, -erode)
     if geometry.is_empty:

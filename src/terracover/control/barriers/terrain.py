@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from terracover.control.barriers.base import Barrier
+from terracover.errors import ArgumentError
 from terracover.world.species import Constraint
 
 __all__ = ["MinBarrier", "TerrainBarrier"]
@@ -25,6 +28,10 @@ class TerrainBarrier(Barrier):
     """
 
     def __init__(self, constraint: Constraint) -> None:
+        if not isinstance(constraint, Constraint):
+            raise ArgumentError(
+                f"a terrain barrier needs a Constraint of an accessible domain, got {constraint!r}"
+            )
         self.constraint = constraint
         self.name = f"terrain: {constraint.text}"
         degree = constraint.polynomial_degree
@@ -60,9 +67,11 @@ class MinBarrier(Barrier):
     """
 
     def __init__(self, parts: list[Barrier]) -> None:
-        if not parts:
-            raise ValueError("MinBarrier needs at least one barrier")
-        self.parts = parts
+        if isinstance(parts, Barrier) or not isinstance(parts, Sequence) or not parts:
+            raise ArgumentError(f"MinBarrier needs a non-empty list of barriers, got {parts!r}")
+        if not all(isinstance(p, Barrier) for p in parts):
+            raise ArgumentError(f"MinBarrier combines Barrier objects, got {parts!r}")
+        self.parts = list(parts)
         self.name = "min(" + ", ".join(p.name for p in parts) + ")"
 
     @property

@@ -7,10 +7,14 @@ ground, whose two inequalities alone extend beyond ``y = 1``.
 
 from __future__ import annotations
 
+import math
+from numbers import Real
+
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.control.barriers.base import Barrier
+from terracover.control.barriers.base import Barrier, points_array
+from terracover.errors import ArgumentError
 from terracover.world.arena import Arena
 
 __all__ = ["WallBarrier", "walls"]
@@ -27,25 +31,35 @@ class WallBarrier(Barrier):
     """
 
     def __init__(self, axis: int, sign: float, bound: float, name: str) -> None:
-        self.axis = axis
-        self.sign = sign
-        self.bound = bound
+        if isinstance(axis, bool) or axis not in (0, 1):
+            raise ArgumentError(f"axis must be 0 (x) or 1 (y), got {axis!r}")
+        if isinstance(sign, bool) or sign not in (1.0, -1.0):
+            raise ArgumentError(f"sign must be 1 or -1, got {sign!r}")
+        if isinstance(bound, bool) or not isinstance(bound, Real) or not math.isfinite(bound):
+            raise ArgumentError(f"bound must be a finite number, got {bound!r}")
+        self.axis: int = int(axis)
+        self.sign: float = float(sign)
+        self.bound: float = float(bound)
         self.name = name
-        self._grad = np.zeros(2)
-        self._grad[axis] = sign
+        self._grad: NDArray[np.float64] = np.zeros(2)
+        self._grad[self.axis] = self.sign
 
     def value(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        return self.sign * (points[:, self.axis] - self.bound)
+        return self.sign * (points_array(points)[:, self.axis] - self.bound)
 
     def gradient(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.broadcast_to(self._grad, points.shape).copy()
+        return np.broadcast_to(self._grad, points_array(points).shape).copy()
 
     def curvature(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.zeros(len(points))
+        return np.zeros(len(points_array(points)))
 
 
 def walls(arena: Arena, margin: float = 0.0) -> list[WallBarrier]:
     """The four walls of ``arena``, moved ``margin`` metres inwards."""
+    if not isinstance(arena, Arena):
+        raise ArgumentError(f"arena must be an Arena, got {arena!r}")
+    if isinstance(margin, bool) or not isinstance(margin, Real) or not 0 <= margin < math.inf:
+        raise ArgumentError(f"margin must be a finite number >= 0, got {margin!r}")
     return [
         WallBarrier(0, 1.0, arena.xmin + margin, f"wall x >= {arena.xmin + margin:g}"),
         WallBarrier(0, -1.0, arena.xmax - margin, f"wall x <= {arena.xmax - margin:g}"),
