@@ -10,7 +10,15 @@ import pytest
 import shapely
 from PIL import Image
 
-from terracover import Gaussian, ScenarioError, Species, TerrainSpec, build_world, make_partitioner
+from terracover import (
+    ArgumentError,
+    Gaussian,
+    ScenarioError,
+    Species,
+    TerrainSpec,
+    build_world,
+    make_partitioner,
+)
 from terracover.io.maps import load_label_image, raster_terrains, read_vector_map
 from terracover.scenario.load import scenario_from_text
 from terracover.world.arena import Arena
@@ -46,8 +54,10 @@ def test_connectivity_4_and_8(tmp_path):
     four = raster_terrains(labels, ["ground", "water"], Arena(), connectivity=4)
     eight = raster_terrains(labels, ["ground", "water"], Arena(), connectivity=8)
     assert len(four[0].components) == 2 and len(eight[0].components) == 1
-    with pytest.raises(ScenarioError, match="connectivity must be 4 or 8"):
+    with pytest.raises(ArgumentError, match="connectivity must be 4 or 8"):
         raster_terrains(labels, ["ground", "water"], Arena(), connectivity=6)
+    with pytest.raises(ArgumentError, match="indices into names"):
+        raster_terrains(labels, ["ground"], Arena())
 
 
 def test_unknown_colour_names_a_pixel(tmp_path):
@@ -95,6 +105,39 @@ def test_self_intersecting_polygon_is_refused(tmp_path):
     wkt.write_text("POLYGON ((0 0, 1 1, 1 0, 0 1, 0 0))")
     with pytest.raises(ScenarioError, match="invalid polygon"):
         read_vector_map(wkt)
+
+
+def _collection(features: object) -> str:
+    return json.dumps({"type": "FeatureCollection", "features": features})
+
+
+def _feature(geometry: object) -> dict[str, object]:
+    return {"type": "Feature", "properties": {"terrain": "water"}, "geometry": geometry}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (_collection(5), "expected 'features' to be a list, found int"),
+        (_collection([_feature({"type": "Bogus", "coordinates": []})]), "bad geometry"),
+        (_collection([_feature(None)]), "bad geometry"),
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        (b"\xff\xfe\x00", "not UTF-8 text"),
+        (None, "cannot be read: Is a directory"),
+    ],
+    ids=["features-not-a-list", "unknown-type", "no-geometry", "deep", "binary", "folder"],
+)
+def test_a_broken_vector_map_is_a_scenario_error(tmp_path, text, message):
+    path = tmp_path / "map.geojson"
+    if text is None:
+        path.mkdir()
+    elif isinstance(text, bytes):
+        path.write_bytes(text)
+    else:
+        path.write_text(text)
+    with pytest.raises(ScenarioError, match=message) as info:
+        read_vector_map(path)
+    assert info.value.where is not None and str(path) in info.value.where
 
 
 def test_polygon_with_a_hole(tmp_path):

@@ -11,7 +11,7 @@ rings, ...) are refused with GEOS's reason.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,17 +21,17 @@ from scipy import ndimage
 from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError, ScenarioError
 from terracover.world.arena import Arena
 from terracover.world.terrain import TerrainSpec
 
 __all__ = ["load_label_image", "raster_terrains", "read_vector_map", "rgb_to_labels"]
 
 
-def _hex(color: str) -> tuple[int, int, int]:
-    text = color.strip().lstrip("#")
+def _hex(color: str, source: str | None = None) -> tuple[int, int, int]:
+    text = color.strip().lstrip("#") if isinstance(color, str) else ""
     if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
-        raise ScenarioError(f"colour must be '#rrggbb', found {color!r}")
+        raise ScenarioError(f"colour must be '#rrggbb', found {color!r}", source)
     return (int(text[0:2], 16), int(text[2:4], 16), int(text[4:6], 16))
 
 
@@ -43,12 +43,23 @@ def rgb_to_labels(
     Raises
     ------
     ScenarioError
-        A pixel whose colour is in no terrain's entry (naming the colour and a pixel).
+        A pixel whose colour is in no terrain's entry (naming the colour and a pixel), or a
+        colour that is not ``#rrggbb``.
+    ArgumentError
+        ``rgb`` not an ``(h, w, 3)`` array (or ``(h, w, 4)``, whose alpha is ignored), or
+        ``colors`` not a mapping.
     """
+    arr = np.asarray(rgb)
+    if arr.ndim != 3 or arr.shape[2] not in (3, 4) or not np.issubdtype(arr.dtype, np.integer):
+        raise ArgumentError(
+            f"rgb must be an (h, w, 3) integer array, got {arr.dtype} of shape {arr.shape}"
+        )
+    rgb = arr
+    _check_mapping(colors, "colors")
     names = list(colors)
     labels = np.full(rgb.shape[:2], -1, dtype=np.intp)
     for k, name in enumerate(names):
-        r, g, b = _hex(colors[name])
+        r, g, b = _hex(colors[name], source)
         labels[(rgb[..., 0] == r) & (rgb[..., 1] == g) & (rgb[..., 2] == b)] = k
     bad = np.argwhere(labels < 0)
     if len(bad):
@@ -63,11 +74,26 @@ def rgb_to_labels(
 
 
 def load_label_image(
-    path: Path, *, colors: Mapping[str, str] | None = None, values: Mapping[str, int] | None = None
+    path: str | Path,
+    *,
+    colors: Mapping[str, str] | None = None,
+    values: Mapping[str, int] | None = None,
 ) -> tuple[NDArray[np.intp], list[str]]:
     """Read a label image: a PNG with ``colors`` (terrain -> ``#rrggbb``) or an ``.npy`` integer
     array with ``values`` (terrain -> integer). Row 0 is the top of the map (image convention).
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or unreadable, or its pixels do not match the terrains.
+    ArgumentError
+        ``path`` not a path, or ``colors`` / ``values`` not mappings.
     """
+    path = _path(path)
+    if colors is not None:
+        _check_mapping(colors, "colors")
+    if values is not None:
+        _check_mapping(values, "values")
     source = str(path)
     if not path.exists():
         raise ScenarioError("map file does not exist", source)
@@ -141,10 +167,29 @@ def raster_terrains(
     Raises
     ------
     ScenarioError
-        An unknown connectivity, or a terrain with no pixel.
+        A terrain with no pixel in the map.
+    ArgumentError
+        An unknown connectivity; ``labels`` not a 2-D integer array; ``names`` not one name
+        per label; ``extent`` not an :class:`Arena`.
     """
-    if connectivity not in (4, 8):
-        raise ScenarioError(f"connectivity must be 4 or 8, found {connectivity!r}", source)
+    if isinstance(connectivity, bool) or connectivity not in (4, 8):
+        raise ArgumentError(f"connectivity must be 4 or 8, found {connectivity!r}")
+    labels = np.asarray(labels)
+    if labels.ndim != 2 or not np.issubdtype(labels.dtype, np.integer) or labels.size == 0:
+        raise ArgumentError(
+            f"labels must be a non-empty 2-D integer array, got {labels.dtype} {labels.shape}"
+        )
+    if isinstance(names, str) or not isinstance(names, Sequence):
+        raise ArgumentError(f"names must be a list of terrain names, got {names!r}")
+    if not all(isinstance(n, str) for n in names):
+        raise ArgumentError(f"names must be strings, got {names!r}")
+    if not isinstance(extent, Arena):
+        raise ArgumentError(f"extent must be an Arena, got {extent!r}")
+    if labels.min() < 0 or labels.max() >= len(names):
+        raise ArgumentError(
+            f"labels must be indices into names (0..{len(names) - 1}), found "
+            f"{labels.min()}..{labels.max()}"
+        )
     structure = ndimage.generate_binary_structure(2, 1 if connectivity == 4 else 2)
     out = []
     for k, name in enumerate(names):
@@ -158,16 +203,31 @@ def raster_terrains(
     return out
 
 
-def read_vector_map(path: Path, *, property_name: str = "terrain") -> dict[str, BaseGeometry]:
+def read_vector_map(path: str | Path, *, property_name: str = "terrain") -> dict[str, BaseGeometry]:
     """Polygons by terrain name from a GeoJSON FeatureCollection or a WKT file.
 
     GeoJSON: each feature's ``properties[property_name]`` names its terrain. WKT: the file holds
     one geometry, returned under the name ``""`` (the scenario says which terrain it is).
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing, unreadable, not UTF-8, or not a valid map (located at the feature).
+    ArgumentError
+        ``path`` not a path, or ``property_name`` not a string.
     """
+    path = _path(path)
+    if not isinstance(property_name, str):
+        raise ArgumentError(f"property_name must be a string, got {property_name!r}")
     source = str(path)
     if not path.exists():
         raise ScenarioError("map file does not exist", source)
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError("map file is not UTF-8 text", source) from None
+    except OSError as exc:
+        raise ScenarioError(f"map file cannot be read: {exc.strerror or exc}", source) from None
     if path.suffix.lower() == ".wkt":
         try:
             geom = shapely.from_wkt(text.strip())
@@ -178,10 +238,17 @@ def read_vector_map(path: Path, *, property_name: str = "terrain") -> dict[str, 
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not valid JSON: {exc.msg} at line {exc.lineno}", source) from None
+    except RecursionError:
+        raise ScenarioError("not valid GeoJSON: nested too deeply", source) from None
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise ScenarioError("expected a GeoJSON FeatureCollection", source)
+    features = data.get("features", [])
+    if not isinstance(features, list):
+        raise ScenarioError(
+            f"expected 'features' to be a list, found {type(features).__name__}", source
+        )
     out: dict[str, list[BaseGeometry]] = {}
-    for i, feat in enumerate(data.get("features", [])):
+    for i, feat in enumerate(features):
         where = f"{source}: features[{i}]"
         props = feat.get("properties") or {} if isinstance(feat, dict) else {}
         name = props.get(property_name) if isinstance(props, dict) else None
@@ -189,13 +256,33 @@ def read_vector_map(path: Path, *, property_name: str = "terrain") -> dict[str, 
             raise ScenarioError(f"feature has no string property {property_name!r}", where)
         try:
             geom = shape(feat["geometry"])
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        except (
+            KeyError,
+            TypeError,
+            ValueError,
+            AttributeError,
+            RecursionError,
+            shapely.errors.ShapelyError,
+        ) as exc:
             raise ScenarioError(f"bad geometry: {exc}", where) from None
         out.setdefault(name, []).append(_checked(geom, where))
     return {k: shapely.unary_union(v) for k, v in out.items()}
 
 
-def _checked(geom: BaseGeometry, where: str) -> BaseGeometry:
+def _path(path: object) -> Path:
+    if not isinstance(path, str | Path):
+        raise ArgumentError(f"a map file's path must be a str or Path, got {path!r}")
+    return Path(path)
+
+
+def _check_mapping(value: object, name: str) -> None:
+    if not isinstance(value, Mapping):
+        raise ArgumentError(f"{name} must be a mapping of terrain name to value, got {value!r}")
+
+
+def _checked(geom: BaseGeometry | None, where: str) -> BaseGeometry:
+    if geom is None:
+        raise ScenarioError("the file holds no geometry", where)
     if geom.geom_type not in ("Polygon", "MultiPolygon"):
         raise ScenarioError(f"expected a Polygon or MultiPolygon, found {geom.geom_type}", where)
     if not shapely.is_valid(geom):

@@ -15,13 +15,37 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from terracover.errors import OutputError
+from terracover.errors import ArgumentError, OutputError
 
 __all__ = ["check_target", "staged_folder", "write_text_atomic"]
 
 
-def check_target(target: Path, force: bool) -> None:
-    """Refuse a target that is a file, or a non-empty folder without ``force``."""
+def _path(target: object) -> Path:
+    if not isinstance(target, str | Path):
+        raise ArgumentError(f"an output folder must be a str or Path, got {target!r}")
+    return Path(target)
+
+
+def check_target(target: str | Path, force: bool) -> None:
+    """Refuse a target that is a file, or a non-empty folder without ``force``.
+
+    Raises
+    ------
+    OutputError
+        As said, or the target cannot be inspected.
+    ArgumentError
+        ``target`` not a str or Path.
+    """
+    target = _path(target)
+    try:
+        _check_target(target, force)
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot inspect: {exc.strerror or exc}") from None
+
+
+def _check_target(target: Path, force: bool) -> None:
     if target.exists() and not target.is_dir():
         raise OutputError(f"{target}: exists and is not a folder")
     if target.is_dir() and any(target.iterdir()) and not force:
@@ -38,9 +62,11 @@ def staged_folder(target: str | Path, *, force: bool = False) -> Iterator[Path]:
     ------
     OutputError
         ``target`` is a file, or a non-empty folder and ``force`` is false, or it cannot be
-        written.
+        written; if the finished folder cannot be moved into place, the previous one is kept.
+    ArgumentError
+        ``target`` not a str or Path.
     """
-    target = Path(target)
+    target = _path(target)
     check_target(target, force)
     parent = target.resolve().parent
     try:
@@ -50,25 +76,60 @@ def staged_folder(target: str | Path, *, force: bool = False) -> Iterator[Path]:
         raise OutputError(f"{target}: cannot create output folder: {exc.strerror}") from None
     try:
         yield stage
-        old = None
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
-            os.replace(target, old / "previous")
-        os.replace(stage, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+    try:
+        _move_into_place(stage, target, parent)
+    except BaseException as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(
+                f"{target}: cannot move the results into place: {exc.strerror or exc}"
+            ) from None
+        raise
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write a file through a temporary sibling and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+def _move_into_place(stage: Path, target: Path, parent: Path) -> None:
+    """Replace ``target`` by ``stage``; if that fails, the previous ``target`` is put back."""
+    old = None
+    if target.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
+        os.replace(target, old / "previous")
+    try:
+        os.replace(stage, target)
+    except BaseException:
+        if old is not None:
+            os.replace(old / "previous", target)
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write a file through a temporary sibling and a rename.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (nothing is left behind then).
+    ArgumentError
+        ``path`` not a str or Path, or ``text`` not a string.
+    """
+    path = _path(path)
+    if not isinstance(text, str):
+        raise ArgumentError(f"text must be a string, got {type(text).__name__}")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
         raise

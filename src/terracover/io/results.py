@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from terracover import __version__
+from terracover.errors import ArgumentError, OutputError
 from terracover.metrics import RunSummary, summarize
 from terracover.simulate import Result
 
@@ -83,6 +84,9 @@ def summary_data(
     result: Result, scenario: str, summary: RunSummary | None = None
 ) -> dict[str, Any]:
     """The content of ``summary.json``."""
+    _check_result(result)
+    if summary is not None and not isinstance(summary, RunSummary):
+        raise ArgumentError(f"summary must be a RunSummary, got {type(summary).__name__}")
     summary = summary if summary is not None else summarize(result)
     domains = [result.world.domains[int(d)].name for d in result.access]
     data: dict[str, Any] = {
@@ -97,12 +101,39 @@ def summary_data(
     return data
 
 
-def write_results(result: Result, folder: Path, scenario: str) -> RunSummary:
-    """Write the three data files of a run into ``folder``; returns the run's summary."""
+def write_results(result: Result, folder: str | Path, scenario: str) -> RunSummary:
+    """Write the three data files of a run into ``folder``; returns the run's summary.
+
+    Raises
+    ------
+    OutputError
+        A file cannot be written (``folder`` must exist; see
+        :func:`terracover.io.output.staged_folder`).
+    ArgumentError
+        ``result`` not a :class:`~terracover.simulate.Result`, ``folder`` not a path, or
+        ``scenario`` not a string.
+    """
+    _check_result(result)
+    if not isinstance(folder, str | Path):
+        raise ArgumentError(f"folder must be a str or Path, got {folder!r}")
+    if not isinstance(scenario, str):
+        raise ArgumentError(f"scenario must be the scenario's name, got {scenario!r}")
+    folder = Path(folder)
     summary = summarize(result)
-    write_trajectory(result, folder / "trajectory.csv")
-    write_cost(result, folder / "cost.csv")
-    (folder / "summary.json").write_text(
-        json.dumps(summary_data(result, scenario, summary), indent=2) + "\n"
-    )
+    try:
+        write_trajectory(result, folder / "trajectory.csv")
+        write_cost(result, folder / "cost.csv")
+        (folder / "summary.json").write_text(
+            json.dumps(summary_data(result, scenario, summary), indent=2) + "\n"
+        )
+    except OutputError:
+        raise
+    except OSError as exc:
+        name = exc.filename if exc.filename is not None else folder
+        raise OutputError(f"{name}: cannot write: {exc.strerror or exc}") from None
     return summary
+
+
+def _check_result(result: object) -> None:
+    if not isinstance(result, Result):
+        raise ArgumentError(f"result must be a Result of simulate(), got {type(result).__name__}")

@@ -11,9 +11,10 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError, ScenarioError
 from terracover.scenario import LIMITS, RobotSpec
 
 __all__ = ["read_team_csv", "team_to_csv"]
@@ -42,6 +43,8 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
 
     Raises
     ------
+    ArgumentError
+        ``path`` not a str or Path.
     ScenarioError
         A missing file, an empty file, a header other than ``species,x,y[,gain]`` (any order,
         each once), a row with the wrong number of fields, an empty species, a value that is
@@ -57,6 +60,8 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     [RobotSpec(species='rabbit', position=(1.0, 0.5), gain=None, heading=None)]
     >>> os.unlink(f.name)
     """
+    if not isinstance(path, str | Path):
+        raise ArgumentError(f"a team file's path must be a str or Path, got {path!r}")
     path = Path(path)
     name = str(path)
     try:
@@ -125,11 +130,21 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     return robots
 
 
-def team_to_csv(robots: list[RobotSpec]) -> str:
+def team_to_csv(robots: Sequence[RobotSpec]) -> str:
     """The CSV text of a team (``gain`` column only when some robot has its own gain).
 
     :func:`read_team_csv` reads it back as the same robots.
+
+    Raises
+    ------
+    ArgumentError
+        ``robots`` not a sequence of :class:`~terracover.scenario.schema.RobotSpec`.
     """
+    if isinstance(robots, str) or not isinstance(robots, Sequence):
+        raise ArgumentError(f"robots must be a list of RobotSpec, got {robots!r}")
+    for i, r in enumerate(robots):
+        if not isinstance(r, RobotSpec):
+            raise ArgumentError(f"robots[{i}] must be a RobotSpec, got {r!r}")
     with_gain = any(r.gain is not None for r in robots)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
