@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from numbers import Real
 from typing import Any
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from terracover.errors import ArgumentError
 from terracover.simulate import Result
 
 __all__ = ["RunSummary", "summarize"]
@@ -36,9 +40,16 @@ class RunSummary:
 
     def stayed(self, tol: float) -> NDArray[np.bool_]:
         """Whether each robot stayed in its domain and the arena, up to ``tol`` metres."""
+        if isinstance(tol, bool) or not isinstance(tol, Real) or not 0 <= float(tol) < math.inf:
+            raise ArgumentError(f"tol must be a finite number >= 0, got {tol!r}")
         return (self.domain_excursion <= tol) & (self.arena_excursion <= tol)
 
-    def to_json(self, species: tuple[str, ...], domains: list[str], tol: float) -> dict[str, Any]:
+    def to_json(self, species: Sequence[str], domains: Sequence[str], tol: float) -> dict[str, Any]:
+        """The summary as JSON data; ``species`` and ``domains`` name each robot's."""
+        n = len(self.min_barrier)
+        for name, names in (("species", species), ("domains", domains)):
+            if isinstance(names, str) or not isinstance(names, Sequence) or len(names) != n:
+                raise ArgumentError(f"{name} must be a sequence of {n} names, one per robot")
         stayed = self.stayed(tol)
         return {
             "steps": self.steps,
@@ -73,7 +84,15 @@ def _finite(x: float) -> float | None:
 
 
 def summarize(result: Result) -> RunSummary:
-    """Check every sample of a run against the true geometry and count the filter's work."""
+    """Check every sample of a run against the true geometry and count the filter's work.
+
+    Raises
+    ------
+    ArgumentError
+        ``result`` not a :class:`~terracover.simulate.Result`.
+    """
+    if not isinstance(result, Result):
+        raise ArgumentError(f"result must be a Result of simulate(), got {type(result).__name__}")
     world = result.world
     T1, n, _ = result.positions.shape
     flat = result.positions.reshape(-1, 2)
