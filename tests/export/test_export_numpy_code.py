@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from terracover.errors import ExpressionError, ScenarioError
+from terracover.errors import ArgumentError, ExpressionError
 from terracover.export.numpy_code import (
     constraint_derivatives,
     emit_constraint_function,
@@ -129,10 +129,15 @@ def test_unknown_nodes_and_bad_names_are_refused() -> None:
     class Strange(Expr):
         pass
 
-    with pytest.raises(ScenarioError, match="cannot export an expression node"):
+    with pytest.raises(ArgumentError, match="cannot export an expression node"):
         emit_expression(Add(X, Strange()))
-    with pytest.raises(ScenarioError, match="not a valid Python function name"):
-        emit_constraint_function("not a name", parse_inequality("x >= 0"))
+    for name in ("not a name", "def", 3):
+        with pytest.raises(ArgumentError, match="not a valid Python function name"):
+            emit_constraint_function(name, parse_inequality("x >= 0"))  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="must be a parsed Inequality"):
+        emit_constraint_function("f", "x >= 0")  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="must be an Expr"):
+        emit_expression("x")  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------ random trees

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import math
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,7 +18,7 @@ import shapely
 
 from terracover import __version__
 from terracover.control.qp import build_batch_qp, solve_batch
-from terracover.errors import OutputError, ScenarioError
+from terracover.errors import ArgumentError, OutputError, ScenarioError
 from terracover.export import RobotariumOptions, export_robotarium, write_robotarium
 from terracover.export import _runtime as runtime
 from terracover.export.cli import add_commands
@@ -355,7 +357,7 @@ def test_refuses_more_iterations_than_an_experiment_may_take(exp2: Scenario) -> 
     most = int(MAX_SECONDS / TIME_STEP)
     with pytest.raises(ScenarioError, match=r"at most 900 s \(27272 iterations\)"):
         export_robotarium(exp2, steps=most + 1)
-    with pytest.raises(ScenarioError, match="at least 1 iteration"):
+    with pytest.raises(ArgumentError, match="at least 1 iteration"):
         export_robotarium(exp2, steps=0)
     longest = export_robotarium(exp2.with_team(turtles(2)), steps=most)
     assert longest.iterations == most
@@ -363,6 +365,36 @@ def test_refuses_more_iterations_than_an_experiment_may_take(exp2: Scenario) -> 
     shorter = RobotariumOptions(max_seconds=60.0)
     with pytest.raises(ScenarioError, match="at most 60 s"):
         export_robotarium(exp2, steps=2000, options=shorter)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"projection_distance": 0.0},
+        {"body_radius": math.nan},
+        {"barrier_gain": "100"},
+        {"buffer": -0.01},
+        {"buffer": None},
+        {"safety_radius": 0.1},
+        {"max_seconds": 0.0},
+        {"max_robots": 51},
+        {"max_robots": 2.5},
+    ],
+)
+def test_bad_options_are_argument_errors(options: dict[str, Any]) -> None:
+    with pytest.raises(ArgumentError, match=r"Robotarium option|safety_radius"):
+        RobotariumOptions(**options)
+
+
+def test_arguments_of_the_wrong_kind_are_argument_errors(exp1: Scenario, tmp_path: Path) -> None:
+    with pytest.raises(ArgumentError, match="must be a Scenario"):
+        export_robotarium("paper-exp1", steps=10)  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="at least 1 iteration"):
+        export_robotarium(exp1, steps=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="RobotariumOptions"):
+        export_robotarium(exp1, steps=10, options={"buffer": 0.0})  # type: ignore[arg-type]
+    with pytest.raises(ArgumentError, match="path"):
+        write_robotarium(exp1, None, steps=10)  # type: ignore[arg-type]
 
 
 def map_scenario(exp2: Scenario) -> Scenario:
@@ -447,7 +479,7 @@ def test_command_writes_the_script(tmp_path: Path, capsys: pytest.CaptureFixture
     with pytest.raises(OutputError):
         args.func(args)
     args = parser().parse_args([*argv, "--steps", "0", "--force"])
-    with pytest.raises(ScenarioError, match="--steps must be at least 1"):
+    with pytest.raises(ArgumentError, match="--steps must be at least 1"):
         args.func(args)
     with pytest.raises(SystemExit):
         parser().parse_args(["export", "robotarium", "paper-exp2"])  # -o is required

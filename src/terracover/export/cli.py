@@ -1,7 +1,8 @@
 """The ``terracover export`` command: ``terracover export robotarium SCENARIO -o main.py``.
 
 :func:`add_commands` adds the ``export`` parser to the main command's subparsers; its handler
-returns the exit code and raises :class:`~terracover.errors.ScenarioError` or
+returns the exit code and raises :class:`~terracover.errors.ScenarioError`,
+:class:`~terracover.errors.ArgumentError` (a bad option) or
 :class:`~terracover.errors.OutputError` for bad input, which the main command maps to exit 2.
 """
 
@@ -12,7 +13,7 @@ import shlex
 import sys
 from typing import Any
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 
 __all__ = ["add_commands", "cmd_export_robotarium"]
 
@@ -24,7 +25,7 @@ def cmd_export_robotarium(args: argparse.Namespace) -> int:
     from terracover.scenario.load import load_scenario
 
     if args.steps is not None and args.steps < 1:
-        raise ScenarioError(f"--steps must be at least 1, got {args.steps}")
+        raise ArgumentError(f"--steps must be at least 1, got {args.steps}")
     scenario = load_scenario(args.scenario)
     if args.team:
         scenario = scenario.with_team(read_team_csv(args.team))

@@ -13,10 +13,11 @@ with terracover's evaluation to the last bit or so.
 
 from __future__ import annotations
 
+import keyword
 import math
 from dataclasses import dataclass
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError
 from terracover.expr import Add, Call, Const, Div, Expr, Inequality, Mul, Neg, Pow, Sub, Var
 
 __all__ = [
@@ -56,7 +57,7 @@ def _number(value: float) -> str:
     ('2.0', '0.7', '-0.001')
     """
     if not math.isfinite(value):
-        raise ScenarioError(f"cannot export the non-finite constant {value!r}")
+        raise ArgumentError(f"cannot export the non-finite constant {value!r}")
     return repr(float(value) + 0.0)  # + 0.0 turns -0.0 into 0.0
 
 
@@ -67,7 +68,7 @@ def _emit(node: Expr) -> tuple[str, int]:
         return text, _UNARY if text.startswith("-") else _ATOM
     if isinstance(node, Var):
         if node.name not in ("x", "y"):
-            raise ScenarioError(f"cannot export the variable {node.name!r}")
+            raise ArgumentError(f"cannot export the variable {node.name!r}")
         return node.name, _ATOM
     if isinstance(node, Neg):
         return "-" + _wrap(node.operand, _UNARY), _UNARY
@@ -91,9 +92,9 @@ def _emit(node: Expr) -> tuple[str, int]:
     if isinstance(node, Call):
         func = NUMPY_FUNCTIONS.get(node.func)
         if func is None:
-            raise ScenarioError(f"cannot export the function {node.func!r}")
+            raise ArgumentError(f"cannot export the function {node.func!r}")
         return f"{func}({_emit(node.arg)[0]})", _ATOM
-    raise ScenarioError(f"cannot export an expression node of type {type(node).__name__}")
+    raise ArgumentError(f"cannot export an expression node of type {type(node).__name__}")
 
 
 def _wrap(node: Expr, tightness: int) -> str:
@@ -109,7 +110,7 @@ def emit_expression(expr: Expr) -> str:
 
     Raises
     ------
-    ScenarioError
+    ArgumentError
         A node or function outside the whitelist (cannot happen for parsed expressions).
 
     Examples
@@ -120,11 +121,15 @@ def emit_expression(expr: Expr) -> str:
     >>> emit_expression(parse_expression("-(x - y)**0.5 + sin(x*y)"))
     '-np.power(x - y, 0.5) + np.sin(x * y)'
     """
+    if not isinstance(expr, Expr):
+        raise ArgumentError(f"expr must be an Expr, got {expr!r}")
     return _emit(expr)[0]
 
 
 def constraint_derivatives(function: Expr) -> tuple[Expr, ...]:
     """``(g, g_x, g_y, g_xx, g_xy, g_yy)``: the function and its symbolic derivatives."""
+    if not isinstance(function, Expr):
+        raise ArgumentError(f"function must be an Expr, got {function!r}")
     gx, gy = function.diff("x"), function.diff("y")
     return (function, gx, gy, gx.diff("x"), gx.diff("y"), gy.diff("y"))
 
@@ -160,8 +165,9 @@ def emit_constraint_function(
 
     Raises
     ------
-    ScenarioError
-        ``name`` is not a Python identifier, or the expression cannot be exported.
+    ArgumentError
+        ``name`` is not a Python identifier (or is a keyword), ``inequality`` is not an
+        :class:`~terracover.expr.Inequality`, or the expression cannot be exported.
 
     Examples
     --------
@@ -172,8 +178,10 @@ def emit_constraint_function(
     >>> [float(v) for v in namespace["ground_0"](1.0, 2.0)]
     [4.0, 1.0, 4.0, 0.0, 0.0, 2.0]
     """
-    if not name.isidentifier():
-        raise ScenarioError(f"{name!r} is not a valid Python function name")
+    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+        raise ArgumentError(f"{name!r} is not a valid Python function name")
+    if not isinstance(inequality, Inequality):
+        raise ArgumentError(f"inequality must be a parsed Inequality, got {inequality!r}")
     parts = constraint_derivatives(inequality.function)
     g = str(inequality.function)
     text = f"-({g}) >= 0" if negate else f"{g} >= 0"

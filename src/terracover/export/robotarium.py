@@ -30,7 +30,7 @@ import shapely
 from numpy.typing import NDArray
 
 from terracover.control.alpha import Alpha, Cubic, Linear
-from terracover.errors import OutputError, ScenarioError
+from terracover.errors import ArgumentError, OutputError, ScenarioError
 from terracover.export.numpy_code import emit_constraint_function
 from terracover.partition import make_partitioner
 from terracover.scenario import Scenario
@@ -110,14 +110,26 @@ class RobotariumOptions:
     geometry_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
-        for name in ("projection_distance", "body_radius", "safety_radius", "barrier_gain"):
+        for name in (
+            "projection_distance",
+            "body_radius",
+            "safety_radius",
+            "barrier_gain",
+            "max_seconds",
+            "geometry_tolerance",
+        ):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ScenarioError(f"Robotarium option {name} must be positive, got {value!r}")
-        if not (math.isfinite(self.buffer) and self.buffer >= 0):
-            raise ScenarioError(f"Robotarium option buffer must be >= 0, got {self.buffer!r}")
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
+                raise ArgumentError(f"Robotarium option {name} must be positive, got {value!r}")
+        if not (_is_number(self.buffer) and math.isfinite(self.buffer) and self.buffer >= 0):
+            raise ArgumentError(f"Robotarium option buffer must be >= 0, got {self.buffer!r}")
         if self.safety_radius < 0.12:  # the simulator on PyPI asserts this
-            raise ScenarioError(f"safety_radius must be at least 0.12 m, got {self.safety_radius}")
+            raise ArgumentError(f"safety_radius must be at least 0.12 m, got {self.safety_radius}")
+        m = self.max_robots
+        if isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_ROBOTS:
+            raise ArgumentError(
+                f"Robotarium option max_robots must be an integer from 1 to {MAX_ROBOTS}, got {m!r}"
+            )
 
     @property
     def margin(self) -> float:
@@ -171,6 +183,10 @@ class _ConstraintInfo:
 
 
 # ------------------------------------------------------------------------------ the checks
+
+
+def _is_number(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float)
 
 
 def _check_limits(scenario: Scenario, iterations: int, options: RobotariumOptions) -> list[str]:
@@ -792,9 +808,13 @@ def export_robotarium(
         Too many robots or iterations for the Robotarium, an arena larger than the testbed, a
         robot's accessible domain without closed form, an unsupported density or alpha, or a
         start pose that puts a body off its terrain, outside the arena or on another robot.
+    ArgumentError
+        ``scenario`` not a :class:`Scenario`, ``steps`` not an integer >= 1, ``options`` not
+        :class:`RobotariumOptions`, or ``command`` not a string.
     """
     from terracover import __version__
 
+    _check_arguments(scenario, steps, options, command)
     options = options or RobotariumOptions()
     iterations = int(scenario.simulation.steps if steps is None else steps)
     warnings = _check_limits(scenario, iterations, options)
@@ -829,6 +849,17 @@ def export_robotarium(
     )
 
 
+def _check_arguments(scenario: object, steps: object, options: object, command: object) -> None:
+    if not isinstance(scenario, Scenario):
+        raise ArgumentError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
+        raise ArgumentError(f"the experiment needs at least 1 iteration, got {steps!r}")
+    if options is not None and not isinstance(options, RobotariumOptions):
+        raise ArgumentError(f"options must be RobotariumOptions, got {type(options).__name__}")
+    if command is not None and not isinstance(command, str):
+        raise ArgumentError(f"command must be a string, got {command!r}")
+
+
 def write_robotarium(
     scenario: Scenario,
     path: str | Path,
@@ -844,11 +875,13 @@ def write_robotarium(
     ------
     OutputError
         ``path`` exists and ``force`` is false, is a folder, or cannot be written.
-    ScenarioError
+    ScenarioError, ArgumentError
         As :func:`export_robotarium`; nothing is written then.
     """
     from terracover.io.output import write_text_atomic
 
+    if not isinstance(path, str | Path):
+        raise ArgumentError(f"path must be a str or Path, got {path!r}")
     target = Path(path)
     if target.is_dir():
         raise OutputError(f"{target}: is a folder; name the script file, e.g. {target / 'main.py'}")
@@ -858,6 +891,8 @@ def write_robotarium(
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         write_text_atomic(target, result.source)
+    except OutputError:
+        raise
     except OSError as exc:
         raise OutputError(f"{target}: cannot write: {exc.strerror or exc}") from None
     return result
