@@ -215,7 +215,7 @@ class Expr:
         >>> str(parse_expression("sin(x*y)").diff("y"))
         'cos(x*y)*x'
         """
-        if var not in VARIABLES:
+        if not isinstance(var, str) or var not in VARIABLES:
             raise ArgumentError(f"can only differentiate with respect to 'x' or 'y', not {var!r}")
         return self._diff(var)
 
@@ -283,7 +283,7 @@ class Var(Expr):
     name: Literal["x", "y"]
 
     def __post_init__(self) -> None:
-        if self.name not in VARIABLES:
+        if not isinstance(self.name, str) or self.name not in VARIABLES:
             raise ArgumentError(f"a variable is 'x' or 'y', not {self.name!r}")
 
     @property

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from numbers import Integral
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import shapely
@@ -49,7 +51,7 @@ def rgb_to_labels(
         ``rgb`` not an ``(h, w, 3)`` array (or ``(h, w, 4)``, whose alpha is ignored), or
         ``colors`` not a mapping.
     """
-    arr = np.asarray(rgb)
+    arr = _array(rgb, "rgb")
     if arr.ndim != 3 or arr.shape[2] not in (3, 4) or not np.issubdtype(arr.dtype, np.integer):
         raise ArgumentError(
             f"rgb must be an (h, w, 3) integer array, got {arr.dtype} of shape {arr.shape}"
@@ -172,9 +174,13 @@ def raster_terrains(
         An unknown connectivity; ``labels`` not a 2-D integer array; ``names`` not one name
         per label; ``extent`` not an :class:`Arena`.
     """
-    if isinstance(connectivity, bool) or connectivity not in (4, 8):
+    if (
+        isinstance(connectivity, bool)
+        or not isinstance(connectivity, Integral)
+        or connectivity not in (4, 8)
+    ):
         raise ArgumentError(f"connectivity must be 4 or 8, found {connectivity!r}")
-    labels = np.asarray(labels)
+    labels = _array(labels, "labels")
     if labels.ndim != 2 or not np.issubdtype(labels.dtype, np.integer) or labels.size == 0:
         raise ArgumentError(
             f"labels must be a non-empty 2-D integer array, got {labels.dtype} {labels.shape}"
@@ -267,6 +273,13 @@ def read_vector_map(path: str | Path, *, property_name: str = "terrain") -> dict
             raise ScenarioError(f"bad geometry: {exc}", where) from None
         out.setdefault(name, []).append(_checked(geom, where))
     return {k: shapely.unary_union(v) for k, v in out.items()}
+
+
+def _array(value: object, name: str) -> NDArray[Any]:
+    try:
+        return np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{name} must be an array: {exc}") from None
 
 
 def _path(path: object) -> Path:

@@ -305,12 +305,13 @@ class Gaussian(Density):
             sign = np.where(ta > 0.0, -1.0, 1.0)
             cdf = sign * ndtr(sign * t)
         out = np.empty((6, *xb.shape))
-        a0 = np.multiply(ny, cdf, out=out[0])
-        a1 = np.multiply(ny, m * cdf - s * pdf, out=out[1])
-        np.multiply(ny, (m * m + s * s) * cdf - s * (m + xb) * pdf, out=out[3])
-        np.multiply(yb, a0, out=out[2])
-        np.multiply(yb, a1, out=out[4])
-        np.multiply(yb, out[2], out=out[5])
+        # out[k, ...], not out[k]: a view even for 0-d points (out[k] is then a float).
+        a0 = np.multiply(ny, cdf, out=out[0, ...])
+        a1 = np.multiply(ny, m * cdf - s * pdf, out=out[1, ...])
+        np.multiply(ny, (m * m + s * s) * cdf - s * (m + xb) * pdf, out=out[3, ...])
+        np.multiply(yb, a0, out=out[2, ...])
+        np.multiply(yb, a1, out=out[4, ...])
+        np.multiply(yb, out[2, ...], out=out[5, ...])
         return out
 
 

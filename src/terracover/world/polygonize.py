@@ -124,14 +124,21 @@ def _describe(g: _Function) -> str:
     return repr(text) if isinstance(text, str) else "an inequality"
 
 
-def check_geometry_settings(tolerance: object, resolution: object) -> None:
-    """Refuse a tolerance that is not a positive finite number or a resolution below 4."""
+def check_geometry_settings(tolerance: object, resolution: object, arena: Arena) -> None:
+    """Refuse a tolerance that is not a positive finite number smaller than the arena, or a
+    resolution that is not an integer >= 4."""
     if (
         isinstance(tolerance, bool)
         or not isinstance(tolerance, Real)
         or not 0 < float(tolerance) < math.inf
     ):
         raise ArgumentError(f"geometry tolerance must be positive and finite, got {tolerance!r}")
+    side = max(arena.width, arena.height)
+    if float(tolerance) >= side:
+        raise ArgumentError(
+            f"geometry tolerance must be smaller than the arena's longer side ({side:g} m), "
+            f"got {tolerance!r}"
+        )
     if isinstance(resolution, bool) or not isinstance(resolution, Integral) or resolution < 4:
         raise ArgumentError(f"geometry resolution must be an integer >= 4, got {resolution!r}")
 
@@ -147,7 +154,7 @@ def _check_set_arguments(
             )
     if not isinstance(arena, Arena):
         raise ArgumentError(f"arena must be an Arena, got {arena!r}")
-    check_geometry_settings(tolerance, resolution)
+    check_geometry_settings(tolerance, resolution, arena)
 
 
 def _grid(arena: Arena, resolution: int) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:

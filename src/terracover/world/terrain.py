@@ -332,7 +332,7 @@ def _check_arguments(specs: object, arena: object, tolerance: object, resolution
             raise ArgumentError(f"terrains[{k}] must be a TerrainSpec, got {spec!r}")
     if not isinstance(arena, Arena):
         raise ArgumentError(f"arena must be an Arena, got {arena!r}")
-    check_geometry_settings(tolerance, resolution)
+    check_geometry_settings(tolerance, resolution, arena)
 
 
 def component_table(terrains: Sequence[Terrain]) -> tuple[TerrainComponent, ...]:

@@ -76,7 +76,9 @@ class World:
         PlacementError
             Naming the robot (its row) whose species is unknown.
         """
-        if isinstance(names, str) or not isinstance(names, Sequence | np.ndarray):
+        if isinstance(names, str) or not (
+            isinstance(names, Sequence) or (isinstance(names, np.ndarray) and names.ndim == 1)
+        ):
             raise ArgumentError(
                 f"species must be a sequence of names, one per robot, got {names!r}"
             )
@@ -117,7 +119,9 @@ class World:
             its species, its position and the terrain component it is on).
         """
         p = as_points(positions, "positions")
-        if isinstance(species, str) or not isinstance(species, Sequence | np.ndarray):
+        if isinstance(species, str) or not (
+            isinstance(species, Sequence) or (isinstance(species, np.ndarray) and species.ndim == 1)
+        ):
             raise ArgumentError(
                 f"species must be a sequence of names, one per robot, got {species!r}"
             )
@@ -181,7 +185,7 @@ def build_world(
     arena = arena if arena is not None else Arena()
     if not isinstance(arena, Arena):
         raise ArgumentError(f"arena must be an Arena, got {arena!r}")
-    check_geometry_settings(tolerance, resolution)
+    check_geometry_settings(tolerance, resolution, arena)
     if isinstance(species, str) or not isinstance(species, Sequence):
         raise ArgumentError(f"species must be a sequence of Species, got {species!r}")
     for k, sp in enumerate(species):

@@ -43,9 +43,11 @@ class CollisionBarrier:
         if (
             isinstance(distance, bool)
             or not isinstance(distance, Real)
-            or not 0 <= float(distance) < math.inf
+            or not 0 <= float(distance) < 1e150  # its square must be a float too
         ):
-            raise ArgumentError(f"distance must be a finite number >= 0, got {distance!r}")
+            raise ArgumentError(
+                f"distance must be a finite number >= 0 (below 1e150 m), got {distance!r}"
+            )
         if not isinstance(alpha, Alpha):
             raise ArgumentError(f"alpha must be an Alpha (Cubic, Linear), got {alpha!r}")
         self.distance: float = float(distance)
@@ -75,7 +77,10 @@ class CollisionBarrier:
             raise ArgumentError(f"points[{bad}] is not finite: {points[bad].tolist()}")
         if len(points) < 2:
             return np.empty((0, 2), dtype=np.intp)
-        pairs = cKDTree(points).query_pairs(self.reach, output_type="ndarray")
+        try:
+            pairs = cKDTree(points).query_pairs(self.reach, output_type="ndarray")
+        except ValueError as exc:  # coordinates whose distances overflow
+            raise ArgumentError(f"points cannot be paired: {exc}") from None
         return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].astype(np.intp)
 
     def values(self, points: NDArray[np.float64], pairs: NDArray[np.intp]) -> NDArray[np.float64]:
@@ -98,7 +103,12 @@ class CollisionBarrier:
         points: NDArray[np.float64], pairs: NDArray[np.intp]
     ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
         p = points_array(points)
-        k = np.asarray(pairs)
+        try:
+            k = np.asarray(pairs)
+        except (TypeError, ValueError):
+            raise ArgumentError(
+                f"pairs must be a (k, 2) array of robot indices, got {pairs!r}"
+            ) from None
         if (
             k.ndim != 2
             or k.shape[1] != 2

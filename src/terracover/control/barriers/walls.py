@@ -8,7 +8,7 @@ ground, whose two inequalities alone extend beyond ``y = 1``.
 from __future__ import annotations
 
 import math
-from numbers import Real
+from numbers import Integral, Real
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +31,9 @@ class WallBarrier(Barrier):
     """
 
     def __init__(self, axis: int, sign: float, bound: float, name: str) -> None:
-        if isinstance(axis, bool) or axis not in (0, 1):
+        if isinstance(axis, bool) or not isinstance(axis, Integral) or axis not in (0, 1):
             raise ArgumentError(f"axis must be 0 (x) or 1 (y), got {axis!r}")
-        if isinstance(sign, bool) or sign not in (1.0, -1.0):
+        if isinstance(sign, bool) or not isinstance(sign, Real) or sign not in (1.0, -1.0):
             raise ArgumentError(f"sign must be 1 or -1, got {sign!r}")
         if isinstance(bound, bool) or not isinstance(bound, Real) or not math.isfinite(bound):
             raise ArgumentError(f"bound must be a finite number, got {bound!r}")
