@@ -35,6 +35,7 @@ from terracover import (
     Arena,
     ArgumentError,
     CallableDensity,
+    Controller,
     Cubic,
     ExpressionError,
     FilterConfig,
@@ -58,6 +59,7 @@ from terracover import (
     parse_inequality,
     partition,
     simulate,
+    simulate_world,
 )
 from terracover.control.barriers.collision import CollisionBarrier
 from terracover.control.barriers.distance import domain_barrier, synthesise_barrier
@@ -86,7 +88,7 @@ from terracover.io.output import check_target, staged_folder, write_text_atomic
 from terracover.io.results import summary_data, write_results
 from terracover.io.team import read_team_csv, team_to_csv
 from terracover.metrics import RunSummary, summarize
-from terracover.scenario.schema import Scenario
+from terracover.scenario import Scenario
 from terracover.world.arena import as_points
 from terracover.world.polygonize import inequality_set, intersection_set
 from terracover.world.terrain import build_terrains
@@ -445,10 +447,20 @@ CASES: list[tuple[str, Callable[[Ctx], object], type[TerracoverError]]] = [
     ("partitioner-backend", lambda c: make_partitioner(world(), "nope"), TerracoverError),
     ("partitioner-world", lambda c: make_partitioner("world"), TerracoverError),  # type: ignore[arg-type]
     ("partition-shape", lambda c: partition(world(), ["rabbit"], [[0.5, 0, 0]]), TerracoverError),
-    ("simulate-shape", lambda c: simulate(world(), ["rabbit"], [[0.5, 0, 0]]), TerracoverError),
+    (
+        "simulate-shape",
+        lambda c: simulate_world(world(), ["rabbit"], [[0.5, 0, 0]]),
+        TerracoverError,
+    ),
+    ("simulate-world", lambda c: simulate(world()), ArgumentError),  # type: ignore[arg-type]
+    ("simulate-unknown-setting", lambda c: simulate(c.scenario, stepz=3), ArgumentError),
+    ("simulate-bad-setting", lambda c: simulate(c.scenario, steps=-3), ArgumentError),
+    ("with-settings-kind", lambda c: c.scenario.with_settings(dynamics="bicycle"), ArgumentError),
+    ("controller-scenario-extra", lambda c: Controller(c.scenario, dt=0.1), ArgumentError),
+    ("controller-poses", lambda c: Controller(c.scenario).step([[0.0, 0.0]]), ArgumentError),
     (
         "simulate-gain",
-        lambda c: simulate(world(), ["rabbit"], [[0.5, 0]], gain=-1),
+        lambda c: simulate_world(world(), ["rabbit"], [[0.5, 0]], gain=-1),
         TerracoverError,
     ),
     ("load-unknown", lambda c: load_scenario("no-such-scenario"), TerracoverError),
@@ -456,11 +468,7 @@ CASES: list[tuple[str, Callable[[Ctx], object], type[TerracoverError]]] = [
 ]
 
 #: Cases that fail in modules this branch does not own, with whose they are.
-OWNED_ELSEWHERE: dict[str, str] = {
-    "simulation-tolerance": "simulate.py: SimulationConfig lets np.isfinite's TypeError out",
-    "partitioner-world": "partition/: make_partitioner(non-World) raises AttributeError",
-    "load-number": "scenario/load.py: load_scenario(5) raises TypeError from Path",
-}
+OWNED_ELSEWHERE: dict[str, str] = {}
 
 
 def _marks(name: str) -> list[pytest.MarkDecorator]:

@@ -138,7 +138,7 @@ def team_to_csv(robots: Sequence[RobotSpec]) -> str:
     Raises
     ------
     ArgumentError
-        ``robots`` not a sequence of :class:`~terracover.scenario.schema.RobotSpec`.
+        ``robots`` not a sequence of :class:`~terracover.scenario.RobotSpec`.
     """
     if isinstance(robots, str) or not isinstance(robots, Sequence):
         raise ArgumentError(f"robots must be a list of RobotSpec, got {robots!r}")

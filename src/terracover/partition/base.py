@@ -373,6 +373,8 @@ class Partitioner(ABC):
     OPTIONS: tuple[str, ...] = ()
 
     def __init__(self, world: World, definition: str = "capable") -> None:
+        if not isinstance(world, World):
+            raise ArgumentError(f"a partitioner needs a World, got {type(world).__name__}")
         self.world = world
         self.definition = check_choice(definition, DEFINITIONS, "partition definition")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from terracover.errors import ScenarioError
+from terracover.errors import ArgumentError, ScenarioError
 from terracover.scenario.model import Scenario
 from terracover.scenario.parse import parse_scenario
 from terracover.scenario.yamlsource import dump_yaml, load_yaml
@@ -62,6 +62,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     ScenarioError
         The file does not exist or cannot be read, or its content is invalid.
     """
+    if not isinstance(name_or_path, str | Path):
+        raise ArgumentError(
+            f"load_scenario takes a file path or a built-in name, got {type(name_or_path).__name__}"
+        )
     text_name = str(name_or_path)
     if text_name in builtin_names() and not Path(text_name).exists():
         ref = resources.files("terracover.scenario") / "builtin" / f"{text_name}.yaml"

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from terracover.errors import PartitionError, ScenarioError
+from terracover.errors import ArgumentError, PartitionError
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.limits import (
     LIMITS,
@@ -139,6 +139,12 @@ def _geometry(r: Reader, value: Any, arena: Arena) -> tuple[float, int]:
             f"expected at least {MIN_TOLERANCE_RATIO:g} times the arena's longer side "
             f"({smallest:.3g} m), found {tol!r}",
         )
+    if tol >= _longer_side(arena):
+        raise r.fail(
+            (*p, "tolerance"),
+            f"expected less than the arena's longer side ({_longer_side(arena):.3g} m), "
+            f"found {tol!r}",
+        )
     return tol, r.value(p, "geometry", t, "resolution")
 
 
@@ -203,7 +209,7 @@ def _gaussian(r: Reader, path: Path, t: dict[str, Any], arena: Arena) -> Gaussia
         )
     try:
         return Gaussian(mean, cov)
-    except ScenarioError as exc:
+    except ArgumentError as exc:
         raise r.fail(cp, exc.message) from None
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path as FsPath
 from typing import Any
 
-from terracover.errors import ExpressionError, ScenarioError, TerrainError
+from terracover.errors import ArgumentError, ExpressionError, ScenarioError, TerrainError
 from terracover.expr import Inequality, parse_inequality
 from terracover.scenario.limits import LIMITS
 from terracover.scenario.reader import Reader
@@ -95,7 +95,7 @@ def raster_section(
         }
         try:
             extent = Arena(**vals)
-        except ScenarioError as exc:
+        except ArgumentError as exc:
             raise r.fail((*p, "extent"), exc.message) from None
     connectivity = r.value(p, "raster", t, "connectivity")
     if connectivity not in (4, 8):
