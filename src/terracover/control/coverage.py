@@ -69,9 +69,15 @@ def coverage_input(partition: Partition, k: ArrayLike) -> NDArray[np.float64]:
     Raises
     ------
     ArgumentError
-        ``partition`` not a :class:`Partition`, or ``k`` not one finite gain >= 0 per robot.
+        ``partition`` not a :class:`Partition`, or ``k`` not one finite gain >= 0 per robot
+        (a float ``(n,)`` array is taken as checked, as :func:`gains` returns it).
     """
     if not isinstance(partition, Partition):
         raise ArgumentError(f"partition must be a Partition, got {type(partition).__name__}")
-    ks = gains(k, len(partition.positions))
+    n = len(partition.positions)
+    # Gains checked once (Controller does, with gains()) pass as they are: this runs every step.
+    if isinstance(k, np.ndarray) and k.dtype == np.float64 and k.shape == (n,):
+        ks: NDArray[np.float64] = k
+    else:
+        ks = gains(k, n)
     return -ks[:, None] * (partition.positions - partition.centroid)

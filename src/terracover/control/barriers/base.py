@@ -93,12 +93,14 @@ class Barrier(ABC):
             raise ArgumentError(f"alpha must be an Alpha (Cubic, Linear), got {alpha!r}")
         dt = positive_number(dt, "dt")
         try:
-            limit = np.broadcast_to(np.asarray(speed_limit, dtype=np.float64), (len(points),))
+            limit = np.asarray(speed_limit, dtype=np.float64)
         except (TypeError, ValueError):
+            limit = np.empty(0)
+        if limit.shape not in ((), (len(points),)):  # a shape test: this runs every step
             raise ArgumentError(
                 f"speed_limit must be one number or one per point ({len(points)}), got "
                 f"{speed_limit!r}"
-            ) from None
+            )
         h = self.value(points)
         a = self.gradient(points)
         v = np.where(np.isfinite(limit), limit, 0.0)
