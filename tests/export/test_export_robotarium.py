@@ -21,8 +21,8 @@ from terracover.control.qp import build_batch_qp, solve_batch
 from terracover.errors import ArgumentError, OutputError, ScenarioError
 from terracover.export import RobotariumOptions, export_robotarium, write_robotarium
 from terracover.export import _runtime as runtime
+from terracover.export.checks import MAX_SECONDS, TIME_STEP
 from terracover.export.cli import add_commands
-from terracover.export.robotarium import MAX_SECONDS, TIME_STEP
 from terracover.partition import make_partitioner
 from terracover.scenario import RobotSpec, Scenario
 from terracover.world.arena import Arena
