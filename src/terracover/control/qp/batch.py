@@ -1,0 +1,443 @@
+"""The decoupled QPs of the safety filter, all robots at once: exact, by enumeration.
+
+See :mod:`terracover.control.qp` for the method and its tolerances.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from terracover.control.qp._checks import (
+    _CHUNK_ELEMENTS,
+    _PARALLEL_DET,
+    BoolArray,
+    FloatArray,
+    IntArray,
+    _bool_array,
+    _check_finite,
+    _check_positive,
+    _check_shape,
+    _float_array,
+    _format_indices,
+    _readonly,
+)
+from terracover.errors import ArgumentError, SafetyFilterError
+
+__all__ = ["BatchQP", "BatchSolution", "build_batch_qp", "solve_batch", "solve_batch_or_raise"]
+
+# ---------------------------------------------------------------------------------------------
+# Batched 2-D problems
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class BatchQP:
+    """``n`` independent 2-D safety-filter QPs with ``K`` half-plane rows and a disc each.
+
+    Problem ``i`` is ``min |u - target[i]|^2`` subject to ``A[i, k] . u >= b[i, k]`` for every
+    ``k`` with ``mask[i, k]`` and ``|u| <= speed_limit[i]``. Construct it with
+    :func:`build_batch_qp`, which supplies the defaults; the constructor itself validates and
+    stores read-only float copies (``eq=False``: arrays have no single truth value).
+
+    Parameters
+    ----------
+    target : ndarray, shape (n, 2)
+        Nominal velocities ``u_hat``.
+    A : ndarray, shape (n, K, 2)
+        Constraint normals ``a_ik``.
+    b : ndarray, shape (n, K)
+        Constraint offsets ``b_ik``.
+    mask : ndarray of bool, shape (n, K)
+        ``True`` where the row is present.
+    speed_limit : ndarray, shape (n,)
+        Positive disc radii ``v_max_i``; ``np.inf`` for no limit.
+
+    Raises
+    ------
+    ArgumentError
+        On a wrong shape, a non-finite entry (``speed_limit`` may be ``inf``), or a
+        non-positive speed limit.
+
+    Examples
+    --------
+    >>> qp = build_batch_qp(np.zeros((3, 2)), np.zeros((3, 4, 2)), np.zeros((3, 4)))
+    >>> qp.n, qp.K
+    (3, 4)
+    >>> qp.subset([2]).n
+    1
+    """
+
+    target: FloatArray
+    A: FloatArray
+    b: FloatArray
+    mask: BoolArray
+    speed_limit: FloatArray
+
+    def __post_init__(self) -> None:
+        target = _float_array(self.target, "target")
+        A = _float_array(self.A, "A")
+        b = _float_array(self.b, "b")
+        speed_limit = _float_array(self.speed_limit, "speed_limit")
+        mask = _bool_array(self.mask, "mask")
+        _check_shape(target, "target", ("n", 2))
+        n = target.shape[0]
+        _check_shape(A, "A", (n, "K", 2))
+        K = A.shape[1]
+        _check_shape(b, "b", (n, K))
+        _check_shape(mask, "mask", (n, K))
+        _check_shape(speed_limit, "speed_limit", (n,))
+        if mask.dtype != np.bool_:
+            raise ArgumentError(f"mask must be a boolean array; got dtype {mask.dtype}")
+        _check_finite(target, "target")
+        _check_finite(A, "A")
+        _check_finite(b, "b")
+        if np.any(np.isnan(speed_limit)) or np.any(speed_limit <= 0.0):
+            bad = int(np.flatnonzero(~(speed_limit > 0.0))[0])
+            raise ArgumentError(
+                f"speed_limit must be > 0 (np.inf for none); speed_limit[{bad}] = "
+                f"{speed_limit[bad]}"
+            )
+        for name, arr in (
+            ("target", target),
+            ("A", A),
+            ("b", b),
+            ("mask", mask),
+            ("speed_limit", speed_limit),
+        ):
+            object.__setattr__(self, name, _readonly(arr))
+
+    @property
+    def n(self) -> int:
+        """Number of problems (robots)."""
+        return int(self.target.shape[0])
+
+    @property
+    def K(self) -> int:
+        """Number of constraint rows per problem (present or not)."""
+        return int(self.A.shape[1])
+
+    def subset(self, index: ArrayLike | slice) -> BatchQP:
+        """Return the problems selected by ``index`` (integers, a boolean mask or a slice).
+
+        A single integer still gives a batch of one, so that the result is always a
+        :class:`BatchQP`.
+
+        Examples
+        --------
+        >>> qp = build_batch_qp([[1.0, 0.0], [0.0, 1.0]], np.zeros((2, 0, 2)), np.zeros((2, 0)))
+        >>> qp.subset(1).target.tolist()
+        [[0.0, 1.0]]
+        """
+        try:
+            rows = np.atleast_1d(np.arange(self.n)[index])  # type: ignore[index]
+        except (IndexError, TypeError, ValueError) as exc:
+            raise ArgumentError(f"index does not select problems of {self.n}: {exc}") from None
+        return BatchQP(
+            target=self.target[rows],
+            A=self.A[rows],
+            b=self.b[rows],
+            mask=self.mask[rows],
+            speed_limit=self.speed_limit[rows],
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class BatchSolution:
+    """Solutions of a :class:`BatchQP`, one row per robot (all arrays read-only).
+
+    Attributes
+    ----------
+    u : ndarray, shape (n, 2)
+        The filtered velocities; rows of infeasible problems are NaN, never a silent zero.
+    feasible : ndarray of bool, shape (n,)
+        Whether problem ``i`` has a solution (within the solver tolerance).
+    active : ndarray of bool, shape (n, K)
+        Present rows that hold with equality at ``u`` (within the tolerance).
+    speed_active : ndarray of bool, shape (n,)
+        Whether ``|u| = speed_limit`` (within the tolerance).
+
+    Examples
+    --------
+    >>> qp = build_batch_qp([[0.0, 0.0], [0.0, 0.0]], [[[1.0, 0.0]], [[0.0, 0.0]]], [[0.5], [1.0]])
+    >>> sol = solve_batch(qp)
+    >>> sol.feasible.tolist(), sol.infeasible_indices.tolist(), sol.all_feasible
+    ([True, False], [1], False)
+    >>> sol.u.tolist()
+    [[0.5, 0.0], [nan, nan]]
+    """
+
+    u: FloatArray
+    feasible: BoolArray
+    active: BoolArray
+    speed_active: BoolArray
+
+    def __post_init__(self) -> None:
+        for name in ("u", "feasible", "active", "speed_active"):
+            _readonly(getattr(self, name))
+
+    @property
+    def n(self) -> int:
+        """Number of problems (robots)."""
+        return int(self.u.shape[0])
+
+    @property
+    def all_feasible(self) -> bool:
+        """Whether every problem was feasible."""
+        return bool(np.all(self.feasible))
+
+    @property
+    def infeasible_indices(self) -> IntArray:
+        """Indices of the infeasible problems, ascending."""
+        return np.flatnonzero(~self.feasible)
+
+
+def build_batch_qp(
+    target: ArrayLike,
+    A: ArrayLike,
+    b: ArrayLike,
+    mask: ArrayLike | None = None,
+    speed_limit: ArrayLike = np.inf,
+) -> BatchQP:
+    """Build and validate a :class:`BatchQP`, filling in defaults.
+
+    Parameters
+    ----------
+    target : array_like, shape (n, 2)
+        Nominal velocities ``u_hat``.
+    A : array_like, shape (n, K, 2)
+        Constraint normals; ``K`` may be 0.
+    b : array_like, shape (n, K)
+        Constraint offsets.
+    mask : array_like of bool, shape (n, K), optional
+        ``True`` where a row is present; all rows by default.
+    speed_limit : float or array_like, shape (n,), default inf
+        Disc radius per robot; a scalar applies to all.
+
+    Returns
+    -------
+    BatchQP
+
+    Raises
+    ------
+    ArgumentError
+        Naming the argument and the expected and actual shapes, a non-finite entry, or a
+        non-positive speed limit.
+
+    Examples
+    --------
+    >>> qp = build_batch_qp([[0.1, 0.2]], [[[1.0, 0.0], [0.0, 1.0]]], [[0.0, 0.0]], speed_limit=0.2)
+    >>> qp.mask.tolist(), qp.speed_limit.tolist()
+    ([[True, True]], [0.2])
+    >>> build_batch_qp([[0.1, 0.2]], [[1.0, 0.0]], [[0.0]])
+    Traceback (most recent call last):
+        ...
+    terracover.errors.ArgumentError: A must have shape (1, K, 2); got (1, 2)
+    """
+    target_arr = _float_array(target, "target")
+    _check_shape(target_arr, "target", ("n", 2))
+    n = target_arr.shape[0]
+    A_arr = _float_array(A, "A")
+    _check_shape(A_arr, "A", (n, "K", 2))
+    K = A_arr.shape[1]
+    if mask is None:
+        mask_arr = np.ones((n, K), dtype=np.bool_)
+    else:
+        mask_arr = _bool_array(mask, "mask")
+        _check_shape(mask_arr, "mask", (n, K))
+    limit = _float_array(speed_limit, "speed_limit")
+    if limit.ndim == 0:
+        limit = np.full(n, float(limit))
+    return BatchQP(
+        target=target_arr, A=A_arr, b=_float_array(b, "b"), mask=mask_arr, speed_limit=limit
+    )
+
+
+def _solve_enumerated(
+    t: FloatArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    beta: FloatArray,
+    r: FloatArray,
+    s: FloatArray,
+    tol: float,
+) -> tuple[FloatArray, BoolArray]:
+    """Candidate enumeration for ``m`` robots with unit-normal rows (see the module docstring).
+
+    Unused rows come in as ``ax = ay = beta = 0``: always satisfied, and the candidates they
+    produce (``t`` again, or the origin) are ordinary points, hence harmless.
+    Returns ``u`` (NaN where no candidate is feasible) and the feasibility flags.
+    """
+    m, K = beta.shape
+    tx, ty = t[:, :1], t[:, 1:]
+    xs: list[FloatArray] = [tx]
+    ys: list[FloatArray] = [ty]
+    if K:
+        # Projections onto each line.
+        d = beta - (ax * tx + ay * ty)
+        xs.append(tx + d * ax)
+        ys.append(ty + d * ay)
+        # Intersections of each pair of lines (Cramer's rule); parallel pairs become NaN,
+        # which fails every feasibility comparison without raising a warning.
+        i, j = np.triu_indices(K, 1)
+        if i.size:
+            a1x, a1y, b1 = ax[:, i], ay[:, i], beta[:, i]
+            a2x, a2y, b2 = ax[:, j], ay[:, j], beta[:, j]
+            det = a1x * a2y - a1y * a2x
+            ok = np.abs(det) > _PARALLEL_DET
+            inv = np.divide(1.0, det, out=np.full_like(det, np.nan), where=ok)
+            xs.append((b1 * a2y - b2 * a1y) * inv)
+            ys.append((a1x * b2 - a2x * b1) * inv)
+    finite_r = np.isfinite(r)
+    if np.any(finite_r):
+        rf = np.where(finite_r, r, np.nan)[:, None]  # NaN radius: candidates fail quietly
+        # u_hat scaled onto the circle (u_hat = 0 is inside every disc, so never needed).
+        tn = np.hypot(tx, ty)
+        # Divide by |u_hat| first: r / |u_hat| could overflow for a subnormal u_hat.
+        pos = tn > 0.0
+        xs.append(np.divide(tx, tn, out=np.full_like(tn, np.nan), where=pos) * rf)
+        ys.append(np.divide(ty, tn, out=np.full_like(tn, np.nan), where=pos) * rf)
+        if K:
+            # Line-circle intersections: foot point beta * a plus/minus the half chord along
+            # the line. Tangency lost to rounding is clamped to one point; lines that miss the
+            # circle by more than the tolerance give NaN.
+            h2 = rf * rf - beta * beta
+            rim = tol * s[:, None]
+            meets = h2 >= -(rim * (2.0 * rf + rim))
+            h = np.sqrt(np.where(meets, np.maximum(h2, 0.0), np.nan))
+            px, py = beta * ax, beta * ay
+            xs.extend((px - h * ay, px + h * ay))
+            ys.extend((py + h * ax, py - h * ax))
+    cx = np.concatenate(xs, axis=1)
+    cy = np.concatenate(ys, axis=1)
+    norm2 = cx * cx + cy * cy
+    ctol = tol * np.maximum(s[:, None], np.sqrt(norm2))
+    feas = norm2 <= (r[:, None] + ctol) ** 2  # NaN candidates compare False, silently
+    # Worst row slack, accumulated one row at a time (a loop over K <= ~10 rows, not robots):
+    # numpy reduces a short trailing axis slowly, and this keeps temporaries at (m, M).
+    worst = np.full_like(cx, np.inf)
+    slack = np.empty_like(cx)
+    term = np.empty_like(cx)
+    for k in range(K):
+        np.multiply(cx, ax[:, k : k + 1], out=slack)
+        np.multiply(cy, ay[:, k : k + 1], out=term)
+        slack += term
+        slack -= beta[:, k : k + 1]
+        np.minimum(worst, slack, out=worst)
+    feas &= worst >= -ctol
+    obj = np.where(feas, (cx - tx) ** 2 + (cy - ty) ** 2, np.inf)
+    best = np.argmin(obj, axis=1)
+    rows = np.arange(m)
+    found = np.isfinite(obj[rows, best])
+    u = np.stack([cx[rows, best], cy[rows, best]], axis=1)
+    u[~found] = np.nan
+    return u, found
+
+
+def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
+    """Solve every problem of ``qp`` exactly by closed-form active-set enumeration.
+
+    Parameters
+    ----------
+    qp : BatchQP
+        The problems.
+    tol : float, default 1e-10
+        Relative feasibility tolerance (see the module docstring): rows may be violated by up to
+        ``tol * max(1, |u_hat_i|, v_max_i, |u_i|)`` in the units of ``u``, and rows this close
+        count as active. Keep it above ~1e-13 (the parallel-lines threshold).
+
+    Returns
+    -------
+    BatchSolution
+        Infeasible problems get NaN rows in ``u`` and ``feasible = False``; nothing is raised
+        (see :func:`solve_batch_or_raise`).
+
+    Raises
+    ------
+    ArgumentError
+        If ``qp`` is not a :class:`BatchQP` or ``tol`` is not a positive finite number.
+
+    Examples
+    --------
+    The corner of the quadrant ``x >= 1, y >= 1`` is the closest point to the origin:
+
+    >>> qp = build_batch_qp([[0.0, 0.0]], [[[1.0, 0.0], [0.0, 1.0]]], [[1.0, 1.0]])
+    >>> sol = solve_batch(qp)
+    >>> sol.u.tolist(), sol.active.tolist()
+    ([[1.0, 1.0]], [[True, True]])
+    """
+    _check_positive(tol, "tol")
+    if not isinstance(qp, BatchQP):
+        raise ArgumentError(f"qp must be a BatchQP (see build_batch_qp), got {type(qp).__name__}")
+    n, K = qp.n, qp.K
+    t, r = qp.target, qp.speed_limit
+    tnorm = np.hypot(t[:, 0], t[:, 1])
+    s = np.maximum(np.maximum(1.0, tnorm), np.where(np.isfinite(r), r, 0.0))
+    slack_tol = tol * s
+
+    norm = np.hypot(qp.A[..., 0], qp.A[..., 1])
+    # A line farther than s / tol from the origin is "at infinity" (covers a = 0 exactly).
+    degenerate = qp.mask & (norm * s[:, None] <= tol * np.abs(qp.b))
+    blocked = np.any(degenerate & (qp.b > 0.0), axis=1)
+    use = qp.mask & ~degenerate  # implies norm > 0
+    inv_norm = np.divide(1.0, norm, out=np.zeros_like(norm), where=use)
+    ax = qp.A[..., 0] * inv_norm
+    ay = qp.A[..., 1] * inv_norm
+    beta = qp.b * inv_norm
+
+    # Fast path: u_hat is admissible.
+    ok0 = ~blocked & (tnorm <= r + slack_tol)
+    if K:
+        ok0 &= np.all(ax * t[:, :1] + ay * t[:, 1:] - beta >= -slack_tol[:, None], axis=1)
+    u = np.full((n, 2), np.nan)
+    u[ok0] = t[ok0]
+    feasible = ok0.copy()
+
+    todo = np.flatnonzero(~ok0 & ~blocked)
+    n_cand = 2 + 3 * K + K * (K - 1) // 2
+    chunk = max(1, _CHUNK_ELEMENTS // max(1, n_cand * K))
+    for start in range(0, todo.size, chunk):  # chunks of robots, not robots
+        idx = todo[start : start + chunk]
+        u_c, ok_c = _solve_enumerated(t[idx], ax[idx], ay[idx], beta[idx], r[idx], s[idx], tol)
+        u[idx] = u_c
+        feasible[idx] = ok_c
+
+    # NaN rows of infeasible robots compare False here, without warnings.
+    resid = ax * u[:, :1] + ay * u[:, 1:] - beta
+    unorm = np.hypot(u[:, 0], u[:, 1])
+    utol = tol * np.maximum(s, unorm)
+    active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
+    speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)
+    return BatchSolution(u=u, feasible=feasible, active=active, speed_active=speed_active)
+
+
+def solve_batch_or_raise(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
+    """Like :func:`solve_batch`, but raise if any problem is infeasible.
+
+    Raises
+    ------
+    SafetyFilterError
+        Naming the infeasible robots; its ``problem`` is ``qp.subset(indices)``, the offending
+        problems in ascending robot order.
+
+    Examples
+    --------
+    >>> A = [[[1.0, 0.0], [-1.0, 0.0]], [[1.0, 0.0], [-1.0, 0.0]]]
+    >>> qp = build_batch_qp([[0.0, 0.0], [0.0, 0.0]], A, [[0.0, -1.0], [1.0, 0.0]])
+    >>> try:
+    ...     solve_batch_or_raise(qp)
+    ... except SafetyFilterError as err:
+    ...     print(err, err.problem.n)
+    safety-filter QP infeasible for 1 of 2 robots: indices [1] 1
+    """
+    sol = solve_batch(qp, tol=tol)
+    bad = sol.infeasible_indices
+    if bad.size:
+        raise SafetyFilterError(
+            f"safety-filter QP infeasible for {bad.size} of {qp.n} robots: indices "
+            f"{_format_indices(bad)}",
+            problem=qp.subset(bad),
+        )
+    return sol
