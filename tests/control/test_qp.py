@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from numpy.typing import NDArray
 
-import terracover.control.qp as qpmod
+import terracover.control.qp.coupled as qpmod
 from terracover.control.qp import (
     QP,
     BatchQP,
