@@ -18,7 +18,7 @@ from scenario_cases import BASE, load_checked
 
 from terracover.errors import ScenarioError
 from terracover.io.team import read_team_csv
-from terracover.scenario import LIMITS, RobotSpec, Scenario
+from terracover.scenario import LIMITS, SECTIONS, RobotSpec, Scenario
 
 
 def edit(old: str, new: str, text: str = BASE) -> str:
@@ -156,7 +156,9 @@ YAML_CASES = [
     (
         "unknown-filter",
         edit("speed_limit: 0.2", "speed_limt: 0.2"),
-        "s.yaml:21:3: filter.speed_limt: unknown key 'speed_limt' (allowed: alpha, speed_limit, combine, walls, on_infeasible, collisions, safety_distance, margin, terrain_barriers, smoothing, speed_polygon, enabled); did you mean 'speed_limit'?",
+        # The filter's keys are its declared settings: the list follows FilterConfig's fields.
+        "s.yaml:21:3: filter.speed_limt: unknown key 'speed_limt' (allowed: "
+        f"{', '.join(SECTIONS['filter'].allowed)}); did you mean 'speed_limit'?",
     ),
     (
         "unknown-robot",

@@ -9,6 +9,7 @@ import pytest
 from scenario_cases import BASE
 
 from terracover.cli import main
+from terracover.scenario import SECTIONS
 from terracover.scenario.jsonschema import scenario_json_schema
 
 
@@ -23,9 +24,7 @@ def test_check_a_bad_file_prints_one_line_and_exits_2(
     assert err.count("\n") == 1 and err.endswith("\n")
     assert err == (
         f"terracover: error: {path}:21:3: filter.speed_limt: unknown key 'speed_limt' (allowed: "
-        "alpha, speed_limit, combine, walls, on_infeasible, collisions, safety_distance, margin, "
-        "terrain_barriers, smoothing, speed_polygon, enabled); did you mean "
-        "'speed_limit'?\n"
+        f"{', '.join(SECTIONS['filter'].allowed)}); did you mean 'speed_limit'?\n"
     )
 
 
