@@ -91,3 +91,17 @@ def test_rings_benchmark_runs_on_a_few_ponds(capsys):
     assert row["rings"] == 10 and row["ponds"] == 9  # the arena's ring and one per pond
     assert row["partition_ms"] > 0 and 0 < row["mass"] <= 1.0
     assert "| ponds | ground rings |" in out
+
+
+def test_user_benchmark_runs_on_a_tiny_team(capsys):
+    from benchmarks import user
+
+    out = user.main(
+        ["--sizes", "10", "--repeats", "2", "--warmup", "1", "--run-robots", "6"]
+        + ["--short", "1", "--long", "3", "--rounds", "1", "--no-reproduce"]
+    )
+    text = capsys.readouterr().out
+    assert "Controller.step" in text and "terracover run, 6 robots" in text
+    (row,) = out["controller"]
+    assert row["n"] == 10 and 0 < row["step_ms"] <= row["p90_ms"]
+    assert out["run"]["peak_rss_mb"] > 0 and out["reproduce"] is None

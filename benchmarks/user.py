@@ -1,0 +1,166 @@
+"""The speed a user sees: the online controller, a whole ``terracover run``, and ``reproduce``.
+
+``benchmarks.step`` times the parts of one control step; this times what a user runs:
+
+* ``Controller.step`` (the online controller, :class:`terracover.Controller`) at each size, in
+  closed loop with the caller's own Euler step: the median over ``--repeats`` steps after
+  ``--warmup`` untimed ones;
+* ``terracover run`` end to end, black-box, as a user would: a team of ``--run-robots`` (half
+  rabbits, half turtles, as in ``benchmarks.step``) written as a team CSV, run for
+  ``--long`` and ``--short`` steps with ``--no-figures --quiet``; the time per step is the
+  difference of the two wall times over the difference of the steps (so the start-up and the
+  world's construction cancel), and the peak RSS is the longer run's (``wait4``);
+* ``terracover reproduce`` (with its figures and GIFs) as one process: wall time and peak RSS.
+
+Every process-level measurement is repeated ``--rounds`` times and the median is given.
+
+Run from the repository root: ``PYTHONPATH=src python -m benchmarks.user``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.step import random_team
+from terracover import Controller, load_scenario
+from terracover.io.team import team_to_csv
+from terracover.scenario import RobotSpec
+
+SCENARIO = "paper-exp2"
+SIZES = (100, 1000, 10000)
+
+
+def controller_step(n: int, repeats: int, warmup: int, seed: int = 0) -> dict[str, Any]:
+    """Median wall and CPU time (ms) of ``Controller.step`` for ``n`` robots in closed loop."""
+    base = load_scenario(SCENARIO)
+    species, start = random_team(base.world, n, np.random.default_rng(seed))
+    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    scenario = base.with_team(team)
+    ctrl = Controller(scenario)
+    dt = scenario.simulation.dt
+    p = scenario.start_poses
+    walls, cpus = [], []
+    for k in range(warmup + repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        cmd = ctrl.step(p)
+        t1, c1 = time.perf_counter(), time.process_time()
+        p = p + dt * cmd.velocity
+        if k >= warmup:
+            walls.append(t1 - t0)
+            cpus.append(c1 - c0)
+    return {
+        "n": n,
+        "step_ms": 1e3 * statistics.median(walls),
+        "step_cpu_ms": 1e3 * statistics.median(cpus),
+        "p90_ms": 1e3 * float(np.percentile(walls, 90)),
+    }
+
+
+def _timed(cmd: list[str]) -> tuple[float, float]:
+    """Wall seconds and peak RSS (MB) of one child process, which must succeed."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    if status != 0:
+        err = proc.stderr.read().decode() if proc.stderr else ""
+        raise RuntimeError(f"{' '.join(cmd)} failed: {err.strip()}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def run_per_step(robots: int, short: int, long: int, rounds: int, seed: int = 0) -> dict[str, Any]:
+    """``terracover run`` of ``robots`` robots: ms per step (long minus short run) and peak RSS."""
+    base = load_scenario(SCENARIO)
+    species, start = random_team(base.world, robots, np.random.default_rng(seed))
+    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    per_step, rss = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / "team.csv"
+        csv.write_text(team_to_csv(team), encoding="utf-8")
+        for r in range(rounds):
+            walls = {}
+            for steps in (short, long):
+                out = Path(tmp) / f"run-{r}-{steps}"
+                cmd = [sys.executable, "-m", "terracover.cli", "run", SCENARIO, "--team", str(csv)]
+                cmd += ["--steps", str(steps), "--out", str(out), "--no-figures", "--quiet"]
+                walls[steps], peak = _timed(cmd)
+            per_step.append((walls[long] - walls[short]) / (long - short))
+            rss.append(peak)
+    return {
+        "robots": robots,
+        "steps": f"{long} - {short}",
+        "per_step_ms": 1e3 * statistics.median(per_step),
+        "range_ms": (1e3 * min(per_step), 1e3 * max(per_step)),
+        "peak_rss_mb": statistics.median(rss),
+    }
+
+
+def reproduce_wall(rounds: int) -> dict[str, Any]:
+    """Wall time (s) and peak RSS (MB) of ``terracover reproduce`` with figures and GIFs."""
+    walls, rss = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            cmd = [sys.executable, "-m", "terracover.cli", "reproduce", "--quiet"]
+            wall, peak = _timed([*cmd, "--out", str(Path(tmp) / f"repro-{r}")])
+            walls.append(wall)
+            rss.append(peak)
+    return {
+        "wall_s": statistics.median(walls),
+        "runs": walls,
+        "peak_rss_mb": statistics.median(rss),
+    }
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.user", description=__doc__)
+    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--run-robots", type=int, default=1000)
+    ap.add_argument("--short", type=int, default=10)
+    ap.add_argument("--long", type=int, default=70)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--no-run", action="store_true", help="skip the terracover run timing")
+    ap.add_argument("--no-reproduce", action="store_true", help="skip the reproduce timing")
+    args = ap.parse_args(argv)
+    load = os.getloadavg()[0]
+    print(f"terracover, what a user sees ({SCENARIO}); load average at start {load:.2f}")
+    out: dict[str, Any] = {"load": load, "controller": [], "run": None, "reproduce": None}
+    print("| Controller.step, n | median (ms) wall (CPU) | p90 (ms) |\n|---|---|---|")
+    for n in args.sizes:
+        row = controller_step(n, args.repeats, args.warmup)
+        out["controller"].append(row)
+        print(f"| {n:,} | {row['step_ms']:.2f} ({row['step_cpu_ms']:.2f}) | {row['p90_ms']:.2f} |")
+    if not args.no_run:
+        run = run_per_step(args.run_robots, args.short, args.long, args.rounds)
+        out["run"] = run
+        lo, hi = run["range_ms"]
+        print(
+            f"terracover run, {run['robots']:,} robots, steps {run['steps']}: "
+            f"{run['per_step_ms']:.1f} ms per step (range {lo:.1f}-{hi:.1f} over "
+            f"{args.rounds} rounds), peak RSS {run['peak_rss_mb']:.0f} MB"
+        )
+    if not args.no_reproduce:
+        rep = reproduce_wall(args.rounds)
+        out["reproduce"] = rep
+        runs = ", ".join(f"{w:.1f}" for w in rep["runs"])
+        print(
+            f"terracover reproduce: {rep['wall_s']:.1f} s wall (runs: {runs}), "
+            f"peak RSS {rep['peak_rss_mb']:.0f} MB"
+        )
+    return out
+
+
+if __name__ == "__main__":
+    main()
