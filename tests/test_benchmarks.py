@@ -96,10 +96,8 @@ def test_rings_benchmark_runs_on_a_few_ponds(capsys):
 def test_user_benchmark_runs_on_a_tiny_team(capsys):
     from benchmarks import user
 
-    out = user.main(
-        ["--sizes", "10", "--repeats", "2", "--warmup", "1", "--run-robots", "6"]
-        + ["--short", "1", "--long", "3", "--rounds", "1", "--no-reproduce"]
-    )
+    args = "--sizes 10 --repeats 2 --warmup 1 --run-robots 6 --short 1 --long 3 --rounds 1"
+    out = user.main([*args.split(), "--no-reproduce"])
     text = capsys.readouterr().out
     assert "Controller.step" in text and "terracover run, 6 robots" in text
     (row,) = out["controller"]
