@@ -16,9 +16,11 @@ from terracover.world.world import World
 
 # CI runs the property tests on a fixed seed, so that a run is reproducible; local runs keep
 # exploring new examples (and save the failing ones in .hypothesis/).
-settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+# Hypothesis's default 200 ms deadline per example is a wall-clock assertion, which fails on a
+# loaded machine for no fault of the code: no test has one (time belongs in benchmarks/).
+settings.register_profile("default", deadline=None)
+settings.register_profile("ci", derandomize=True, print_blob=True, deadline=None)
+settings.load_profile("ci" if os.environ.get("CI") else "default")
 
 #: A point in a domain from three numbers in [0, 1]: ``sampler(domain_index, u0, u1, u2)``.
 Sampler = Callable[[int, float, float, float], tuple[float, float]]

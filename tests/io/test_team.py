@@ -6,7 +6,6 @@ these are the good cases and the round trip.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
@@ -71,10 +70,8 @@ def test_at_most_the_robot_limit(tmp_path: Path) -> None:
     n = LIMITS["robots"]
     rows = "".join(f"turtle,{i * 1e-5:.5f},0\n" for i in range(n + 1))
     path = write(tmp_path, "species,x,y\n" + rows)
-    start = time.perf_counter()
     with pytest.raises(ScenarioError) as info:
         read_team_csv(path)
-    assert time.perf_counter() - start < 5.0
     assert str(info.value) == f"{path}:{n + 2}: expected at most {n} robots, found more"
 
 

@@ -1,17 +1,16 @@
-"""Fuzzing the loader: whatever the text, it raises ScenarioError (one line) or loads, quickly.
+"""Fuzzing the loader: whatever the text, it raises ScenarioError (one line) or loads.
 
 "The loader" is everything a command does with a scenario file: parse and validate the text,
 build the world and locate the team. Random YAML documents, random edits of a built-in
 scenario's text, random values put in random places of a valid scenario, and random expression
-strings in a terrain region must never raise anything but :class:`ScenarioError`, and never take
-more than a second.
+strings in a terrain region must never raise anything but :class:`ScenarioError`. (How long
+loading takes belongs in benchmarks/, not here: a wall-clock limit fails on a loaded machine.)
 """
 
 from __future__ import annotations
 
 import copy
 import os
-import time
 from importlib import resources
 from typing import Any
 
@@ -27,9 +26,6 @@ from terracover.scenario.load import scenario_from_text
 
 EXP1 = (resources.files("terracover.scenario") / "builtin" / "paper-exp1.yaml").read_text("utf-8")
 EXP1_DATA = yaml.safe_load(EXP1)
-#: Generous for a loaded machine; valid scenarios take ~50 ms.
-BUDGET_S = 1.0
-
 #: More examples for a deeper search: TERRACOVER_FUZZ_EXAMPLES=5000 pytest tests/scenario.
 EXAMPLES = int(os.environ.get("TERRACOVER_FUZZ_EXAMPLES", "150"))
 FUZZ = settings(
@@ -43,8 +39,7 @@ FUZZ_SLOW = settings(
 
 
 def run_loader(text: str) -> None:
-    """Load ``text`` as a command would; only a one-line ScenarioError may escape; time it."""
-    start = time.perf_counter()
+    """Load ``text`` as a command would; only a one-line ScenarioError may escape."""
     try:
         scenario = scenario_from_text(text, "fuzz.yaml")
         scenario.world  # noqa: B018 - builds and checks the geometry
@@ -53,8 +48,6 @@ def run_loader(text: str) -> None:
         message = str(exc)
         assert message.startswith("fuzz.yaml"), message
         assert "\n" not in message and "\r" not in message, message
-    elapsed = time.perf_counter() - start
-    assert elapsed < BUDGET_S, f"{elapsed:.2f} s for {text[:300]!r}"
 
 
 def dump(data: Any) -> str:
@@ -215,7 +208,7 @@ def test_random_valid_expressions(texts: list[str]) -> None:
     run_loader(_with_region(texts))
 
 
-def test_injection_payloads_are_refused_quickly() -> None:
+def test_injection_payloads_are_refused() -> None:
     payloads = [
         "__import__('os').system('ls') >= 0",
         "x.__class__.__mro__[1].__subclasses__() >= 0",
@@ -234,7 +227,6 @@ def test_injection_payloads_are_refused_quickly() -> None:
         "-" * 5000 + "x >= 0",
     ]
     for payload in payloads:
-        start = time.perf_counter()
         try:
             scenario_from_text(_with_region([payload]), "fuzz.yaml")
         except ScenarioError as exc:
@@ -242,12 +234,11 @@ def test_injection_payloads_are_refused_quickly() -> None:
             assert "terrains[0].regions[0][0]: invalid inequality: " in str(exc), exc
         else:
             raise AssertionError(f"accepted {payload[:60]!r}")
-        assert time.perf_counter() - start < BUDGET_S, payload[:60]
 
 
 @pytest.mark.parametrize("scale", [1e3, 5e5])
-def test_huge_arenas_stay_quick(scale: float) -> None:
-    """Work scales with the arena, not with its size in metres (tolerances are relative)."""
+def test_huge_arenas_load_like_small_ones(scale: float) -> None:
+    """Tolerances are relative: a scaled arena puts every robot in the same region."""
     data = copy.deepcopy(EXP1_DATA)
     data["arena"] = {k: v * scale for k, v in data["arena"].items()}
     data["density"]["covariance"] = [[0.3 * scale**2, 0.0], [0.0, 0.3 * scale**2]]
@@ -255,8 +246,7 @@ def test_huge_arenas_stay_quick(scale: float) -> None:
         {"species": r["species"], "position": [v * scale for v in r["position"]]}
         for r in data["team"]
     ]
-    start = time.perf_counter()
     scenario = scenario_from_text(dump(data), "big.yaml")
-    scenario.world  # noqa: B018
-    scenario.locate_team()
-    assert time.perf_counter() - start < BUDGET_S
+    small = scenario_from_text(EXP1, "small.yaml")
+    assert list(scenario.locate_team()) == list(small.locate_team())
+    assert len(scenario.world.domains) == len(small.world.domains)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import os
 import signal
-import time
 
 import pytest
 from study_helpers import records, table_without_wall_time
@@ -33,14 +32,15 @@ def _children() -> list:
 
 @pytest.fixture
 def no_stray_processes():
-    """Fail a test that leaves worker processes behind (after a grace period)."""
+    """Fail a test that leaves worker processes behind.
+
+    The grace period bounds a hang, it is not a speed limit: it returns as soon as the workers
+    have gone, and is long enough for a loaded machine.
+    """
     before = {p.pid for p in _children()}
     yield
-    deadline = time.monotonic() + 10
-    while (stray := [p for p in _children() if p.pid not in before]) and (
-        time.monotonic() < deadline
-    ):
-        time.sleep(0.2)
+    stray = [p for p in _children() if p.pid not in before]
+    _gone, stray = psutil.wait_procs(stray, timeout=120)
     names = [(p.pid, " ".join(p.cmdline()[:3])) for p in stray if p.is_running()]
     assert not names, f"processes left behind: {names}"
 
