@@ -31,6 +31,14 @@ def test_cells_prints_the_partition_as_json(capsys):
     assert set(r0) == {"robot", "species", "region", "mass", "centroid", "cost"}
     assert r0["species"] == "rabbit" and r0["region"] == "ground.1"
     assert data["cost"] == pytest.approx(sum(r["cost"] for r in data["robots"]))
+    # the numbers are the partition the simulation starts from, not just well-shaped
+    from terracover import load_scenario, simulate
+
+    start = simulate(load_scenario("paper-exp2"), steps=0)
+    assert data["cost"] == pytest.approx(float(start.cost["capable"][0]), rel=1e-12)
+    centroids = [c for r in data["robots"] for c in r["centroid"]]
+    assert centroids == pytest.approx(start.final.centroid.ravel().tolist(), rel=1e-12)
+    assert [r["mass"] for r in data["robots"]] == pytest.approx(start.final.mass.tolist())
 
 
 def test_cells_paper_grid_and_team_file(tmp_path, capsys):

@@ -61,8 +61,11 @@ def test_both_costs_recorded(paper_run):
     _, result = paper_run
     assert set(result.cost) == {"capable", "paper"}
     assert result.cost["paper"].shape == result.times.shape
+    assert result.cost["capable"].shape == result.times.shape
     # Under the paper's cells some accessible mass is owned by nobody, so its cost is lower.
     assert np.all(result.unassigned["capable"] < 1e-9)
+    assert np.all(result.unassigned["paper"] > 0.01)
+    assert np.all(result.cost["paper"] < result.cost["capable"])
 
 
 def test_run_is_deterministic():

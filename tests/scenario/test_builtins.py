@@ -13,7 +13,7 @@ from terracover.scenario.summary import describe
 
 
 def _undeclared_keys(name: str) -> list[str]:
-    """Keys of a built-in scenario that the scenario schema does not declare (yet)."""
+    """Keys of a built-in scenario that the scenario schema does not declare."""
     from importlib import resources
 
     text = (resources.files("terracover.scenario") / "builtin" / f"{name}.yaml").read_text("utf-8")
@@ -21,25 +21,16 @@ def _undeclared_keys(name: str) -> list[str]:
     return sorted({where for where, problem in problems if problem == "no value is allowed here"})
 
 
-def _params() -> list[object]:
-    """Every built-in; those using keys that other work adds to the format are expected to
-    fail until the schema declares them (the reason lists the keys)."""
-    out: list[object] = []
-    for name in builtin_names():
-        keys = _undeclared_keys(name)
-        if keys:
-            reason = f"uses keys the scenario schema does not declare yet: {', '.join(keys)}"
-            out.append(pytest.param(name, marks=pytest.mark.xfail(reason=reason, strict=False)))
-        else:
-            out.append(name)
-    return out
-
-
 def test_the_paper_scenarios_are_built_in() -> None:
     assert set(PAPER) <= set(builtin_names())
 
 
-@pytest.mark.parametrize("name", _params())
+@pytest.mark.parametrize("name", builtin_names())
+def test_builtin_keys_are_in_the_schema(name: str) -> None:
+    assert _undeclared_keys(name) == []
+
+
+@pytest.mark.parametrize("name", builtin_names())
 def test_builtin_loads(name: str) -> None:
     scenario = load_scenario(name)
     text = describe(scenario)  # builds the world (and synthesised barriers), locates the team

@@ -222,7 +222,7 @@ def test_bad_documents_do_not_validate(change: Any, where: str) -> None:
 
 
 def test_with_the_jsonschema_package() -> None:
-    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema = pytest.importorskip("jsonschema", reason="the test extra installs jsonschema")
     validator = jsonschema.Draft202012Validator
     validator.check_schema(SCHEMA)
     for name, document in all_documents():

@@ -57,11 +57,8 @@ def test_study_errors_are_terracover_errors():
 def test_wired_into_terracover_main(tmp_path, capsys):
     from terracover import cli
 
-    try:
-        cli.build_parser().parse_args(["study", "x.yaml", "--out", "o"])
-    except SystemExit:
-        capsys.readouterr()
-        pytest.skip("terracover.cli does not add the study commands yet")
+    args = cli.build_parser().parse_args(["study", "x.yaml", "--out", "o"])
+    assert args.func.__name__ == "cmd_study"
     (tmp_path / "bad.yaml").write_text("name: bad\nbase: paper-exp2\nreplicates: -1\n")
     assert cli.main(["study", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "o")]) == 2
     assert "bad.yaml:3:13: replicates" in capsys.readouterr().err
