@@ -62,3 +62,34 @@ def test_wired_into_terracover_main(tmp_path, capsys):
     (tmp_path / "bad.yaml").write_text("name: bad\nbase: paper-exp2\nreplicates: -1\n")
     assert cli.main(["study", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "o")]) == 2
     assert "bad.yaml:3:13: replicates" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("missing", ["dask", "distributed", "pyarrow"])
+def test_without_the_study_extra_exit_2_and_nothing_written(tmp_path, capsys, monkeypatch, missing):
+    """A fresh install without ``[study]``: one line naming the extra, and no study folder."""
+    import importlib.util
+
+    from terracover import cli
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == missing else real(name, *a)
+    )
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    out = tmp_path / "o"
+    assert cli.main(["study", str(tmp_path / "tiny.yaml"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "install terracover[study]" in err and f"{missing} not installed" in err
+    assert not out.exists()
+
+
+def test_the_docs_way_to_read_the_table_works(sequential):
+    """docs/studies.md reads results.parquet with pyarrow alone (pandas is not installed)."""
+    from pathlib import Path
+
+    pq = pytest.importorskip("pyarrow.parquet")
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "studies.md").read_text("utf-8")
+    assert '`pyarrow.parquet.read_table("DIR/results.parquet").to_pydict()`' in docs
+    table = pq.read_table(sequential / "results.parquet").to_pydict()
+    assert {"run", "key", "status"} <= set(table)

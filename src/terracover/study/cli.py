@@ -30,9 +30,10 @@ def _workers(text: str) -> int:
 
 def cmd_study(args: argparse.Namespace) -> int:
     """Run a study into ``--out``; see the module docstring for the exit codes."""
-    from terracover.study.engine import run_study
+    from terracover.study.engine import require_study_extra, run_study
     from terracover.study.spec import load_study
 
+    require_study_extra(dask=not (args.scheduler is None and args.workers == 0))
     study = load_study(args.study)
     quiet = args.quiet
     try:

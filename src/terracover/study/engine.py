@@ -30,7 +30,7 @@ from terracover.study.table import (
     write_table,
 )
 
-__all__ = ["StudyOutcome", "dask_client", "prepare_folder", "run_study"]
+__all__ = ["StudyOutcome", "dask_client", "prepare_folder", "require_study_extra", "run_study"]
 
 MANIFEST = "study.json"
 STUDY_COPY = "study.yaml"
@@ -235,6 +235,31 @@ def _run_dask(client: Any, tasks: list[RunTask], sink: _Sink) -> list[str]:
     return lost
 
 
+def require_study_extra(*, dask: bool = True) -> None:
+    """Refuse, before anything is written, when a package of the study extra is missing.
+
+    Parameters
+    ----------
+    dask : bool
+        Whether Dask is needed too (not for sequential runs, ``workers=0``); pyarrow always is,
+        for the results table.
+
+    Raises
+    ------
+    StudyError
+        A missing package, with the command that installs it.
+    """
+    from importlib.util import find_spec
+
+    needed = ("pyarrow", "dask", "distributed") if dask else ("pyarrow",)
+    missing = [name for name in needed if find_spec(name) is None]
+    if missing:
+        raise StudyError(
+            f"studies need the study extra ({', '.join(missing)} not installed): "
+            "install terracover[study], e.g. pip install 'terracover[study]'"
+        )
+
+
 def run_study(
     study: Study,
     out: str | Path,
@@ -270,7 +295,10 @@ def run_study(
     Raises
     ------
     OutputError, StudyError
+        ``StudyError`` also when the study extra (``pip install terracover[study]``) is
+        missing; then nothing is written.
     """
+    require_study_extra(dask=not (scheduler is None and workers == 0 and client is None))
     folder = prepare_folder(out, study)
     runs = study.runs()
     stored = stored_keys(folder)

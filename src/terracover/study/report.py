@@ -68,6 +68,9 @@ def load_results(folder: str | Path) -> tuple[dict[str, list[Any]], dict[str, An
     path = folder / TABLE
     if not path.is_file():
         raise StudyError(f"{folder}: no {TABLE}; run `terracover study` into this folder first")
+    from terracover.study.engine import require_study_extra
+
+    require_study_extra(dask=False)
     import pyarrow.parquet as pq
 
     try:
