@@ -56,3 +56,33 @@ def test_an_error_in_the_block_leaves_the_target_alone(tmp_path: Path) -> None:
         (stage / "new.txt").write_text("new")
         raise KeyError("the job failed")
     assert os.listdir(tmp_path) == []
+
+
+@pytest.fixture(params=[0o022, 0o027, 0o077])
+def umask(request):
+    old = os.umask(request.param)
+    try:
+        yield request.param
+    finally:
+        os.umask(old)
+
+
+def test_folders_and_files_follow_the_umask(tmp_path, umask):
+    target = tmp_path / "run"
+    with staged_folder(target) as stage:
+        (stage / "sub").mkdir()
+        write_text_atomic(stage / "a.txt", "a\n")
+    assert target.stat().st_mode & 0o777 == 0o777 & ~umask
+    assert (target / "sub").stat().st_mode & 0o777 == 0o777 & ~umask
+    assert (target / "a.txt").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_a_replaced_folder_keeps_its_mode(tmp_path, umask):
+    target = tmp_path / "run"
+    target.mkdir()
+    target.chmod(0o750)
+    (target / "old.txt").write_text("old")
+    with staged_folder(target, force=True) as stage:
+        (stage / "new.txt").write_text("new")
+    assert target.stat().st_mode & 0o777 == 0o750
+    assert [p.name for p in target.iterdir()] == ["new.txt"]

@@ -4,13 +4,17 @@ Everything goes into a hidden temporary folder beside the target; only when the 
 it moved into place (an atomic rename on one file system). An existing non-empty folder is
 refused unless ``force``; with ``force`` it is replaced only after the new one is complete, so
 Ctrl-C or an error at any point leaves the previous results as they were.
+
+Folders and files get the permissions of the user's umask, as any other tool's output does
+(``tempfile``'s 0700 and 0600 would hide results from the group on a shared disk); a replaced
+folder keeps the mode it had.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import tempfile
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -18,6 +22,18 @@ from pathlib import Path
 from terracover.errors import ArgumentError, OutputError
 
 __all__ = ["check_target", "staged_folder", "write_text_atomic"]
+
+
+def _unique_sibling(parent: Path, prefix: str) -> Path:
+    """A new empty folder in ``parent``, made with the umask's permissions (unlike mkdtemp)."""
+    for _ in range(100):
+        path = parent / f"{prefix}{uuid.uuid4().hex[:12]}"
+        try:
+            path.mkdir(0o777)
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(f"no free temporary name {prefix}* in {parent}")  # pragma: no cover
 
 
 def _path(target: object) -> Path:
@@ -71,7 +87,9 @@ def staged_folder(target: str | Path, *, force: bool = False) -> Iterator[Path]:
     parent = target.resolve().parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=parent))
+        stage = _unique_sibling(parent, f".{target.name}.partial-")
+        if target.is_dir():  # a replaced folder keeps its mode
+            stage.chmod(target.stat().st_mode & 0o7777)
     except OSError as exc:
         raise OutputError(f"{target}: cannot create output folder: {exc.strerror}") from None
     try:
@@ -94,7 +112,7 @@ def _move_into_place(stage: Path, target: Path, parent: Path) -> None:
     """Replace ``target`` by ``stage``; if that fails, the previous ``target`` is put back."""
     old = None
     if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
+        old = _unique_sibling(parent, f".{target.name}.old-")
         os.replace(target, old / "previous")
     try:
         os.replace(stage, target)
@@ -120,8 +138,9 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     path = _path(path)
     if not isinstance(text, str):
         raise ArgumentError(f"text must be a string, got {type(text).__name__}")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    tmp = str(path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:12]}.tmp"))
+    try:  # mode 0666 less the umask, as any other tool's files (mkstemp's would be 0600)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
