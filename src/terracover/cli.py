@@ -17,7 +17,7 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from terracover import __version__
+from terracover import __version__, interrupt
 from terracover.errors import PartitionError, SafetyFilterError, TerracoverError
 
 __all__ = ["main"]
@@ -216,11 +216,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``terracover`` command; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``terracover`` command; returns the exit code.
+
+    Ctrl-C handling is installed first (see :mod:`terracover.interrupt`). Called with ``argv``
+    (from Python), the previous SIGINT handler is given back on return. As the command
+    (``argv`` None), once results are in place SIGINT is ignored until the process exits, so
+    that exit 0 always means the results are in place and 130 that the old ones are untouched.
+    """
+    interrupt.install()  # first: nothing slow has been imported yet
+    try:
+        return _main(argv)
+    finally:
+        if argv is not None or not interrupt.committed():
+            interrupt.uninstall()
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("terracover: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if getattr(args, "steps", None) is not None and args.steps < 0:
         parser.error("--steps must be >= 0")
+    code = _run(args)
+    if code == 0 and interrupt.interrupted() and not interrupt.committed():
+        # a library swallowed the KeyboardInterrupt; the job went on, but it was interrupted
+        print("terracover: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except BrokenPipeError:  # the reader (e.g. `| head`) left; not an error of ours

@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from terracover.errors import ArgumentError, OutputError
+from terracover.interrupt import commit
 
 __all__ = ["check_target", "staged_folder", "write_text_atomic"]
 
@@ -98,7 +99,8 @@ def staged_folder(target: str | Path, *, force: bool = False) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     try:
-        _move_into_place(stage, target, parent)
+        with commit():  # an interrupt, even one a library swallowed, stops the job here
+            _move_into_place(stage, target, parent)
     except BaseException as exc:
         shutil.rmtree(stage, ignore_errors=True)
         if isinstance(exc, OSError) and not isinstance(exc, OutputError):
