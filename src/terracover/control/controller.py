@@ -282,7 +282,10 @@ class Controller:
         self._high = np.array([a.xmax + tol, a.ymax + tol])
         p = dynamics.point(state)
         self._in_arena(state, p)
-        self.filter.check_start(p, self.species)
+        steered = None
+        if isinstance(dynamics, Unicycle):
+            steered = f"its look-ahead point, {dynamics.lookahead:g} m ahead of it,"
+        self.filter.check_start(p, self.species, written=state[:, :2], steered=steered)
 
     def _state(self, poses: ArrayLike, n: int | None) -> NDArray[np.float64]:
         """``poses`` as an owned float array of ``n`` (any if None) rows of this dynamics."""

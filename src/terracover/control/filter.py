@@ -192,6 +192,9 @@ class SafetyFilter:
         # Robots of one accessible domain share their barriers: evaluate them per group.
         self.groups: list[tuple[NDArray[np.intp], list[Barrier]]] = []
         self.synthesised: dict[int, SynthesisReport] = {}
+        #: Domains whose barrier is synthesised from geometry (a map, or ``terrain_barriers:
+        #: synthesised``), not only eroded by a margin.
+        self.from_geometry: set[int] = set()
         for d in np.unique(self.access):
             barriers = self._terrain(int(d)) + wall_list
             self.groups.append((np.flatnonzero(self.access == d), barriers))
@@ -217,6 +220,8 @@ class SafetyFilter:
                 self.world, d, float(smoothing), spacing, erode=float(self.config.margin)
             )
             self.synthesised[d] = report
+            if synthesise:
+                self.from_geometry.add(d)
             return [barrier]
         constraints = domain.constraints if domain.constraints is not None else ()
         terrain: list[Barrier] = [TerrainBarrier(c) for c in constraints]
@@ -224,38 +229,76 @@ class SafetyFilter:
             terrain = [MinBarrier(terrain)]
         return terrain
 
-    def check_start(self, positions: NDArray[np.float64], species: Sequence[str]) -> None:
+    def check_start(
+        self,
+        positions: NDArray[np.float64],
+        species: Sequence[str],
+        *,
+        written: NDArray[np.float64] | None = None,
+        steered: str | None = None,
+    ) -> None:
         """Refuse a start where some robot's barrier is already negative.
 
         With a margin (unicycles) a robot can be on its terrain and still too close to its edge
         or to a wall; the filter would then have to push it back, which it cannot promise.
 
+        Parameters
+        ----------
+        positions : (n, 2) array
+            The points the barriers are evaluated at.
+        species : sequence of str
+        written : (n, 2) array, optional
+            The positions as the user gave them, to report (``positions`` if omitted); for
+            unicycles the wheel-axle centres, of which ``positions`` are the look-ahead points.
+        steered : str, optional
+            What ``positions`` are when they differ from ``written``, e.g. "its look-ahead point
+            0.05 m ahead"; said when the margin is the reason.
+
         Raises
         ------
         PlacementError
-            Naming the first such robot, its barrier value and the margin.
+            Naming the first such robot at its written position, its barrier value, and only
+            the reasons that apply to it (margin, synthesised barrier, robot spacing).
         """
-        h = self.barrier_values(positions)
+        terrain = np.full(self.n, np.inf)
+        for idx, barriers in self.groups:
+            for b in barriers:
+                terrain[idx] = np.minimum(terrain[idx], b.value(positions[idx]))
+        spacing = (
+            self.collisions.per_robot(positions)
+            if self.collisions is not None
+            else np.full(self.n, np.inf)
+        )
+        h = np.minimum(terrain, spacing)
         bad = np.flatnonzero(h < 0.0)
-        if len(bad):
-            i = int(bad[0])
-            raise PlacementError(
-                f"robot {i} ({species[i]}) at ({positions[i, 0]:.4g}, {positions[i, 1]:.4g}) "
-                f"starts outside its safe set (barrier {h[i]:.3g}): it must be inside its "
-                "barriers' safe set (synthesised barriers give up a thin band along the edge; "
-                "`terracover check` shows it)"
-                + (
-                    f", at least {self.config.margin:g} m inside its terrain and the walls"
-                    if self.config.margin > 0
-                    else ""
+        if not len(bad):
+            return
+        i = int(bad[0])
+        at = written if written is not None else positions
+        reasons = []
+        if terrain[i] < 0.0:
+            if self.config.margin > 0:
+                who = steered if steered else "it"
+                reasons.append(
+                    f"{who} must be at least {self.config.margin:g} m inside its terrain and the "
+                    "walls"
                 )
-                + (
-                    f", and {self.config.safety_distance:g} m from other robots"
-                    if self.collisions is not None
-                    else ""
-                ),
-                robot=i,
+            if int(self.access[i]) in self.from_geometry:
+                reasons.append(
+                    "its barrier is synthesised from the terrain's geometry and gives up a thin "
+                    "band along the edge (`terracover check` shows how much)"
+                )
+            if not reasons:
+                reasons.append("it must be inside its terrain's barriers")
+        if spacing[i] < 0.0:
+            reasons.append(
+                f"it must be at least {self.config.safety_distance:g} m from the other robots"
             )
+        raise PlacementError(
+            f"robot {i} ({species[i]}) at ({at[i, 0]:.6g}, {at[i, 1]:.6g}) starts outside its "
+            f"safe set (barrier {h[i]:.3g}): " + "; ".join(reasons),
+            robot=i,
+        )
 
     def barrier_values(self, positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each robot's smallest barrier value, collisions included (``inf``: no barrier)."""

@@ -15,10 +15,13 @@ def describe(scenario: Scenario) -> str:
     Raises
     ------
     ScenarioError
-        As loading the world or locating the team would.
+        As loading the world or locating the team would, or a robot starting where ``run``
+        would refuse it (outside its barriers' safe set: a unicycle's margin, a synthesised
+        barrier's band, too close to another robot), located at the robot's entry.
     """
     world = scenario.world
     access = scenario.locate_team()
+    _check_starts(scenario)
     a = world.arena
     lines = [
         f"scenario {scenario.name}: valid ({scenario.source})",
@@ -61,6 +64,17 @@ def describe(scenario: Scenario) -> str:
         f"walls {'on' if f.walls else 'off'}"
     )
     return "\n".join(lines)
+
+
+def _check_starts(scenario: Scenario) -> None:
+    """The start check of ``terracover run``: the controller's, so that the two agree."""
+    from terracover.control.controller import Controller
+    from terracover.errors import PlacementError
+
+    try:
+        Controller(scenario)
+    except PlacementError as exc:
+        raise scenario.robot_error(exc) from None
 
 
 def _synthesised(scenario: Scenario, domain: int) -> str:
