@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import signal
@@ -38,10 +39,9 @@ def test_an_interrupt_a_library_swallows_still_stops_the_job(tmp_path, capsys, m
     real = jobs.write_results
 
     def swallowing(*args, **kwargs):
-        try:
+        # what a broad `except BaseException` in a library does
+        with contextlib.suppress(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
-        except KeyboardInterrupt:  # what a broad `except BaseException` in a library does
-            pass
         return real(*args, **kwargs)
 
     monkeypatch.setattr(jobs, "write_results", swallowing)
