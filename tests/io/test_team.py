@@ -107,3 +107,15 @@ def test_team_round_trip(tmp_path_factory: pytest.TempPathFactory, team: list[Ro
     path = tmp_path_factory.mktemp("team") / "team.csv"
     path.write_text(team_to_csv(team), encoding="utf-8")
     assert read_team_csv(path) == team
+
+
+def test_an_optional_heading_column_gives_unicycle_headings(tmp_path: Path) -> None:
+    path = write(tmp_path, "heading,species,x,y\n1.5,rabbit,-1.3,0.6\n,turtle,0,0\n")
+    team = read_team_csv(path)
+    assert [r.heading for r in team] == [1.5, None]
+    scenario = load_scenario("paper-exp2").with_team(team).with_settings(dynamics="unicycle")
+    assert scenario.start_poses.tolist() == [[-1.3, 0.6, 1.5], [0.0, 0.0, 0.0]]
+    again = read_team_csv(write(tmp_path, team_to_csv(team), "again.csv"))
+    assert [(r.species, r.position, r.gain, r.heading) for r in again] == [
+        (r.species, r.position, r.gain, r.heading) for r in team
+    ]

@@ -457,7 +457,7 @@ CSV_CASES = [
     (
         "csv-missing-header",
         "rabbit,0.4,0.6\n",
-        "team.csv:1: expected the header species,x,y (optionally gain), found 'rabbit,0.4,0.6'",
+        "team.csv:1: expected the header species,x,y (optionally gain, heading), found 'rabbit,0.4,0.6'",
     ),
     (
         "csv-bad-number",
@@ -484,12 +484,22 @@ CSV_CASES = [
     (
         "csv-repeated-column",
         "species,x,y,x\nrabbit,0.4,0.6,0.7\n",
-        "team.csv:1: expected the header species,x,y (optionally gain), found 'species,x,y,x'",
+        "team.csv:1: expected the header species,x,y (optionally gain, heading), found 'species,x,y,x'",
     ),
     (
         "csv-gain-zero",
         "species,x,y,gain\nrabbit,0.4,0.6,0\n",
         "team.csv:2: column 'gain': expected a number > 0, found '0'",
+    ),
+    (
+        "csv-heading-too-big",
+        "species,x,y,heading\nrabbit,0.4,0.6,45\n",
+        "team.csv:2: column 'heading': expected radians from -10 to 10, found '45'",
+    ),
+    (
+        "csv-heading-nan",
+        "species,heading,x,y\nrabbit,nan,0.4,0.6\n",
+        "team.csv:2: column 'heading': expected a finite number, found 'nan'",
     ),
     (
         "csv-empty-species",

@@ -1,9 +1,11 @@
-"""Team files: CSV with the header ``species,x,y`` (and an optional ``gain``), one robot a row.
+"""Team files: CSV with the header ``species,x,y`` (optional ``gain``, ``heading``), a robot a row.
 
 Positions are in metres, gains in 1/s (an empty ``gain`` cell means the scenario's
-``controller.gain``). Blank lines are skipped. Every error names the file and the line
-(``team.csv:4``) and says what was expected and what was found. Species names are checked
-against a scenario by :meth:`terracover.scenario.Scenario.with_team`.
+``controller.gain``), headings in radians counter-clockwise from +x, from -10 to 10, for
+unicycles (an empty ``heading`` cell means 0; single integrators ignore it), as a scenario's
+``team[i].heading``. The columns may come in any order. Blank lines are skipped. Every error
+names the file and the line (``team.csv:4``) and says what was expected and what was found.
+Species names are checked against a scenario by :meth:`terracover.scenario.Scenario.with_team`.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from terracover.scenario import LIMITS, RobotSpec
 __all__ = ["read_team_csv", "team_to_csv"]
 
 _REQUIRED = ("species", "x", "y")
-_OPTIONAL = ("gain",)
+_OPTIONAL = ("gain", "heading")
+#: The range of ``team[i].heading`` in a scenario file (rad).
+_HEADING = (-10.0, 10.0)
 _MAX_BYTES = 50_000_000
 
 
@@ -46,10 +50,10 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     ArgumentError
         ``path`` not a str or Path.
     ScenarioError
-        A missing file, an empty file, a header other than ``species,x,y[,gain]`` (any order,
-        each once), a row with the wrong number of fields, an empty species, a value that is
-        not a finite number, a gain that is not positive, no robots, or more than
-        ``LIMITS["robots"]`` robots.
+        A missing file, an empty file, a header other than ``species,x,y[,gain][,heading]``
+        (any order, each once), a row with the wrong number of fields, an empty species, a
+        value that is not a finite number, a gain that is not positive, a heading outside
+        [-10, 10], no robots, or more than ``LIMITS["robots"]`` robots.
 
     Examples
     --------
@@ -88,7 +92,8 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
     repeated = sorted({c for c in header if header.count(c) > 1})
     if missing or unknown or repeated:
         raise ScenarioError(
-            f"expected the header species,x,y (optionally gain), found {','.join(header)[:80]!r}",
+            "expected the header species,x,y (optionally gain, heading), found "
+            f"{','.join(header)[:80]!r}",
             f"{name}:1",
         )
     col = {c: header.index(c) for c in header}
@@ -124,14 +129,24 @@ def read_team_csv(path: str | Path) -> list[RobotSpec]:
                 raise ScenarioError(
                     f"column 'gain': expected a number > 0, found {text[:40]!r}", where
                 )
-        robots.append(RobotSpec(species, (x, y), gain, where=where))
+        heading = None
+        if "heading" in col and row[col["heading"]].strip():
+            text = row[col["heading"]].strip()
+            heading = _number(text, where, "heading")
+            if not _HEADING[0] <= heading <= _HEADING[1]:
+                raise ScenarioError(
+                    f"column 'heading': expected radians from {_HEADING[0]:g} to {_HEADING[1]:g}, "
+                    f"found {text[:40]!r}",
+                    where,
+                )
+        robots.append(RobotSpec(species, (x, y), gain, heading, where=where))
     if not robots:
         raise ScenarioError("team file has no robots (only a header)", name)
     return robots
 
 
 def team_to_csv(robots: Sequence[RobotSpec]) -> str:
-    """The CSV text of a team (``gain`` column only when some robot has its own gain).
+    """The CSV text of a team (``gain``, ``heading`` columns only when some robot has one).
 
     :func:`read_team_csv` reads it back as the same robots.
 
@@ -146,10 +161,14 @@ def team_to_csv(robots: Sequence[RobotSpec]) -> str:
         if not isinstance(r, RobotSpec):
             raise ArgumentError(f"robots[{i}] must be a RobotSpec, got {r!r}")
     with_gain = any(r.gain is not None for r in robots)
+    with_heading = any(r.heading is not None for r in robots)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["species", "x", "y", *(["gain"] if with_gain else [])])
+    optional = [*(["gain"] if with_gain else []), *(["heading"] if with_heading else [])]
+    w.writerow(["species", "x", "y", *optional])
     for r in robots:
         extra = [("" if r.gain is None else repr(r.gain))] if with_gain else []
+        if with_heading:
+            extra.append("" if r.heading is None else repr(r.heading))
         w.writerow([r.species, repr(r.position[0]), repr(r.position[1]), *extra])
     return out.getvalue()
