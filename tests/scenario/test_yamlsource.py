@@ -137,3 +137,24 @@ def test_path_text() -> None:
     assert path_text(("team", 3, "position")) == "team[3].position"
     assert path_text(("species", "rab bit", "terrains", 0)) == "species['rab bit'].terrains[0]"
     assert path_text(("a.b",)) == "['a.b']"
+
+
+@pytest.mark.parametrize(
+    ("text", "reads_as"), [("yes", "true"), ("No", "false"), ("ON", "true"), ("off", "false")]
+)
+def test_yaml_1_1_booleans_are_refused_with_a_hint(text: str, reads_as: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        load_yaml(f"terrain:\n  rest: {text}\n", "s.yaml")
+    assert str(info.value) == (
+        f"s.yaml:2:9: terrain.rest: expected true or false, found {text!r}, which YAML 1.1 "
+        f"reads as {reads_as}; write true or false (or quote it for a string)"
+    )
+
+
+@pytest.mark.parametrize("text", ["true", "false", "True", "FALSE"])
+def test_true_and_false_are_booleans(text: str) -> None:
+    assert load_yaml(f"v: {text}").data == {"v": text.lower() == "true"}
+
+
+def test_quoted_yes_is_a_string() -> None:
+    assert load_yaml("v: 'yes'").data == {"v": "yes"}

@@ -6,6 +6,7 @@ dicts, lists and scalars, and every value's key path (``team[3].position``) is m
 found later can name both.
 
 Only plain data is accepted: mappings with string keys, sequences, strings, numbers, booleans
+(``true`` and ``false``; YAML 1.1's ``yes``, ``no``, ``on`` and ``off`` are refused with a hint)
 and null. Aliases, merge keys, every other tag (``!!python/...``, ``!!binary``, custom tags, and
 dates such as ``2001-12-14``, which YAML reads as timestamps) and more than one document are
 refused. Numbers follow YAML 1.1 as PyYAML
@@ -35,6 +36,11 @@ Path = tuple[str | int, ...]
 _PLAIN_KEY = re.compile(r"[A-Za-z0-9_+<>-]+")
 
 _CORE = "tag:yaml.org,2002:"
+#: The booleans accepted as written: YAML 1.2's (YAML 1.1's yes/no/on/off, which PyYAML also
+#: reads as booleans, are refused with a hint: ``rest: yes`` works by accident, ``country: no``
+#: surprises).
+_BOOLEANS = frozenset({"true", "false", "True", "False", "TRUE", "FALSE"})
+_TRUE_WORDS = frozenset({"yes", "on", "y"})
 _SCALAR_TAGS = {f"{_CORE}{t}" for t in ("str", "int", "float", "bool", "null")}
 # YAML 1.1 floats need a dot and a signed exponent ("1.0e-3"); also accept "1e-3", "1.5e3".
 _EXPONENT_FLOAT = re.compile(
@@ -246,6 +252,13 @@ def load_yaml(text: str, source: str = "<string>") -> Located:
             return [convert(v, (*path, i)) for i, v in enumerate(node.value)]
         if node.tag not in _SCALAR_TAGS:
             raise _tag_error(node, here(node))
+        if node.tag == f"{_CORE}bool" and node.value not in _BOOLEANS:
+            reads = "true" if node.value.lower() in _TRUE_WORDS else "false"
+            raise ScenarioError(
+                f"expected true or false, found {node.value[:40]!r}, which YAML 1.1 reads as "
+                f"{reads}; write true or false (or quote it for a string)",
+                f"{here(node)}: {path_text(path)}",
+            )
         try:
             return constructor.construct_object(node)
         except (yaml.YAMLError, ValueError, OverflowError) as exc:
