@@ -182,3 +182,31 @@ def test_console_script_entry_point():
         env={"PYTHONPATH": str(ROOT / "src"), "PATH": ""},
     )
     assert proc.returncode == 0 and proc.stdout.startswith("terracover ")
+
+
+def test_help_lists_builtins_examples_and_the_team_columns(capsys):
+    from terracover.scenario.load import builtin_names
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "examples: terracover check paper-exp2" in out
+    assert "built-in scenarios (a name instead of a file): " + ", ".join(builtin_names()) in out
+    assert "optional columns gain (1/s" in out and "heading (rad" in out
+
+
+def test_run_help_shows_every_default(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "cell definition (default: the scenario's simulation.partition)" in out
+    assert "geometry backend (default: the scenario's simulation.backend)" in out
+    assert "(default: the scenario's simulation.steps)" in out
+    assert "optional gain (1/s) and heading (rad, unicycles) columns" in out
+
+
+def test_a_misspelt_builtin_gets_did_you_mean(capsys):
+    code, _, err = run_cli(["check", "paper-exp3"], capsys)
+    assert code == 2 and err.rstrip().endswith("; did you mean 'paper-exp2'?")
+    code, _, err = run_cli(["check", "rivr.yaml"], capsys)
+    assert code == 2 and err.rstrip().endswith("; did you mean 'river'?")

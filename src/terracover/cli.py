@@ -13,9 +13,11 @@ import argparse
 import json
 import os
 import sys
+import textwrap
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from terracover import __version__, interrupt
 from terracover.errors import PartitionError, SafetyFilterError, TerracoverError
@@ -147,44 +149,117 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def _builtin_names() -> list[str]:
+    """The built-in scenarios, listed without importing the scenario package (for --help)."""
+    folder = Path(__file__).resolve().parent / "scenario" / "builtin"
+    return sorted(p.stem for p in folder.glob("*.yaml"))
+
+
+EXAMPLES = """\
+examples:
+  terracover check paper-exp2                 validate a scenario, summarise its world
+  terracover run paper-exp2 --out runs/exp2   simulate; data and figures into runs/exp2
+  terracover run my.yaml --team team.csv --out runs/mine --animation
+  terracover cells paper-exp2 --partition paper
+  terracover reproduce --out results          the paper's two experiments, report.md
+  terracover study examples/studies/exp2-ratio.yaml --out studies/ratio
+
+{names}
+
+team CSV (--team): header species,x,y; optional columns gain (1/s, the robot's own controller
+gain; empty: the scenario's controller.gain) and heading (rad from +x, -10 to 10, for unicycles;
+empty: 0); any column order, one robot a row. See docs/scenarios.md.
+
+exit codes: 0 done; 2 bad input (one line on stderr); 3 numerical failure; 4 study runs lost;
+130 interrupted (nothing half-written); 1 internal error (rerun with --debug).
+"""
+
+TEAM_HELP = (
+    "team CSV replacing the scenario's team: header species,x,y, optional gain (1/s) and "
+    "heading (rad, unicycles) columns"
+)
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Epilogs as written; help texts wrapped between words, never inside ``paper-exp2``."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
+class _Parser(argparse.ArgumentParser):
+    """The parser of terracover and of each sub-command: :class:`_Formatter` by default."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="terracover",
         description="Heterogeneous multi-robot coverage control on multi-terrain domains.",
+        epilog=EXAMPLES.format(
+            names=textwrap.fill(
+                "built-in scenarios (a name instead of a file): " + ", ".join(_builtin_names()),
+                width=96,
+                subsequent_indent="  ",
+                break_on_hyphens=False,
+            )
+        ),
     )
     parser.add_argument("--version", action="version", version=f"terracover {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
+    builtins = ", ".join(_builtin_names())
 
     def scenario_args(p: argparse.ArgumentParser, team: bool = True) -> None:
-        p.add_argument("scenario", help="scenario file (YAML) or built-in name, e.g. paper-exp2")
+        p.add_argument("scenario", help=f"scenario file (YAML) or built-in name: {builtins}")
         if team:
-            p.add_argument("--team", help="CSV with header species,x,y replacing the team")
+            p.add_argument("--team", metavar="CSV", help=TEAM_HELP)
 
     def partition_args(p: argparse.ArgumentParser, default: str | None) -> None:
+        scenario_default = "the scenario's simulation.{}"
         p.add_argument(
             "--partition",
             choices=("capable", "paper"),
             default=default,
-            help="cell definition" + (f" (default {default})" if default else ""),
+            help="cell definition (default: "
+            + (default or scenario_default.format("partition"))
+            + ")",
         )
         p.add_argument(
             "--backend",
             choices=("exact", "grid"),
             default=default and "exact",
-            help="geometry backend" + (" (default exact)" if default else ""),
+            help="geometry backend (default: "
+            + ("exact" if default else scenario_default.format("backend"))
+            + ")",
         )
 
-    p = sub.add_parser("cells", help="print the partition of a scenario's team as JSON")
+    p = sub.add_parser(
+        "cells",
+        help="print the partition of a scenario's team as JSON",
+        epilog="example: terracover cells paper-exp2 --partition paper --backend grid",
+    )
     scenario_args(p)
     partition_args(p, "capable")
     p.set_defaults(func=cmd_cells)
 
-    p = sub.add_parser("run", help="simulate a scenario and write data and figures")
+    p = sub.add_parser(
+        "run",
+        help="simulate a scenario and write data and figures",
+        epilog="examples: terracover run paper-exp2 --out runs/exp2; "
+        "terracover run my.yaml --team team.csv --steps 500 --out runs/mine --force",
+    )
     scenario_args(p)
     partition_args(p, None)
     p.add_argument("--out", required=True, help="output folder (must be new or empty)")
-    p.add_argument("--steps", type=int, help="most steps (default: the scenario's)")
+    p.add_argument(
+        "--steps", type=int, help="most steps (default: the scenario's simulation.steps)"
+    )
     p.add_argument("--no-figures", action="store_true", help="write data files only")
     p.add_argument("--animation", action="store_true", help="also write animation.gif")
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
@@ -200,7 +275,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("check", help="validate a scenario and summarise its world")
+    p = sub.add_parser(
+        "check",
+        help="validate a scenario and summarise its world",
+        description="Validate a scenario as `run` would (world, team, start positions) and "
+        "summarise its world.",
+        epilog="example: terracover check paper-exp2 --team team.csv",
+    )
     scenario_args(p)
     p.set_defaults(func=cmd_check)
 

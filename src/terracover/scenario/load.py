@@ -74,8 +74,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         )
     path = Path(name_or_path)
     if not path.exists():
+        from terracover.settings import hint
+
         names = ", ".join(builtin_names())
-        raise ScenarioError(f"no such file, and not a built-in scenario ({names})", text_name)
+        raise ScenarioError(
+            f"no such file, and not a built-in scenario ({names})"
+            + hint(path.stem if path.suffix in (".yaml", ".yml") else text_name, builtin_names()),
+            text_name,
+        )
     if path.is_dir():
         raise ScenarioError("is a folder, not a scenario file", text_name)
     try:
