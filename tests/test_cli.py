@@ -210,3 +210,36 @@ def test_a_misspelt_builtin_gets_did_you_mean(capsys):
     assert code == 2 and err.rstrip().endswith("; did you mean 'paper-exp2'?")
     code, _, err = run_cli(["check", "rivr.yaml"], capsys)
     assert code == 2 and err.rstrip().endswith("; did you mean 'river'?")
+
+
+class _Terminal:
+    """A stderr that says it is a terminal, as a user's is, and keeps what was written."""
+
+    def __init__(self) -> None:
+        import io
+
+        self.buffer = io.StringIO()
+
+    def isatty(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        return self.buffer.write(text)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_progress_bar_of_a_converged_run_ends_full_before_the_summary(tmp_path, monkeypatch):
+    """paper-exp2 converges at step 241 of 1500: the bar ends at 241/241, not at 16%."""
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    code = main(["run", "paper-exp2", "--out", str(tmp_path / "o"), "--no-figures"])
+    text = term.buffer.getvalue()
+    assert code == 0, text
+    setup, rest = text.split("\n", 1)
+    assert setup == "paper-exp2: setting up (world, partition, safety filter)..."
+    last_bar = rest.split("\r")[-1]
+    bar, summary = last_bar.split("\n", 1)
+    assert "100%" in bar and "241/241" in bar and "converged" in bar, bar
+    assert summary.startswith("paper-exp2: 241 steps, converged, final cost ")

@@ -39,22 +39,44 @@ def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return scenario
 
 
-def _progress_factory(quiet: bool) -> Callable[[str, int], Callable[[int, int], None] | None]:
-    def factory(label: str, total: int) -> Callable[[int, int], None] | None:
-        if quiet or not sys.stderr.isatty():
-            return None
-        from tqdm import tqdm
+class _Bars:
+    """Progress bars on stderr, one per run (none when quiet or stderr is not a terminal).
 
-        bar = tqdm(total=total, desc=label, unit="step", leave=True, file=sys.stderr)
+    A run's bar appears with its first step; until then a line says the run is being set up
+    (building the world and barriers can take seconds). A run that converges early has its bar
+    completed at the step it stopped ("converged"), and every bar is closed before anything
+    else is printed, so no summary line lands inside a bar.
+    """
+
+    def __init__(self, quiet: bool) -> None:
+        self.enabled = not quiet and sys.stderr.isatty()
+        self._open: list[Any] = []
+
+    def __call__(self, label: str, total: int) -> Callable[[int, int], None] | None:
+        self.finish()
+        if not self.enabled:
+            return None
+        print(f"{label}: setting up (world, partition, safety filter)...", file=sys.stderr)
+        bar: list[Any] = []
 
         def update(step: int, _total: int) -> None:
-            bar.update(step - bar.n)
-            if step >= total:
-                bar.close()
+            if not bar:
+                from tqdm import tqdm
+
+                bar.append(tqdm(total=total, desc=label, unit="step", file=sys.stderr))
+                self._open.append(bar[0])
+            bar[0].update(step - bar[0].n)
 
         return update
 
-    return factory
+    def finish(self) -> None:
+        """Complete and close the open bars (an early stop is a converged run)."""
+        for bar in self._open:
+            if bar.n < bar.total:
+                bar.total = bar.n
+                bar.set_postfix_str("converged", refresh=False)
+            bar.close()
+        self._open.clear()
 
 
 def cmd_cells(args: argparse.Namespace) -> int:
@@ -94,13 +116,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_target(out, args.force)  # refuse before spending minutes on the run
     scenario = _scenario(args)
     steps = args.steps if args.steps is not None else scenario.simulation.steps
-    progress = _progress_factory(args.quiet)(scenario.name, steps)
+    bars = _Bars(args.quiet)
     overrides = {"steps": args.steps, "partition": args.partition, "backend": args.backend}
-    result = simulate(
-        scenario,
-        progress=progress,
-        **{name: value for name, value in overrides.items() if value is not None},
-    )
+    try:
+        result = simulate(
+            scenario,
+            progress=bars(scenario.name, steps),
+            **{name: value for name, value in overrides.items() if value is not None},
+        )
+    finally:
+        bars.finish()
     with staged_folder(out, force=args.force) as stage:
         summary = write_run(
             result, stage, scenario.name, figures=not args.no_figures, animation=args.animation
@@ -121,14 +146,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_target(out, args.force)
-    reproduce(
-        out,
-        force=args.force,
-        steps=args.steps,
-        figures=not args.no_figures,
-        animation=not args.no_animation,
-        progress=_progress_factory(args.quiet),
-    )
+    bars = _Bars(args.quiet)
+    try:
+        reproduce(
+            out,
+            force=args.force,
+            steps=args.steps,
+            figures=not args.no_figures,
+            animation=not args.no_animation,
+            progress=bars,
+        )
+    finally:
+        bars.finish()
     if not args.quiet:
         print(f"report: {out / 'report.md'}", file=sys.stderr)
     return 0
