@@ -245,3 +245,49 @@ def test_animate_errors(run2: Result, tmp_path: Path, monkeypatch: pytest.Monkey
     with pytest.raises(OutputError, match="ffmpeg"):
         animate(run2, tmp_path / "run.mp4")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def busy() -> Result:
+    """3 terrains and 3 species: the docs' example scenario, a few steps."""
+    from terracover.scenario.load import scenario_from_text
+    from terracover.simulate import simulate
+
+    docs = (SRC.parent / "docs" / "scenarios.md").read_text("utf-8")
+    sc = scenario_from_text(docs.split("```yaml\n")[1].split("```", 1)[0], "pond.yaml")
+    return simulate(sc, steps=3)
+
+
+@pytest.mark.parametrize("plot", ["initial", "final", "partition"])
+def test_the_title_stays_clear_of_a_two_row_legend(busy: Result, plot: str) -> None:
+    if plot == "partition":
+        fig = plot_partition(busy.final, busy.world, title="cells")
+    else:
+        fig = {"initial": plot_initial, "final": plot_final}[plot](busy)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    legend = ax.get_legend().get_window_extent()
+    title = ax.title.get_window_extent()
+    assert legend.height > 20  # two rows of entries here
+    assert title.y0 >= legend.y1, (title, legend)
+    assert legend.x0 >= fig.bbox.x0 and legend.x1 <= fig.bbox.x1
+
+
+def test_the_legend_swatches_are_the_colours_the_terrains_show(busy: Result) -> None:
+    """Each swatch is its terrain's colour as drawn (alpha, under the faint density tint)."""
+    from matplotlib.colors import to_rgb
+
+    from terracover.viz.drawing import shown_color
+
+    names = [t.name for t in busy.world.terrains]
+    for fig, alpha in [
+        (plot_initial(busy), 1.0),
+        (plot_partition(busy.final, busy.world, density=True), 0.45),
+    ]:
+        patches = fig.axes[0].get_legend().get_patches()
+        for t, patch in zip(busy.world.terrains, patches, strict=False):
+            (drawn,) = _by_gid(fig, f"terrain:{t.name}")
+            assert patch.get_label() == t.name
+            expected = shown_color(terrain_colors(names)[t.name], drawn.get_alpha() or 1.0)
+            assert to_rgb(patch.get_facecolor()) == pytest.approx(expected)
+            assert (drawn.get_alpha() or 1.0) == alpha

@@ -25,6 +25,7 @@ from terracover.viz.drawing import (
     species_colors,
     species_handles,
     terrain_colors,
+    title_pad,
 )
 
 if TYPE_CHECKING:
@@ -153,7 +154,7 @@ def animate(
     sp = np.asarray(result.species, dtype=object)
     rows = [np.flatnonzero(sp == s) for s in dict.fromkeys(result.species)]
     legend_above(ax, [*handles, *species_handles(result.species, palette)])
-    title = ax.set_title(f"t = {0.0:6.2f} s   (iteration 0)", fontsize=10, pad=22)
+    title = ax.set_title(f"t = {0.0:6.2f} s   (iteration 0)", fontsize=10, pad=title_pad(ax))
     moving = [*trails, *robots, title]
     for art in moving:
         art.set_animated(True)  # left out of the background, drawn per frame

@@ -40,10 +40,12 @@ __all__ = [
     "new_figure",
     "raster_edges",
     "set_title",
+    "shown_color",
     "species_colors",
     "species_handles",
     "target_axes",
     "terrain_colors",
+    "title_pad",
 ]
 
 #: Terrain colours of the paper's figures: ground light blue, water dark blue.
@@ -181,6 +183,29 @@ def _density_image(world: World, samples: int = _DENSITY_SAMPLES) -> NDArray[np.
     return np.asarray(world.density(np.column_stack([X.ravel(), Y.ravel()]))).reshape(ny, nx)
 
 
+def shown_color(
+    color: str, alpha: float = 1.0, *, density: bool = True
+) -> tuple[float, float, float]:
+    """The colour a terrain shows where the density is lowest: its colour at ``alpha`` over
+    white, under the density overlay's faintest tint; the legend's swatch, so that it matches
+    the plot (not the bare palette colour, which the plot never shows with an overlay).
+
+    Examples
+    --------
+    >>> [round(c, 3) for c in shown_color("#000000", 0.5, density=False)]
+    [0.5, 0.5, 0.5]
+    """
+    from matplotlib import colormaps
+    from matplotlib.colors import to_rgb
+
+    rgb = np.asarray(to_rgb(color))
+    out = alpha * rgb + (1.0 - alpha) * np.ones(3)
+    if density:
+        low = np.asarray(colormaps["viridis"](0.0)[:3])
+        out = (1.0 - _DENSITY_ALPHA[0]) * out + _DENSITY_ALPHA[0] * low
+    return (float(out[0]), float(out[1]), float(out[2]))
+
+
 def draw_world(
     ax: Axes,
     world: World,
@@ -210,7 +235,8 @@ def draw_world(
                 gid=f"terrain:{t.name}",
             )
         )
-        handles.append(Patch(facecolor=palette[t.name], edgecolor="0.3", lw=0.5, label=t.name))
+        swatch = shown_color(palette[t.name], terrain_alpha, density=density)
+        handles.append(Patch(facecolor=swatch, edgecolor="0.3", lw=0.5, label=t.name))
     if density:
         img = _density_image(world)
         norm = Normalize(vmin=0.0, vmax=float(img.max()) if img.max() > 0 else 1.0)
@@ -326,18 +352,46 @@ def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[
 
 
 def legend_above(ax: Axes, handles: Sequence[Artist]) -> None:
-    """One row of legend entries above the axes, out of the way of the robots."""
-    ax.legend(
-        handles=list(handles),
-        loc="lower center",
-        bbox_to_anchor=(0.5, 1.0),
-        ncol=min(len(handles), 6),
-        frameon=False,
-        fontsize=8,
-        handlelength=1.4,
-        columnspacing=1.2,
-        borderaxespad=0.3,
-    )
+    """Legend entries above the axes, out of the way of the robots, and clear of the title.
+
+    As many columns as fit the axes' width (measured after the figure's layout), so a busy
+    figure (3 terrains, 3 species) gets two rows; :func:`title_pad` then lifts the title above
+    them.
+    """
+    handles = list(handles)
+    fig = ax.get_figure(root=True)
+    ncol = max(1, len(handles))
+    while True:
+        legend = ax.legend(
+            handles=handles,
+            loc="lower center",
+            bbox_to_anchor=(0.5, 1.0),
+            ncol=ncol,
+            frameon=False,
+            fontsize=8,
+            handlelength=1.4,
+            columnspacing=1.2,
+            borderaxespad=0.3,
+        )
+        if fig is None or ncol == 1:
+            break
+        fig.draw_without_rendering()
+        if legend.get_window_extent().width <= ax.get_window_extent().width:
+            break
+        ncol -= 1
+    if ax.get_title():
+        ax.set_title(ax.get_title(), fontsize=10, pad=title_pad(ax))
+
+
+def title_pad(ax: Axes) -> float:
+    """The title's distance above the axes (points): clear of a legend placed there."""
+    legend = ax.get_legend()
+    fig = ax.get_figure(root=True)
+    if legend is None or fig is None:
+        return 6.0
+    fig.draw_without_rendering()
+    above = legend.get_window_extent().y1 - ax.get_window_extent().y1  # pixels
+    return float(max(above, 0.0) * 72.0 / fig.dpi + 4.0)
 
 
 def draw_centroids(
@@ -378,7 +432,7 @@ def draw_centroids(
 def set_title(ax: Axes, title: str | None, default: str) -> None:
     text = default if title is None else title
     if text:
-        ax.set_title(text, fontsize=10, pad=22)  # pad: the legend row sits between
+        ax.set_title(text, fontsize=10, pad=title_pad(ax))  # above the legend rows
 
 
 # ----------------------------------------------------------------------------------------------
