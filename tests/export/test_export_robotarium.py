@@ -342,15 +342,25 @@ def test_terrain_guard_restores_the_rows(exported, load_script, exp2: Scenario) 
 # ------------------------------------------------------------------ what is refused
 
 
-def test_refuses_more_robots_than_the_robotarium_runs(exp2: Scenario) -> None:
-    with pytest.raises(ScenarioError, match="51 robots; the Robotarium runs at most 50"):
-        export_robotarium(exp2.with_team(turtles(51)), steps=10)
+@pytest.mark.parametrize("n", [21, 23, 25, 51])
+def test_refuses_more_robots_than_the_testbed_takes(exp2: Scenario, n: int) -> None:
+    # 21-22: the testbed (guide 4.2.1); 23-50: also V2.1's 22 chargers (its constructor raises
+    # "Sample larger than population"); 51: also both simulators' assert
+    with pytest.raises(ScenarioError, match=f"{n} robots; the Robotarium runs at most 20 ") as e:
+        export_robotarium(exp2.with_team(turtles(n)), steps=10)
+    assert "\n" not in str(e.value) and "22 from its chargers" in str(e.value)
 
 
-def test_warns_above_the_testbeds_twenty_robots(exp2: Scenario) -> None:
-    result = export_robotarium(exp2.with_team(turtles(25)), steps=10)
-    assert any("accepts up to 20 robots" in w for w in result.warnings)
-    assert result.robots == 25
+def test_twenty_robots_are_exported(exp2: Scenario) -> None:
+    assert export_robotarium(exp2.with_team(turtles(20)), steps=10).robots == 20
+
+
+def test_refuses_starts_that_v21_counts_as_collisions(exp2: Scenario) -> None:
+    # centres 0.13 m apart (more than a body width) in a row of three: the middle robot faces
+    # a neighbour, whose collider (0.025 m ahead) then comes within V2.1's 0.135 m
+    team = [RobotSpec("turtle", (x, 0.0)) for x in (-0.73, -0.6, -0.47)]
+    with pytest.raises(ScenarioError, match=r"colliders 0\.\d+ m apart; simulator V2\.1"):
+        export_robotarium(exp2.with_team(team), steps=10)
 
 
 def test_refuses_more_iterations_than_an_experiment_may_take(exp2: Scenario) -> None:
@@ -377,7 +387,7 @@ def test_refuses_more_iterations_than_an_experiment_may_take(exp2: Scenario) -> 
         {"buffer": None},
         {"safety_radius": 0.1},
         {"max_seconds": 0.0},
-        {"max_robots": 51},
+        {"max_robots": 21},
         {"max_robots": 2.5},
     ],
 )

@@ -29,11 +29,15 @@ if TYPE_CHECKING:
     from terracover.export.robotarium import RobotariumOptions
 
 __all__ = [
+    "CHARGER_POSES",
+    "COLLISION_DIAMETER",
+    "COLLISION_OFFSET",
     "INITIALIZATION_RESERVE",
     "MAX_ROBOTS",
     "MAX_SECONDS",
     "MAX_SPEED",
     "ROBOT_DIAMETER",
+    "SIMULATOR_ROBOTS",
     "TESTBED",
     "TESTBED_ROBOTS",
     "TIME_STEP",
@@ -47,10 +51,22 @@ __all__ = [
     "start_headings",
 ]
 
-MAX_ROBOTS = 50
+#: Both simulators ``assert 0 <= number_of_robots <= 50`` (``rps/robotarium_abc.py``).
+SIMULATOR_ROBOTS = 50
+#: Simulator V2.1 (``rps/utilities/misc.py``, ``generate_initial_poses``) takes every robot's
+#: first pose from 22 chargers (11 along each long side, ``random.sample(poses, N)``), in its
+#: constructor, headless or not: more robots raise ``ValueError: Sample larger than population
+#: or is negative``.
+CHARGER_POSES = 22
 #: The Robotarium Python guide (section 4.2.1): "Currently the Robotarium accepts up to 20 robots
-#: for the experiments". More is a warning, not an error: the simulator runs them.
+#: for the experiments". The tightest of the three limits, and the one export enforces.
 TESTBED_ROBOTS = 20
+MAX_ROBOTS = min(SIMULATOR_ROBOTS, CHARGER_POSES, TESTBED_ROBOTS)
+#: Simulator V2.1 (``rps/robotarium_abc.py``, ``_validate``) counts a collision whenever two
+#: colliders, placed this far ahead of the robots' centres, are closer than
+#: :data:`COLLISION_DIAMETER`; ``debug()`` then rejects the script.
+COLLISION_OFFSET = 0.025
+COLLISION_DIAMETER = 0.135
 #: One iteration of the Robotarium (s); fixed by the testbed.
 TIME_STEP = 0.033
 #: The Robotarium Python guide (section 2.7.10): "each experiment may take up to 15 minutes
@@ -91,12 +107,9 @@ def check_limits(scenario: Scenario, iterations: int, options: RobotariumOptions
     if n > options.max_robots:
         raise ScenarioError(
             f"the team has {n} robots; the Robotarium runs at most {options.max_robots} "
-            "(pass a smaller team with --team)"
-        )
-    if n > TESTBED_ROBOTS:
-        warnings.append(
-            f"{n} robots: the simulator runs up to {MAX_ROBOTS}, but the Robotarium guide says "
-            f"the testbed currently accepts up to {TESTBED_ROBOTS} robots per experiment"
+            f"(the testbed takes up to {TESTBED_ROBOTS}, its Python guide 4.2.1; simulator "
+            f"V2.1 starts at most {CHARGER_POSES} from its chargers): pass a smaller team "
+            "with --team"
         )
     most = math.floor(options.max_seconds / TIME_STEP + 1e-9)
     if iterations < 1:
@@ -325,6 +338,18 @@ def check_start(
                 f"robots {lo} and {hi} start {d[lo, hi]:.3f} m apart; Robotarium robots are "
                 f"{ROBOT_DIAMETER} m wide",
                 where=scenario.team[hi].where,
+            )
+        c = p + COLLISION_OFFSET * np.column_stack([np.cos(poses[2]), np.sin(poses[2])])
+        dc = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+        np.fill_diagonal(dc, np.inf)
+        if dc.min() <= COLLISION_DIAMETER:
+            i, j = sorted(int(k) for k in np.unravel_index(int(np.argmin(dc)), dc.shape))
+            raise ScenarioError(
+                f"robots {i} and {j} start with colliders {dc.min():.3f} m apart; simulator "
+                f"V2.1 counts a collision at {COLLISION_DIAMETER} m or less between points "
+                f"{COLLISION_OFFSET} m ahead of the centres, and debug() rejects the script: "
+                "move them apart",
+                where=scenario.team[j].where,
             )
         dq = np.hypot(*(q[:, None, :] - q[None, :, :]).transpose(2, 0, 1))
         np.fill_diagonal(dq, np.inf)

@@ -57,7 +57,6 @@ __all__ = [
     "write_robotarium",
 ]
 
-#: The simulator refuses more robots (``assert 0 <= number_of_robots <= 50``, both versions).
 _MARKERS = ("# >>> script\n", "# <<< script\n")
 
 
@@ -82,6 +81,8 @@ class RobotariumOptions:
     barrier_gain : float
         Gain of the Robotarium's certificate.
     max_robots : int
+        Largest team, from 1 to :data:`~terracover.export.checks.MAX_ROBOTS` (20: the testbed's
+        limit, below simulator V2.1's 22 chargers and both simulators' 50).
     max_seconds : float
         Longest experiment, ``iterations * 0.033`` s.
     geometry_tolerance : float
