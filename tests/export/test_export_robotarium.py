@@ -493,3 +493,14 @@ def test_command_writes_the_script(tmp_path: Path, capsys: pytest.CaptureFixture
         args.func(args)
     with pytest.raises(SystemExit):
         parser().parse_args(["export", "robotarium", "paper-exp2"])  # -o is required
+
+
+def test_check_without_a_usable_interpreter_is_a_usage_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from terracover.cli import main
+
+    argv = ["export", "robotarium", "paper-exp1-robotarium", "-o", str(tmp_path / "m.py")]
+    assert main([*argv, "--steps", "5", "--python", str(tmp_path / "no-python")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("terracover: error: cannot run the interpreter "), err

@@ -514,9 +514,12 @@ def main(experiment: dict) -> None:
     """Run the coverage experiment on the Robotarium (or its simulator).
 
     Environment: ``TERRACOVER_HEADLESS=1`` runs without a figure and as fast as possible;
+    ``TERRACOVER_FAST=1`` draws the figure but skips the real-time wait and the current
+    simulator's initialization phase;
     ``TERRACOVER_POSES=path.npy`` saves the poses seen, an array ``(3, N, iterations + 1)``.
     """
     headless = os.environ.get("TERRACOVER_HEADLESS", "") not in ("", "0")
+    fast = headless or os.environ.get("TERRACOVER_FAST", "") not in ("", "0")
     robots = experiment["robots"]
     n = len(robots)
     gains = np.array([robot[5] for robot in robots], dtype=float)
@@ -525,10 +528,10 @@ def main(experiment: dict) -> None:
     kwargs = {
         "number_of_robots": n,
         "show_figure": not headless,
-        "sim_in_real_time": not headless,
+        "sim_in_real_time": not fast,
         "initial_conditions": start.copy(),  # the simulator on PyPI keeps (and moves) this array
     }
-    if CURRENT_API and headless:
+    if CURRENT_API and fast:
         kwargs["skip_initialization"] = True
     r = robotarium.Robotarium(**kwargs)
     if not headless:
@@ -574,7 +577,8 @@ def main(experiment: dict) -> None:
         print(f"terracover: locational cost {costs[0]:.6g} -> {costs[-1]:.6g}")
         print(
             f"terracover: control step {1e3 * np.mean(busy):.1f} ms mean, "
-            f"{1e3 * np.max(busy):.1f} ms max (the Robotarium steps every 33 ms)"
+            f"{1e3 * np.max(busy):.1f} ms max at iteration {int(np.argmax(busy))} (the "
+            "Robotarium steps every 33 ms)"
         )
     print(
         f"terracover: smallest terrain barrier value {worst_h:.4g} (>= 0: every body on its "

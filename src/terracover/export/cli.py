@@ -46,6 +46,17 @@ def cmd_export_robotarium(args: argparse.Namespace) -> int:
             f"({result.seconds:.1f} s on the Robotarium); wrote {args.output}",
             file=sys.stderr,
         )
+    if getattr(args, "check", False) or getattr(args, "python", None):
+        from terracover.export.simcheck import check_script
+
+        checked = check_script(scenario, args.output, python=args.python)
+        for line in checked.lines():
+            print(line)
+        if not checked.accepted:
+            tail = checked.output.strip().splitlines()[-5:]
+            for line in tail:
+                print(f"terracover: {line}", file=sys.stderr)
+            return 1
     return 0
 
 
@@ -59,8 +70,8 @@ def add_commands(subparsers: Any) -> argparse.ArgumentParser:
     >>> parser = argparse.ArgumentParser(prog="terracover")
     >>> _ = add_commands(parser.add_subparsers(dest="command"))
     >>> args = parser.parse_args(["export", "robotarium", "paper-exp2", "-o", "main.py"])
-    >>> args.target, args.output, args.steps, args.force
-    ('robotarium', 'main.py', None, False)
+    >>> args.target, args.output, args.steps, args.force, args.check
+    ('robotarium', 'main.py', None, False, False)
     """
     export = subparsers.add_parser(
         "export", help="write the scenario as a script for another platform (the Robotarium)"
@@ -80,5 +91,17 @@ def add_commands(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="iterations of 0.033 s (default: the scenario's)")
     p.add_argument("--force", action="store_true", help="replace an existing file")
     p.add_argument("--quiet", action="store_true", help="no summary line")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="then run the script headless in the installed simulator (rps) and print its "
+        "verdict, the slowest iteration against the 33 ms budget and the closest approaches "
+        "to a terrain edge and between robots; exit 1 if the simulator rejects it",
+    )
+    p.add_argument(
+        "--python",
+        metavar="INTERPRETER",
+        help="run --check with this Python (one with rps installed); implies --check",
+    )
     p.set_defaults(func=cmd_export_robotarium)
     return export

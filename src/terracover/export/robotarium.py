@@ -316,7 +316,9 @@ def _header(
     lines += [
         "",
         "Environment variables: TERRACOVER_HEADLESS=1 runs without a figure and not in real",
-        "time; TERRACOVER_POSES=poses.npy saves the poses seen, an array (3, N, iterations + 1).",
+        "time; TERRACOVER_FAST=1 draws the figure but skips the real-time wait and the",
+        "initialization phase; TERRACOVER_POSES=poses.npy saves the poses seen, an array",
+        "(3, N, iterations + 1).",
         "See docs/robotarium.md in terracover for the design and its limits.",
         '"""',
     ]
