@@ -24,6 +24,9 @@ class RunSummary:
 
     ``domain_excursion`` is each robot's largest distance (m) outside its accessible domain's
     polygon over all samples (0 when it never left); ``min_barrier`` its smallest barrier value.
+    ``interventions`` counts the robot-steps at which the filter changed the input; of those,
+    ``speed_limited`` the ones where its speed limit was active and ``barrier_active`` the ones
+    where a barrier row was (from the QP's active set; a robot-step can be both).
     """
 
     steps: int
@@ -37,6 +40,8 @@ class RunSummary:
     fallbacks: int
     corrected: int
     max_centroid_distance: float
+    speed_limited: int = 0
+    barrier_active: int = 0
 
     def stayed(self, tol: float) -> NDArray[np.bool_]:
         """Whether each robot stayed in its domain and the arena, up to ``tol`` metres."""
@@ -59,6 +64,8 @@ class RunSummary:
             "max_centroid_distance": self.max_centroid_distance,
             "filter": {
                 "interventions": self.interventions,
+                "speed_limited": self.speed_limited,
+                "barrier_active": self.barrier_active,
                 "fallbacks": self.fallbacks,
                 "corrected": self.corrected,
             },
@@ -126,4 +133,6 @@ def summarize(result: Result) -> RunSummary:
         fallbacks=int(result.fallback.sum()),
         corrected=int(result.corrected.sum()),
         max_centroid_distance=float(gap.max()) if n else 0.0,
+        speed_limited=int(result.speed_limited.sum()),
+        barrier_active=int(result.barrier_active.sum()),
     )

@@ -118,6 +118,8 @@ class Result:
     unicycles' look-ahead points)       poses : (T+1, n, 3) unicycle poses, else None
     h : (T+1, n) smallest barrier value
     u, nominal : (T, n, 2)    intervened, fallback, corrected : (T, n) bool
+    speed_limited, barrier_active : (T, n) bool: of the intervened robot-steps, those where the
+    filter's speed limit, and those where a barrier row, was active at its QP's solution
     cost, robot_cost, unassigned : dict by cell definition of (T+1,), (T+1, n), (T+1,)
     initial, final : the driving partition at the first and last sample
     dynamics : SingleIntegrator or Unicycle
@@ -136,6 +138,8 @@ class Result:
     intervened: NDArray[np.bool_]
     fallback: NDArray[np.bool_]
     corrected: NDArray[np.bool_]
+    speed_limited: NDArray[np.bool_]
+    barrier_active: NDArray[np.bool_]
     cost: dict[str, NDArray[np.float64]]
     robot_cost: dict[str, NDArray[np.float64]]
     unassigned: dict[str, NDArray[np.float64]]
@@ -276,7 +280,9 @@ def _run(
     us: list[NDArray[np.float64]] = []
     nominals: list[NDArray[np.float64]] = []
     poses: list[NDArray[np.float64]] = []
-    flags: dict[str, list[NDArray[np.bool_]]] = {"intervened": [], "fallback": [], "corrected": []}
+    flags: dict[str, list[NDArray[np.bool_]]] = {
+        k: [] for k in ("intervened", "fallback", "corrected", "speed_limited", "barrier_active")
+    }
     cost: dict[str, list[float]] = {d: [] for d in [config.definition, *others]}
     robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
     unassigned: dict[str, list[float]] = {d: [] for d in cost}
@@ -306,6 +312,8 @@ def _run(
         flags["intervened"].append(cmd.intervened)
         flags["fallback"].append(cmd.fallback)
         flags["corrected"].append(cmd.corrected)
+        flags["speed_limited"].append(cmd.speed_limited)
+        flags["barrier_active"].append(cmd.barrier_active)
         state = dynamics.step(state, cmd.velocity, config.dt)
         if progress is not None:
             progress(step + 1, config.steps)
@@ -329,6 +337,8 @@ def _run(
         intervened=stack(flags["intervened"], (n,)).astype(bool),  # type: ignore[arg-type]
         fallback=stack(flags["fallback"], (n,)).astype(bool),  # type: ignore[arg-type]
         corrected=stack(flags["corrected"], (n,)).astype(bool),  # type: ignore[arg-type]
+        speed_limited=stack(flags["speed_limited"], (n,)).astype(bool),  # type: ignore[arg-type]
+        barrier_active=stack(flags["barrier_active"], (n,)).astype(bool),  # type: ignore[arg-type]
         cost={d: np.array(v) for d, v in cost.items()},
         robot_cost={d: np.array(v) for d, v in robot_cost.items()},
         unassigned={d: np.array(v) for d, v in unassigned.items()},

@@ -77,6 +77,37 @@ def test_speed_limit_is_inside_the_filter(exp2):
     out = flt(np.array([[0.0, 0.0]]), np.array([[3.0, 4.0]]))
     np.testing.assert_allclose(out.u, [[0.12, 0.16]], atol=1e-12)
     assert out.intervened.all()
+    assert out.speed_limited.all() and not out.barrier_active.any()
+
+
+def test_the_active_set_says_which_constraint_changed_the_input(exp2):
+    """A rabbit on the right ground region's line edge, pushed into the water."""
+    # (1.2, -0.5) lies on x + y = 0.7, the right region's line edge (its barrier h = 0)
+    p = np.array([[1.2, -0.5], [1.2, -0.5], [-1.3, 0.0]])
+    into_water = np.array([[-0.01, -0.01], [-3.0, -3.0], [0.01, 0.0]])
+    flt = SafetyFilter(exp2, np.array([1, 1, 0]), FilterConfig(), DT)
+    out = flt(p, into_water)
+    assert out.intervened.tolist() == [True, True, False]
+    assert out.barrier_active.tolist() == [True, True, False]
+    assert out.speed_limited.tolist() == [False, False, False]  # slid along the edge, slower
+    # along the edge at more than the limit: both the barrier and the speed limit are active
+    fast = flt(p, np.array([[-3.0, 2.0], [-3.0, 2.0], [0.0, 0.0]]))
+    assert fast.barrier_active.tolist() == fast.speed_limited.tolist() == [True, True, False]
+
+
+def test_collision_rows_count_as_barriers(exp2):
+    flt = SafetyFilter(exp2, np.array([2, 2]), FilterConfig(collisions=True), DT)
+    p = np.array([[0.0, 0.0], [0.175, 0.0]])
+    out = flt(p, np.array([[0.1, 0.0], [-0.1, 0.0]]))  # towards each other, under the limit
+    assert out.barrier_active.all() and not out.speed_limited.any()
+    fast = flt(p, np.array([[0.0, 5.0], [0.0, -5.0]]))  # apart-ish, far over the limit
+    assert fast.speed_limited.all()
+
+
+def test_a_disabled_filter_only_limits_speed(exp2):
+    flt = SafetyFilter(exp2, np.array([1, 2]), FilterConfig(enabled=False), DT)
+    out = flt(np.array([[1.2, -0.5], [0.0, 0.0]]), np.array([[-0.01, -0.01], [3.0, 4.0]]))
+    assert out.speed_limited.tolist() == [False, True] and not out.barrier_active.any()
 
 
 @settings(max_examples=30, deadline=None)

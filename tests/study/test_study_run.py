@@ -34,6 +34,8 @@ def test_sequential_study_stores_one_record_per_run(tiny, sequential):
         "terrain_violations",
         "arena_violations",
         "interventions",
+        "speed_limited",
+        "barrier_active",
         "fallbacks",
         "terracover_version",
     ):

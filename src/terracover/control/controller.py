@@ -61,6 +61,9 @@ class Command:
     intervened, fallback, corrected : (n,) bool arrays
         The filter changed the input; its QP was infeasible and the robot is held still; the
         input was scaled down after the solve so that ``h`` stays >= 0 at the next sample.
+    speed_limited, barrier_active : (n,) bool arrays
+        Of the changed inputs, from the QP's active set at its solution: the speed limit was
+        active; some barrier row (terrain, wall, collision) was active. Both can hold.
     partition : Partition
         The partition the coverage input came from (cost, centroids, masses).
     poses : (n, 2) or (n, 3) array
@@ -80,6 +83,8 @@ class Command:
     intervened: NDArray[np.bool_]
     fallback: NDArray[np.bool_]
     corrected: NDArray[np.bool_]
+    speed_limited: NDArray[np.bool_]
+    barrier_active: NDArray[np.bool_]
     partition: Partition
     poses: NDArray[np.float64]
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
@@ -365,6 +370,8 @@ class Controller:
             out.intervened,
             out.fallback,
             out.corrected,
+            out.speed_limited,
+            out.barrier_active,
             part,
             state,
             self.dynamics,

@@ -150,7 +150,13 @@ class FilterConfig:
 
 @dataclass(frozen=True, eq=False)
 class FilterOutput:
-    """What the filter did at one step (all arrays have one row per robot)."""
+    """What the filter did at one step (all arrays have one row per robot).
+
+    ``intervened``: the input was changed. Of those, from the QP's active set at its solution:
+    ``speed_limited``, the speed limit (the disc, or in a coupled QP its polygon) is active;
+    ``barrier_active``, some barrier row (terrain, wall or collision) is active. A robot can be
+    both; a held robot (``fallback``) is neither.
+    """
 
     u: NDArray[np.float64]
     nominal: NDArray[np.float64]
@@ -158,6 +164,8 @@ class FilterOutput:
     intervened: NDArray[np.bool_]
     fallback: NDArray[np.bool_]
     corrected: NDArray[np.bool_]
+    speed_limited: NDArray[np.bool_]
+    barrier_active: NDArray[np.bool_]
 
 
 class SafetyFilter:
@@ -343,14 +351,17 @@ class SafetyFilter:
             u = _scale_to(nominal, self.config.speed_limit)
             h = self.barrier_values(positions)
             none = np.zeros(self.n, dtype=bool)
-            return FilterOutput(u, nominal, h, np.any(u != nominal, axis=1), none, none.copy())
+            scaled = np.any(u != nominal, axis=1)
+            return FilterOutput(
+                u, nominal, h, scaled, none, none.copy(), scaled.copy(), none.copy()
+            )
         qp, h_own = self.build(positions, nominal)
         pairs = (
             self.collisions.pairs(positions)
             if self.collisions is not None
             else np.empty((0, 2), dtype=np.intp)
         )
-        u, fallback = self._solve(qp, positions, pairs)
+        u, fallback, speed, barrier = self._solve(qp, positions, pairs)
         h = h_own
         if len(pairs) and self.collisions is not None:
             h = np.minimum(h, self.collisions.per_robot(positions))
@@ -359,7 +370,16 @@ class SafetyFilter:
             u, corrected = self._backtrack(positions, u, h, predict)
         scale = 1.0 + np.linalg.norm(nominal, axis=1)
         intervened = np.linalg.norm(u - nominal, axis=1) > 1e-12 * scale
-        return FilterOutput(u, nominal, h, intervened, fallback, corrected)
+        return FilterOutput(
+            u,
+            nominal,
+            h,
+            intervened,
+            fallback,
+            corrected,
+            intervened & speed & ~fallback,
+            intervened & barrier & ~fallback,
+        )
 
     def _infeasible(
         self, qp: BatchQP, bad: NDArray[np.intp], positions: NDArray[np.float64]
@@ -375,16 +395,24 @@ class SafetyFilter:
 
     def _solve(
         self, qp: BatchQP, positions: NDArray[np.float64], pairs: NDArray[np.intp]
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Decoupled robots by the batch solver, clusters of neighbours by one QP each."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
+        """Decoupled robots by the batch solver, clusters of neighbours by one QP each.
+
+        Returns ``u``, the held robots, and from the active set at the solution the robots
+        whose speed limit and whose barrier rows are active.
+        """
         u = np.zeros((self.n, 2))
         fallback = np.zeros(self.n, dtype=bool)
+        speed = np.zeros(self.n, dtype=bool)
+        barrier = np.zeros(self.n, dtype=bool)
         cluster = _clusters(self.n, pairs)
         alone = np.flatnonzero(cluster < 0)
         if len(alone):
             # With no cluster every robot is alone: solve the batch as built, no copy.
             sol = solve_batch(qp if len(alone) == self.n else qp.subset(alone))
             u[alone] = sol.u
+            speed[alone] = sol.speed_active
+            barrier[alone] = sol.active.any(axis=1)
             bad = alone[~sol.feasible]
             if len(bad):
                 self._infeasible(qp, bad, positions)
@@ -394,7 +422,7 @@ class SafetyFilter:
             members = np.flatnonzero(cluster == c)
             coupled = self._coupled(qp, positions, pairs, members)
             try:
-                u[members] = solve_qp(coupled).reshape(-1, 2)
+                x = solve_qp(coupled)
             except SafetyFilterError as exc:
                 if self.config.on_infeasible == "raise":
                     raise SafetyFilterError(
@@ -403,7 +431,22 @@ class SafetyFilter:
                     ) from None
                 u[members] = 0.0
                 fallback[members] = True
-        return u, fallback
+                continue
+            u[members] = x.reshape(-1, 2)
+            # The active set: rows within a tolerance of their bound; each row's robots are
+            # those with a nonzero block (one for own and speed rows, two for pair rows).
+            G, lb = coupled.G, coupled.lower
+            tight = np.abs(G @ x - lb) <= 1e-8 * (1.0 + np.abs(lb))
+            touches = np.abs(G).reshape(len(G), -1, 2).sum(axis=2) > 0.0
+            kinds = np.zeros(len(G), dtype=bool)  # True: a speed row (built per robot, in order)
+            at = 0
+            for r in members:
+                at += int(qp.mask[r].sum())
+                kinds[at : at + self.config.speed_polygon] = True
+                at += self.config.speed_polygon
+            speed[members] |= (touches & (tight & kinds)[:, None]).any(axis=0)
+            barrier[members] |= (touches & (tight & ~kinds)[:, None]).any(axis=0)
+        return u, fallback, speed, barrier
 
     def _coupled(
         self,

@@ -33,6 +33,8 @@ _TITLES = {
     "steps_run": "steps run",
     "steps_to_converge": "steps to converge",
     "interventions": "filter interventions (robot-steps)",
+    "speed_limited": "filter's speed limit active (robot-steps)",
+    "barrier_active": "a barrier row active (robot-steps)",
     "fallbacks": "filter fallbacks (robot-steps)",
     "corrected": "discrete-time corrections",
     "terrain_violations": "robots out of their domain",
@@ -284,8 +286,9 @@ def _summary_table(
     ):
         if c in cols:
             spec.append((label, c, "sum"))
-    if "interventions" in cols:
-        spec.append(("interventions", "interventions", "stats"))
+    for c in ("interventions", "speed_limited", "barrier_active"):
+        if c in cols:
+            spec.append((c.replace("_", " "), c, "stats"))
     head = [*varied, *(s[0] for s in spec)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in keys:

@@ -129,6 +129,8 @@ def run_metrics(result: Result, summary: RunSummary, species: tuple[str, ...]) -
         "arena_violations": int((arena > tol).sum()),
         "arena_excursion_m": float(arena.max()) if len(arena) else 0.0,
         "interventions": int(summary.interventions),
+        "speed_limited": int(summary.speed_limited),
+        "barrier_active": int(summary.barrier_active),
         "fallbacks": int(summary.fallbacks),
         "corrected": int(summary.corrected),
         "max_centroid_distance": _finite(summary.max_centroid_distance),
@@ -145,6 +147,8 @@ def _trajectory(result: Result) -> bytes:
         "h": result.h,
         "intervened": result.intervened,
         "fallback": result.fallback,
+        "speed_limited": result.speed_limited,
+        "barrier_active": result.barrier_active,
         "species": np.array(result.species, dtype=str),
         "access": result.access,
     }

@@ -88,7 +88,9 @@ METRICS: dict[str, str] = {
     "min_barrier": "smallest barrier value over the run, per species (must stay >= 0)",
     "terrain_violations": "robots that left their accessible domain; the largest excursion (m)",
     "arena_violations": "robots that left the arena; the largest excursion (m)",
-    "interventions": "robot-steps at which the safety filter changed the input",
+    "interventions": "robot-steps at which the safety filter changed the input; of those, "
+    "speed_limited: its speed limit was active, barrier_active: a barrier row was (both can "
+    "hold; empty in records written before the split)",
     "fallbacks": "robot-steps held still because the filter's QP was infeasible",
     "corrected": "robot-steps scaled down by the discrete-time guard",
     "centroid_distance": "max |p_i - c_i| at the end (m)",
@@ -112,7 +114,11 @@ def metric_columns(groups: Sequence[str], species: Sequence[str]) -> list[tuple[
         "min_barrier": [(f"min_barrier_{s}", "float") for s in species],
         "terrain_violations": [("terrain_violations", "int"), ("terrain_excursion_m", "float")],
         "arena_violations": [("arena_violations", "int"), ("arena_excursion_m", "float")],
-        "interventions": [("interventions", "int")],
+        "interventions": [
+            ("interventions", "int"),
+            ("speed_limited", "int"),
+            ("barrier_active", "int"),
+        ],
         "fallbacks": [("fallbacks", "int")],
         "corrected": [("corrected", "int")],
         "centroid_distance": [("max_centroid_distance", "float")],
