@@ -168,7 +168,8 @@ def test_reproduce_small(tmp_path, capsys):
             assert f"| {exp} | {d} | 10 |" in report
             assert (out_dir / exp / d / "final.png").stat().st_size > 1000
     rows = json.loads((out_dir / "report.json").read_text())
-    assert len(rows) == 4 and all(r["all_stayed_in_domain"] for r in rows)
+    assert len(rows) == 5 and all(r["all_stayed_in_domain"] for r in rows)
+    assert "| paper-exp2-water | capable | 10 |" in report
 
 
 def test_console_script_entry_point():

@@ -14,9 +14,12 @@ from terracover.metrics import RunSummary
 from terracover.scenario.load import load_scenario
 from terracover.simulate import Result, simulate
 
-__all__ = ["PAPER_SCENARIOS", "reproduce", "write_run"]
+__all__ = ["BARRIER_SCENARIOS", "PAPER_SCENARIOS", "reproduce", "write_run"]
 
 PAPER_SCENARIOS = ("paper-exp1", "paper-exp2")
+#: Run by :func:`reproduce` after the paper's: worlds where the terrain barriers bind (in the
+#: paper's experiments they never do), driven by the default ``capable`` cells only.
+BARRIER_SCENARIOS = ("paper-exp2-water",)
 Progress = Callable[[str, int], Callable[[int, int], None] | None]
 
 
@@ -56,36 +59,52 @@ def reproduce(
 ) -> Path:
     """Both paper experiments under both cell definitions, side by side in ``report.md``.
 
-    Writes ``out/<experiment>/<definition>/`` with each run's data and figures, and
-    ``out/report.md`` and ``out/report.json``. Everything appears at once, when all runs are done.
+    Then the :data:`BARRIER_SCENARIOS` (the paper's world with the density in the water), where
+    the report says how often the terrain barriers were active and how small they got. Writes
+    ``out/<experiment>/<definition>/`` with each run's data and figures, and ``out/report.md``
+    and ``out/report.json``. Everything appears at once, when all runs are done.
     """
     rows = []
+    runs = [(name, d) for name in PAPER_SCENARIOS for d in ("capable", "paper")]
+    runs += [(name, "capable") for name in BARRIER_SCENARIOS]
     with staged_folder(out, force=force) as stage:
-        for name in PAPER_SCENARIOS:
+        for name, definition in runs:
             scenario = load_scenario(name)
-            for definition in ("capable", "paper"):
-                total = steps if steps is not None else scenario.simulation.steps
-                start = time.perf_counter()
-                result = simulate(
-                    scenario,
-                    progress=progress(f"{name} {definition}", total),
-                    partition=definition,
-                    **({} if steps is None else {"steps": steps}),
-                )
-                wall = time.perf_counter() - start
-                folder = stage / name / definition
-                folder.mkdir(parents=True)
-                write_run(result, folder, name, figures=figures, animation=animation)
-                data = summary_data(result, name)
-                data["wall_time_s"] = round(wall, 3)
-                rows.append(data)
+            total = steps if steps is not None else scenario.simulation.steps
+            start = time.perf_counter()
+            result = simulate(
+                scenario,
+                progress=progress(f"{name} {definition}", total),
+                partition=definition,
+                **({} if steps is None else {"steps": steps}),
+            )
+            wall = time.perf_counter() - start
+            folder = stage / name / definition
+            folder.mkdir(parents=True)
+            write_run(result, folder, name, figures=figures, animation=animation)
+            data = summary_data(result, name)
+            data["wall_time_s"] = round(wall, 3)
+            rows.append(data)
         (stage / "report.json").write_text(json.dumps(rows, indent=2) + "\n")
         (stage / "report.md").write_text(report_markdown(rows, figures))
     return out
 
 
+def _rabbit_min_h(r: dict[str, Any]) -> float | None:
+    rabbits = [x for x in r["robots"] if x["species"] == "rabbit"]
+    return min((x["min_barrier"] for x in rabbits if x["min_barrier"] is not None), default=None)
+
+
+def _count(r: dict[str, Any], key: str) -> str:
+    """A filter count; ``n/a`` in a summary written before the count existed."""
+    value = r["filter"].get(key)
+    return "n/a" if value is None else str(value)
+
+
 def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
     """The side-by-side report of :func:`reproduce`."""
+    paper = [r for r in rows if r["scenario"] in PAPER_SCENARIOS]
+    extra = [r for r in rows if r["scenario"] not in PAPER_SCENARIOS]
     lines = [
         "# terracover: the paper's two experiments",
         "",
@@ -95,14 +114,12 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
         "",
         "| experiment | driven by | steps | converged | final H (capable) | final H (paper) "
         "| uncovered mass (paper cells) | every rabbit stayed on ground | min barrier (rabbits) "
-        "| filter interventions | fallbacks |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| speed-limited | barrier-active | fallbacks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    for r in paper:
         rabbits = [x for x in r["robots"] if x["species"] == "rabbit"]
-        min_h = min(
-            (x["min_barrier"] for x in rabbits if x["min_barrier"] is not None), default=None
-        )
+        min_h = _rabbit_min_h(r)
         cost = r["final_cost"]
         cells = [
             r["scenario"],
@@ -114,16 +131,54 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
             f"{r['final_unassigned_mass'].get('paper', float('nan')):.4f}",
             "yes" if all(x["stayed"] for x in rabbits) else "NO",
             "n/a" if min_h is None else f"{min_h:.4f}",
-            str(r["filter"]["interventions"]),
+            _count(r, "speed_limited"),
+            _count(r, "barrier_active"),
             str(r["filter"]["fallbacks"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
+    if extra:
+        lines += [
+            "",
+            "## Where the terrain barrier binds",
+            "",
+            "In the paper's experiments the capable cells' centroids lie on the rabbits' own",
+            "ground, so the barrier rows are never active: every filter intervention above is",
+            "speed limiting. Below, the density's mass lies in the water beside a ground region's",
+            "non-convex edge, so the rabbits' centroids are in the water and the barriers hold",
+            "them on the ground.",
+            "",
+            "| scenario | driven by | steps | converged | every rabbit stayed on ground "
+            "| min barrier (rabbits) | barrier-active | speed-limited | fallbacks |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in extra:
+            rabbits = [x for x in r["robots"] if x["species"] == "rabbit"]
+            min_h = _rabbit_min_h(r)
+            cells = [
+                r["scenario"],
+                r["partition"],
+                str(r["steps"]),
+                "yes" if r["converged"] else "no",
+                "yes" if all(x["stayed"] for x in rabbits) else "NO",
+                "n/a" if min_h is None else f"{min_h:.4f}",
+                _count(r, "barrier_active"),
+                _count(r, "speed_limited"),
+                str(r["filter"]["fallbacks"]),
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
     if figures:
         lines += ["", "## Figures", ""]
         for r in rows:
             base = f"{r['scenario']}/{r['partition']}"
+            min_h = _rabbit_min_h(r)
             lines += [
                 f"### {r['scenario']}, driven by `{r['partition']}`",
+                "",
+                f"Filter: {_count(r, 'speed_limited')} speed-limited and "
+                f"{_count(r, 'barrier_active')} barrier-active robot-steps, "
+                f"{r['filter']['fallbacks']} fallbacks; smallest rabbit barrier "
+                + ("n/a" if min_h is None else f"{min_h:.4f}")
+                + ".",
                 "",
                 "| initial | final | cost |",
                 "|---|---|---|",
@@ -134,7 +189,9 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
         "",
         "Columns: H is the mobility-constrained locational cost (paper eq. 1) at the last sample",
         "under each cell definition; the barrier is each rabbit's smallest terrain or wall barrier",
-        "value over the run (it must stay >= 0).",
+        "value over the run (it must stay >= 0). Speed-limited and barrier-active count the",
+        "robot-steps at which the filter changed the input with its speed limit, or a barrier",
+        "row, active at the solution of its QP (a robot-step can be both).",
         "",
     ]
     return "\n".join(lines)
