@@ -318,10 +318,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_schema)
 
     from terracover.export.cli import add_commands as add_export_commands
+    from terracover.ros.cli import add_commands as add_ros_commands
     from terracover.study.cli import add_commands as add_study_commands
 
     add_export_commands(sub)
     add_study_commands(sub)
+    add_ros_commands(sub)
     return parser
 
 

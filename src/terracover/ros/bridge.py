@@ -1,0 +1,201 @@
+"""``terracover ros2``: one node that drives a live team with the online Controller.
+
+At ``--rate`` it takes each robot's latest pose, runs :class:`~terracover.ros.loop.SafeLoop`
+(the :class:`~terracover.control.Controller` with the holds of a live team) and publishes each
+robot's command, then ``/terracover/status``; ``/terracover/cells`` at 1 Hz. On SIGINT/SIGTERM
+it publishes a zero command to every robot, gives the middleware a moment to deliver it, and
+exits 0. Topics and formats: docs/ros2.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point
+from std_msgs.msg import ColorRGBA, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from terracover.ros._common import (
+    CMD_QOS,
+    POSE_QOS,
+    POSE_TOPIC,
+    cmd_class,
+    finish,
+    pose_class,
+    pose_of,
+    spin,
+    start,
+)
+from terracover.ros.loop import SafeLoop, Tick
+
+if TYPE_CHECKING:
+    from terracover.control.controller import Controller
+    from terracover.scenario.model import Scenario
+
+__all__ = ["CELLS_PERIOD", "Bridge", "run_bridge"]
+
+#: Seconds between two ``/terracover/cells`` messages (the cells are computed on demand).
+CELLS_PERIOD = 1.0
+#: How long the zero commands are given to reach the robots before the node exits (s).
+DRAIN = 0.3
+_PALETTE = [(0.85, 0.45, 0.1), (0.1, 0.45, 0.85), (0.2, 0.7, 0.3), (0.7, 0.2, 0.7)]
+
+
+class Bridge:
+    """The node's state: subscriptions, publishers and the loop (see the module)."""
+
+    def __init__(
+        self,
+        node: Any,
+        ctrl: Controller,
+        names: list[str],
+        args: argparse.Namespace,
+    ) -> None:
+        self.node = node
+        self.log = node.get_logger()
+        self.loop = SafeLoop(ctrl, args.stale, on_event=self.log.warning)
+        self.species = ctrl.species
+        self.frame = args.frame
+        self.stamped = args.cmd_type == "twist-stamped"
+        self.unicycle = self.loop.unicycle
+        self.names = names
+        self.cmd_type = cmd_class(args.cmd_type)
+        self.pubs = [node.create_publisher(self.cmd_type, f"{ns}/cmd_vel", CMD_QOS) for ns in names]
+        #: Monotonic receipt times, for the latency in the status (the loop uses the ROS clock).
+        self.arrived = np.full(ctrl.n, np.nan)
+        self._frames_warned: set[str] = set()
+        kind = pose_class(args.pose_type)
+        self.subs = [
+            node.create_subscription(
+                kind, f"{ns}/{POSE_TOPIC[args.pose_type]}", self._receiver(i), POSE_QOS
+            )
+            for i, ns in enumerate(names)
+        ]
+        self.status = node.create_publisher(String, "/terracover/status", 10)
+        self.cells = node.create_publisher(MarkerArray, "/terracover/cells", 1)
+        self.last: Tick | None = None
+        self._reported: tuple[int, ...] = ()
+        node.create_timer(1.0 / args.rate, self.tick)
+        node.create_timer(CELLS_PERIOD, self.publish_cells)
+
+    def _now(self) -> float:
+        return float(self.node.get_clock().now().nanoseconds) * 1e-9
+
+    def _receiver(self, i: int) -> Any:
+        def receive(msg: Any) -> None:
+            frame = msg.header.frame_id
+            if (
+                frame
+                and frame.lstrip("/") != self.frame.lstrip("/")
+                and frame not in self._frames_warned
+            ):
+                self._frames_warned.add(frame)
+                self.log.warning(
+                    f"robot {i}: pose in frame {frame!r}, not --frame {self.frame!r}; used as it is"
+                )
+            self.loop.update(i, pose_of(msg), self._now())
+            self.arrived[i] = time.perf_counter()
+
+        return receive
+
+    def _message(self, row: np.ndarray) -> Any:
+        msg = self.cmd_type()
+        twist = msg.twist if self.stamped else msg
+        if self.unicycle:
+            twist.linear.x, twist.angular.z = float(row[0]), float(row[1])
+        else:
+            twist.linear.x, twist.linear.y = float(row[0]), float(row[1])
+        if self.stamped:
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+            msg.header.frame_id = self.frame
+        return msg
+
+    def tick(self) -> None:
+        """One sample: the loop, the commands, the status."""
+        t0 = time.perf_counter()
+        tick = self.loop.tick(self._now())
+        for pub, row in zip(self.pubs, tick.commands, strict=True):
+            pub.publish(self._message(row))
+        t1 = time.perf_counter()
+        self.last = tick
+        fresh = ~tick.held & np.isfinite(self.arrived)
+        status = tick.status(self.species, compute_ms=1e3 * (t1 - t0))
+        status["pose_to_cmd_ms"] = (
+            float(np.median(1e3 * (t1 - self.arrived[fresh]))) if fresh.any() else None
+        )
+        self.status.publish(String(data=json.dumps(status)))
+        held = tuple(i for i in range(len(tick.held)) if tick.held[i])
+        if held != self._reported:
+            self.log.info(
+                "held: " + (", ".join(f"{i} ({tick.reason[i]})" for i in held) if held else "none")
+            )
+            self._reported = held
+
+    def publish_cells(self) -> None:
+        """The last tick's cells as line strips in ``--frame``, one colour per species."""
+        if self.last is None or self.last.command is None:
+            return
+        cells = self.last.command.partition.cells
+        kinds = sorted(set(self.species))
+        stamp = self.node.get_clock().now().to_msg()
+        out = MarkerArray()
+        clear = Marker()
+        clear.action = Marker.DELETEALL
+        out.markers.append(clear)
+        mid = 0
+        for i, cell in enumerate(cells):
+            r, g, b = _PALETTE[kinds.index(self.species[i]) % len(_PALETTE)]
+            polys = getattr(cell, "geoms", [cell])
+            for poly in polys:
+                if poly.is_empty or not hasattr(poly, "exterior"):
+                    continue
+                m = Marker()
+                m.header.frame_id = self.frame
+                m.header.stamp = stamp
+                m.ns = f"cell_{i}"
+                m.id = mid
+                mid += 1
+                m.type = Marker.LINE_STRIP
+                m.action = Marker.ADD
+                m.scale.x = 0.01
+                m.pose.orientation.w = 1.0
+                m.color = ColorRGBA(r=r, g=g, b=b, a=1.0)
+                m.lifetime = Duration(sec=2)
+                m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in poly.exterior.coords]
+                out.markers.append(m)
+        self.cells.publish(out)
+
+    def zero_all(self) -> None:
+        zero = np.zeros(2)
+        for pub in self.pubs:
+            pub.publish(self._message(zero))
+
+
+def run_bridge(
+    scenario: Scenario, ctrl: Controller, names: list[str], args: argparse.Namespace
+) -> int:
+    """Run the bridge node until SIGINT/SIGTERM; returns the exit code (0)."""
+    node, stop = start("terracover", args.use_sim_time)
+    bridge = Bridge(node, ctrl, names, args)
+    node.get_logger().info(
+        f"{scenario.name}: {ctrl.n} robots ({type(ctrl.dynamics).__name__}) at "
+        f"{args.rate:g} Hz, poses on {names[0] if names else ''}/{POSE_TOPIC[args.pose_type]}"
+        f", commands on .../cmd_vel"
+    )
+    try:
+        spin(node, stop)
+    finally:
+        # Stop the robots before anything else: several times, over DRAIN seconds, so that a
+        # subscriber that misses one (best effort on its side) still hears a zero.
+        end = time.monotonic() + DRAIN
+        while time.monotonic() < end:
+            bridge.zero_all()
+            time.sleep(0.05)
+        node.get_logger().info("stopped: sent zero commands to every robot")
+        finish(node)
+    return 0
