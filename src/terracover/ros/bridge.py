@@ -125,9 +125,9 @@ class Bridge:
         self.last = tick
         fresh = ~tick.held & np.isfinite(self.arrived)
         status = tick.status(self.species, compute_ms=1e3 * (t1 - t0))
-        status["pose_to_cmd_ms"] = (
-            float(np.median(1e3 * (t1 - self.arrived[fresh]))) if fresh.any() else None
-        )
+        ages = 1e3 * (t1 - self.arrived[fresh])
+        status["pose_to_cmd_ms"] = float(np.median(ages)) if fresh.any() else None
+        status["pose_to_cmd_max_ms"] = float(ages.max()) if fresh.any() else None
         self.status.publish(String(data=json.dumps(status)))
         held = tuple(i for i in range(len(tick.held)) if tick.held[i])
         if held != self._reported:
