@@ -8,10 +8,10 @@ After the bridge commands every robot and ``--warmup`` seconds, the bridge's
 
 - ``compute_ms``: from the tick reading the latest poses to the last ``cmd_vel`` published (the
   safety loop, the controller's step, and ``n`` messages);
-- ``pose_to_cmd_ms`` / ``pose_to_cmd_max_ms``: the median and the largest, over the robots, of
-  the time from a pose's arrival in the bridge to the publication of the command computed from
-  it. This includes waiting for the next tick: about half a period on average, since poses and
-  ticks are not in phase.
+- ``pose_to_cmd_ms`` / ``pose_to_cmd_max_ms``: the median and the largest, over the robots
+  whose pose arrived since the previous tick, of the time from that arrival in the bridge to the
+  publication of the first command computed from it. This includes waiting for the tick: about
+  half a period on average, since poses and ticks are not in phase.
 
 The table gives the median and the 99th percentile over the ticks, the rate asked and the rate
 sustained (ticks per second of the status clock), and the poses per second the bridge received

@@ -20,16 +20,6 @@ from typing import Any
 
 import pytest
 
-pytest.importorskip("rclpy", reason="the ros extra (rclpy) is not installed")
-
-import rclpy
-import rclpy.context
-import rclpy.executors
-from geometry_msgs.msg import Twist
-from nav_msgs.msg import Odometry
-from rclpy.qos import QoSProfile
-from std_msgs.msg import String
-
 SRC = Path(__file__).resolve().parents[2] / "src"
 _COUNTER = itertools.count()
 
@@ -54,6 +44,11 @@ class Harness:
         )
         self.procs: list[subprocess.Popen[str]] = []
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        import rclpy
+        import rclpy.context
+        import rclpy.executors
+        from std_msgs.msg import String
+
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("observer", context=self.context)
@@ -80,6 +75,10 @@ class Harness:
 
     def listen(self, n: int, truth: bool = False) -> None:
         """Record each robot's commands (and true poses) with the time they arrived."""
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile
+
         for i in range(n):
             self.cmds[i] = []
             self.node.create_subscription(
@@ -141,7 +140,10 @@ class FakeTeam:
     """The observer playing a team: poses published at a rate, robots that can be muted."""
 
     def __init__(self, harness: Harness, poses: list[tuple[float, float]], rate: float = 30.0):
+        from nav_msgs.msg import Odometry
+
         self.h = harness
+        self.odometry = Odometry
         self.poses = [list(p) for p in poses]
         self.pubs = [
             harness.node.create_publisher(Odometry, f"/robot_{i}/odom", 10)
@@ -160,7 +162,7 @@ class FakeTeam:
         for i, (x, y) in enumerate(self.poses):
             if i in self.muted:
                 continue
-            msg = Odometry()
+            msg = self.odometry()
             msg.header.frame_id = "map"
             msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
             msg.pose.pose.orientation.w = 1.0
@@ -170,6 +172,8 @@ class FakeTeam:
 
 @pytest.fixture
 def ros() -> Iterator[Harness]:
+    """A harness in a domain of its own; the test skips where rclpy cannot be imported."""
+    pytest.importorskip("rclpy", reason="the ros extra (rclpy) is not installed")
     harness = Harness(_domain())
     try:
         yield harness

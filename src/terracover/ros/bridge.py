@@ -41,6 +41,11 @@ __all__ = ["CELLS_PERIOD", "Bridge", "run_bridge"]
 
 #: Seconds between two ``/terracover/cells`` messages (the cells are computed on demand).
 CELLS_PERIOD = 1.0
+#: With ``--sync poses``, a tick comes early (when every live robot's new pose is in) only
+#: after this fraction of the period, so that faster poses cannot drive the loop much faster.
+EARLY = 0.8
+#: With ``--sync poses``, the tick that does not wait longer for a late frame, in periods.
+LATE = 1.25
 #: How long the zero commands are given to reach the robots before the node exits (s).
 DRAIN = 0.3
 _PALETTE = [(0.85, 0.45, 0.1), (0.1, 0.45, 0.85), (0.2, 0.7, 0.3), (0.7, 0.2, 0.7)]
@@ -68,6 +73,13 @@ class Bridge:
         self.pubs = [node.create_publisher(self.cmd_type, f"{ns}/cmd_vel", CMD_QOS) for ns in names]
         #: Monotonic receipt times, for the latency in the status (the loop uses the ROS clock).
         self.arrived = np.full(ctrl.n, np.nan)
+        self._previous = -np.inf
+        # --sync poses: tick as soon as every live robot has a new pose (see _receiver).
+        self.sync = args.sync == "poses"
+        self.period = 1.0 / args.rate
+        self._new = np.zeros(ctrl.n, dtype=bool)
+        self._live = np.zeros(ctrl.n, dtype=bool)
+        self._count = 0
         self._frames_warned: set[str] = set()
         kind = pose_class(args.pose_type)
         self.subs = [
@@ -80,7 +92,11 @@ class Bridge:
         self.cells = node.create_publisher(MarkerArray, "/terracover/cells", 1)
         self.last: Tick | None = None
         self._reported: tuple[int, ...] = ()
-        node.create_timer(1.0 / args.rate, self.tick)
+        self.stale = args.stale
+        if self.sync:  # a watchdog: tick if the frame is late, or a live robot went stale
+            node.create_timer(self.period / 4, self._watch)
+        else:
+            node.create_timer(self.period, self.tick)
         node.create_timer(CELLS_PERIOD, self.publish_cells)
 
     def _now(self) -> float:
@@ -99,9 +115,21 @@ class Bridge:
                     f"robot {i}: pose in frame {frame!r}, not --frame {self.frame!r}; used as it is"
                 )
             self.loop.update(i, pose_of(msg), self._now())
-            self.arrived[i] = time.perf_counter()
+            now = self.arrived[i] = time.perf_counter()
+            if not self.sync or self._new[i]:
+                return
+            self._new[i] = True
+            self._count += bool(self._live[i])
+            if self._count >= self._live.sum() and now - self._previous >= EARLY * self.period:
+                self.tick()  # the whole frame is in: no need to wait
 
         return receive
+
+    def _watch(self) -> None:
+        now = time.perf_counter()
+        late = now - self._previous >= LATE * self.period
+        if late or (now - self.arrived[self._live] > self.stale).any():
+            self.tick()
 
     def _message(self, row: np.ndarray) -> Any:
         msg = self.cmd_type()
@@ -123,7 +151,12 @@ class Bridge:
             pub.publish(self._message(row))
         t1 = time.perf_counter()
         self.last = tick
-        fresh = ~tick.held & np.isfinite(self.arrived)
+        # Poses that arrived since the last tick: this tick's commands are the first from them.
+        fresh = ~tick.held & (self.arrived > self._previous)
+        self._previous = t0
+        self._live = np.array([r is None or r == "outside" for r in tick.reason], dtype=bool)
+        self._new[:] = False
+        self._count = 0
         status = tick.status(self.species, compute_ms=1e3 * (t1 - t0))
         ages = 1e3 * (t1 - self.arrived[fresh])
         status["pose_to_cmd_ms"] = float(np.median(ages)) if fresh.any() else None

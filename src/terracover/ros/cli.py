@@ -153,6 +153,13 @@ def add_commands(sub: Any) -> None:
         metavar="SECONDS",
         help="a pose older than this holds its robot (default 0.5)",
     )
+    p.add_argument(
+        "--sync",
+        choices=("poses", "timer"),
+        default="poses",
+        help="tick as soon as every live robot's new pose is in, else at --rate (poses, "
+        "default); or at --rate only (timer)",
+    )
     p.set_defaults(func=cmd_ros2)
 
     p = sub.add_parser("ros2-sim", help="a simulated ROS 2 team for ros2 (demos, tests)")
