@@ -17,7 +17,7 @@ The table gives the median and the 99th percentile over the ticks, the rate aske
 sustained (ticks per second of the status clock), and the poses per second the bridge received
 from the simulated team (which, in Python, is itself limited at 1,000 robots).
 
-Run: ``python -m benchmarks.ros_latency [--sizes 10 100 1000] [--rates 30 1000]
+Run: ``python -m benchmarks.ros_latency [--sizes 10 100 1000] [--runs 30:poses 1000:timer]
 [--seconds 10] [--warmup 3]`` (needs the ``ros`` extra).
 """
 
@@ -43,6 +43,7 @@ from benchmarks.step import machine, random_team
 COLUMNS = (
     "n",
     "rate_hz",
+    "sync",
     "sustained_hz",
     "compute_ms",
     "compute_p99_ms",
@@ -65,7 +66,9 @@ def _write_team(n: int, seed: int, path: Path) -> None:
             w.writerow([s, repr(float(x)), repr(float(y))])
 
 
-def run_one(n: int, rate: float, seconds: float, warmup: float, domain: int) -> dict[str, Any]:
+def run_one(
+    n: int, rate: float, sync: str, seconds: float, warmup: float, domain: int
+) -> dict[str, Any]:
     """One size at one asked rate: the row of the table."""
     import rclpy
     import rclpy.context
@@ -90,7 +93,9 @@ def run_one(n: int, rate: float, seconds: float, warmup: float, domain: int) -> 
                 [*cli, "ros2-sim", *args, "--rate", "30"], env=env, stderr=subprocess.DEVNULL
             ),
             subprocess.Popen(
-                [*cli, "ros2", *args, "--rate", str(rate)], env=env, stderr=subprocess.DEVNULL
+                [*cli, "ros2", *args, "--rate", str(rate), "--sync", sync],
+                env=env,
+                stderr=subprocess.DEVNULL,
             ),
         ]
         context = rclpy.context.Context()
@@ -130,6 +135,7 @@ def run_one(n: int, rate: float, seconds: float, warmup: float, domain: int) -> 
     return {
         "n": n,
         "rate_hz": rate,
+        "sync": sync,
         "sustained_hz": (len(ticks) - 1) / span,
         "compute_ms": float(np.median(compute)),
         "compute_p99_ms": float(np.percentile(compute, 99)),
@@ -141,13 +147,13 @@ def run_one(n: int, rate: float, seconds: float, warmup: float, domain: int) -> 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
     head = (
-        "| n | rate asked (Hz) | sustained (Hz) | compute median (ms) | compute p99 | "
+        "| n | rate asked (Hz) | sync | sustained (Hz) | compute median (ms) | compute p99 | "
         "pose to cmd median (ms) | pose to cmd p99 (slowest robot) | ticks |"
     )
-    lines = [head, "|" + "---|" * 8]
+    lines = [head, "|" + "---|" * 9]
     for r in rows:
         lines.append(
-            f"| {r['n']:,} | {r['rate_hz']:g} | {r['sustained_hz']:.1f} | "
+            f"| {r['n']:,} | {r['rate_hz']:g} | {r['sync']} | {r['sustained_hz']:.1f} | "
             f"{r['compute_ms']:.2f} | {r['compute_p99_ms']:.2f} | {r['pose_to_cmd_ms']:.2f} | "
             f"{r['pose_to_cmd_p99_ms']:.2f} | {r['ticks']} |"
         )
@@ -157,7 +163,12 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000])
-    parser.add_argument("--rates", type=float, nargs="+", default=[30.0, 1000.0])
+    parser.add_argument(
+        "--runs",
+        nargs="+",
+        default=["30:poses", "1000:timer"],
+        help="RATE:SYNC per size: 30:poses is the default bridge; 1000:timer its top rate",
+    )
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--domain", type=int, default=90, help="first ROS_DOMAIN_ID used")
@@ -165,8 +176,9 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     args = parser.parse_args(argv)
     print(f"terracover ROS 2 bridge on paper-exp2: {machine()}")
     rows = []
-    for k, (n, rate) in enumerate((n, r) for n in args.sizes for r in args.rates):
-        rows.append(run_one(n, rate, args.seconds, args.warmup, args.domain + k % 10))
+    runs = [(float(r.split(":")[0]), r.split(":")[1]) for r in args.runs]
+    for k, (n, (rate, sync)) in enumerate((n, r) for n in args.sizes for r in runs):
+        rows.append(run_one(n, rate, sync, args.seconds, args.warmup, args.domain + k % 10))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(table(rows))
     if args.json:

@@ -46,6 +46,8 @@ CELLS_PERIOD = 1.0
 EARLY = 0.8
 #: With ``--sync poses``, the tick that does not wait longer for a late frame, in periods.
 LATE = 1.25
+#: The watchdog's shortest period (s), so that a high --rate does not spin the CPU.
+WATCH = 0.002
 #: How long the zero commands are given to reach the robots before the node exits (s).
 DRAIN = 0.3
 _PALETTE = [(0.85, 0.45, 0.1), (0.1, 0.45, 0.85), (0.2, 0.7, 0.3), (0.7, 0.2, 0.7)]
@@ -94,7 +96,7 @@ class Bridge:
         self._reported: tuple[int, ...] = ()
         self.stale = args.stale
         if self.sync:  # a watchdog: tick if the frame is late, or a live robot went stale
-            node.create_timer(self.period / 4, self._watch)
+            node.create_timer(max(self.period / 4, WATCH), self._watch)
         else:
             node.create_timer(self.period, self.tick)
         node.create_timer(CELLS_PERIOD, self.publish_cells)
