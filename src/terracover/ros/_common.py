@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import threading
 from collections.abc import Callable
@@ -86,9 +87,26 @@ def start(name: str, use_sim_time: bool) -> tuple[Any, Stop]:
     return node, stop
 
 
+def _executor(context: Any) -> Any:
+    """The events executor (C++, one wait per batch of callbacks) where this rclpy has it.
+
+    The default executor rebuilds its wait set for every callback, which at 1,000 robots and
+    1,000 subscriptions cost more than the control step; ``TERRACOVER_ROS_EXECUTOR=single``
+    forces the default one.
+    """
+    if os.environ.get("TERRACOVER_ROS_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except ImportError:  # an rclpy before the events executor
+            pass
+    return rclpy.executors.SingleThreadedExecutor(context=context)
+
+
 def spin(node: Any, stop: Stop, until: Callable[[], bool] | None = None) -> None:
     """Spin ``node`` until a signal (or ``until()``)."""
-    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor = _executor(node.context)
     executor.add_node(node)
     try:
         while not stop.is_set and (until is None or not until()):
