@@ -42,8 +42,9 @@ __all__ = ["CELLS_PERIOD", "Bridge", "run_bridge"]
 #: Seconds between two ``/terracover/cells`` messages (the cells are computed on demand).
 CELLS_PERIOD = 1.0
 #: With ``--sync poses``, a tick comes early (when every live robot's new pose is in) only
-#: after this fraction of the period, so that faster poses cannot drive the loop much faster.
-EARLY = 0.8
+#: after this fraction of the period, so that faster poses cannot drive the loop much faster
+#: (a frame that comes sooner is taken by the watchdog, every quarter period).
+EARLY = 0.5
 #: With ``--sync poses``, the tick that does not wait longer for a late frame, in periods.
 LATE = 1.25
 #: The watchdog's shortest period (s), so that a high --rate does not spin the CPU.
@@ -129,8 +130,10 @@ class Bridge:
 
     def _watch(self) -> None:
         now = time.perf_counter()
-        late = now - self._previous >= LATE * self.period
-        if late or (now - self.arrived[self._live] > self.stale).any():
+        since = now - self._previous
+        due = self._count >= self._live.sum() and since >= EARLY * self.period
+        stale = (now - self.arrived[self._live] > self.stale).any()
+        if due or since >= LATE * self.period or stale:
             self.tick()
 
     def _message(self, row: np.ndarray) -> Any:
