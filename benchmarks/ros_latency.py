@@ -18,7 +18,9 @@ sustained (ticks per second of the status clock), and the poses per second the b
 from the simulated team (which, in Python, is itself limited at 1,000 robots).
 
 Run: ``python -m benchmarks.ros_latency [--sizes 10 100 1000] [--runs 30:poses 1000:timer]
-[--seconds 10] [--warmup 3]`` (needs the ``ros`` extra).
+[--seconds 10] [--warmup 3] [--stale 0.5]`` (needs the ``ros`` extra). A size whose
+simulated team cannot keep every pose fresher than ``--stale`` never has its whole team
+commanded, and the run stops with that error.
 """
 
 from __future__ import annotations
@@ -67,7 +69,7 @@ def _write_team(n: int, seed: int, path: Path) -> None:
 
 
 def run_one(
-    n: int, rate: float, sync: str, seconds: float, warmup: float, domain: int
+    n: int, rate: float, sync: str, seconds: float, warmup: float, domain: int, stale: float = 0.5
 ) -> dict[str, Any]:
     """One size at one asked rate: the row of the table."""
     import rclpy
@@ -93,7 +95,7 @@ def run_one(
                 [*cli, "ros2-sim", *args, "--rate", "30"], env=env, stderr=subprocess.DEVNULL
             ),
             subprocess.Popen(
-                [*cli, "ros2", *args, "--rate", str(rate), "--sync", sync],
+                [*cli, "ros2", *args, "--rate", str(rate), "--sync", sync, "--stale", str(stale)],
                 env=env,
                 stderr=subprocess.DEVNULL,
             ),
@@ -170,6 +172,12 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         help="RATE:SYNC per size: 30:poses is the default bridge; 1000:timer its top rate",
     )
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument(
+        "--stale",
+        type=float,
+        default=0.5,
+        help="the bridge's --stale: raise it where the simulated team cannot publish at 2 Hz",
+    )
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--domain", type=int, default=90, help="first ROS_DOMAIN_ID used")
     parser.add_argument("--json", help="also write the rows to this file")
@@ -178,7 +186,8 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     rows = []
     runs = [(float(r.split(":")[0]), r.split(":")[1]) for r in args.runs]
     for k, (n, (rate, sync)) in enumerate((n, r) for n in args.sizes for r in runs):
-        rows.append(run_one(n, rate, sync, args.seconds, args.warmup, args.domain + k % 10))
+        domain = args.domain + k % 10
+        rows.append(run_one(n, rate, sync, args.seconds, args.warmup, domain, args.stale))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(table(rows))
     if args.json:
