@@ -76,8 +76,10 @@ def test_run_writes_every_file(tmp_path, capsys):
         "cost.png",
         "final.png",
         "initial.png",
+        "scenario.yaml",
         "summary.json",
         "trajectory.csv",
+        "viewer.json",
     ]
     header = (out_dir / "trajectory.csv").read_text().splitlines()[0]
     assert header == "step,t,robot,species,x,y,ux,uy,ux_nominal,uy_nominal,h"

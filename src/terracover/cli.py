@@ -126,9 +126,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     finally:
         bars.finish()
+    source = scenario.with_settings({k: v for k, v in overrides.items() if v is not None})
     with staged_folder(out, force=args.force) as stage:
         summary = write_run(
-            result, stage, scenario.name, figures=not args.no_figures, animation=args.animation
+            result,
+            stage,
+            scenario.name,
+            figures=not args.no_figures,
+            animation=args.animation,
+            html=args.html,
+            source=source,
         )
     if not args.quiet:
         print(
@@ -154,12 +161,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             steps=args.steps,
             figures=not args.no_figures,
             animation=not args.no_animation,
+            html=not args.no_html,
             progress=bars,
         )
     finally:
         bars.finish()
     if not args.quiet:
         print(f"report: {out / 'report.md'}", file=sys.stderr)
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from terracover.viewer import view_run
+
+    page = view_run(args.run_dir, args.output)
+    if not args.quiet:
+        print(f"page: {page}", file=sys.stderr)
     return 0
 
 
@@ -291,6 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-figures", action="store_true", help="write data files only")
     p.add_argument("--animation", action="store_true", help="also write animation.gif")
+    p.add_argument("--html", action="store_true", help="also write view.html, the run's page")
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     p.set_defaults(func=cmd_run)
@@ -300,9 +318,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="most steps per run (default: the scenarios')")
     p.add_argument("--no-figures", action="store_true", help="write data files only")
     p.add_argument("--no-animation", action="store_true", help="skip the GIF animations")
+    p.add_argument("--no-html", action="store_true", help="skip the runs' pages and index.html")
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("view", help="write a run folder's page: one offline HTML file")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by run or reproduce")
+    p.add_argument("-o", "--output", metavar="FILE", help="the page (default RUN_DIR/view.html)")
+    p.add_argument("--quiet", action="store_true", help="no summary line")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser(
         "check",

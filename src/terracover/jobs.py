@@ -6,13 +6,16 @@ import json
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from terracover.io.output import staged_folder
 from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
 from terracover.scenario.load import load_scenario
 from terracover.simulate import Result, simulate
+
+if TYPE_CHECKING:
+    from terracover.scenario.model import Scenario
 
 __all__ = ["BARRIER_SCENARIOS", "PAPER_SCENARIOS", "reproduce", "write_run"]
 
@@ -34,9 +37,21 @@ def write_run(
     *,
     figures: bool = True,
     animation: bool = False,
+    viewer: bool = True,
+    html: bool = False,
+    source: Scenario | None = None,
 ) -> RunSummary:
-    """Data files, and optionally figures and a GIF, of one run into an existing folder."""
+    """Data files, and optionally figures and a GIF, of one run into an existing folder.
+
+    ``viewer`` writes the viewer page's data (``viewer.json``, what ``terracover view`` reads),
+    ``html`` the page itself (``view.html``); ``source``, the scenario as run, is written as
+    ``scenario.yaml``.
+    """
     summary = write_results(result, folder, scenario)
+    if viewer or html or source is not None:
+        from terracover.viewer import write_viewer_files
+
+        write_viewer_files(result, folder, scenario, viewer=viewer, html=html, source=source)
     if figures:
         from terracover.viz import save_figures
 
@@ -55,14 +70,16 @@ def reproduce(
     steps: int | None = None,
     figures: bool = True,
     animation: bool = True,
+    html: bool = True,
     progress: Progress = _no_progress,
 ) -> Path:
     """Both paper experiments under both cell definitions, side by side in ``report.md``.
 
     Then the :data:`BARRIER_SCENARIOS` (the paper's world with the density in the water), where
     the report says how often the terrain barriers were active and how small they got. Writes
-    ``out/<experiment>/<definition>/`` with each run's data and figures, and ``out/report.md``
-    and ``out/report.json``. Everything appears at once, when all runs are done.
+    ``out/<experiment>/<definition>/`` with each run's data and figures, ``out/report.md`` and
+    ``out/report.json``, and with ``html`` each run's ``view.html`` and ``out/index.html``
+    linking them and the report. Everything appears at once, when all runs are done.
     """
     rows = []
     runs = [(name, d) for name in PAPER_SCENARIOS for d in ("capable", "paper")]
@@ -81,12 +98,27 @@ def reproduce(
             wall = time.perf_counter() - start
             folder = stage / name / definition
             folder.mkdir(parents=True)
-            write_run(result, folder, name, figures=figures, animation=animation)
+            source = scenario.with_settings(
+                {"partition": definition, **({} if steps is None else {"steps": steps})}
+            )
+            write_run(
+                result,
+                folder,
+                name,
+                figures=figures,
+                animation=animation,
+                html=html,
+                source=source,
+            )
             data = summary_data(result, name)
             data["wall_time_s"] = round(wall, 3)
             rows.append(data)
         (stage / "report.json").write_text(json.dumps(rows, indent=2) + "\n")
         (stage / "report.md").write_text(report_markdown(rows, figures))
+        if html:
+            from terracover.viewer import write_index
+
+            write_index(stage, rows)
     return out
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from terracover.viewer.data import page_data
+from terracover.viewer.files import INDEX_FILE, write_index, write_viewer_files
 from terracover.viewer.page import (
     BUNDLED,
     DATA_FILE,
@@ -21,12 +22,15 @@ from terracover.viewer.page import (
 __all__ = [
     "BUNDLED",
     "DATA_FILE",
+    "INDEX_FILE",
     "PAGE_FILE",
     "page_data",
     "read_page_data",
     "render_page",
     "view_run",
+    "write_index",
     "write_page",
+    "write_viewer_files",
 ]
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -101,7 +102,18 @@ def write_page(data: dict[str, Any], path: str | Path, title: str | None = None)
     """
     path = Path(path)
     write_text_atomic(path, render_page(data, title))
+    _share(path)
     return path
+
+
+def _share(path: Path) -> None:
+    """Give a written file the usual permissions (the atomic writer's temporary is private)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.chmod(path, 0o666 & ~umask)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot set permissions: {exc.strerror or exc}") from None
 
 
 def read_page_data(run_dir: str | Path) -> dict[str, Any]:
