@@ -76,7 +76,10 @@ def render_page(data: dict[str, Any], title: str | None = None) -> str:
         "thinning": html.escape(thinning),
         "uplot_css": _asset("uPlot.min.css"),
         "viewer_css": _asset("viewer.css"),
-        "uplot_js": _asset("uPlot.iife.min.js"),
+        "uplot_js": "/*! uPlot 1.6.32, bundled by terracover.\n"
+        + _asset("LICENSE.uPlot.txt").replace("*/", "* /")
+        + "*/\n"
+        + _asset("uPlot.iife.min.js"),
         "viewer_js": _asset("viewer.js"),
         "data": _script_json(_clean(data)),
     }

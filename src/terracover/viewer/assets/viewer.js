@@ -89,7 +89,7 @@
       t.components.forEach(function (c) {
         ctx.beginPath();
         c.rings.forEach(function (r) { ringPath(r, 0, 0, 1); });
-        ctx.globalAlpha = 0.35; ctx.fillStyle = col; ctx.fill("evenodd");
+        ctx.globalAlpha = 0.45; ctx.fillStyle = col; ctx.fill("evenodd");
         ctx.globalAlpha = 1; ctx.strokeStyle = col; ctx.lineWidth = 1.5; ctx.stroke();
       });
     });
@@ -103,8 +103,10 @@
       if (!cells[i].length) continue;
       ctx.beginPath();
       cells[i].forEach(function (r) { ringPath(r, ox, oy, q); });
-      ctx.globalAlpha = 0.07; ctx.fillStyle = spColor(i); ctx.fill("evenodd");
-      ctx.globalAlpha = 0.9; ctx.strokeStyle = spColor(i); ctx.lineWidth = 1; ctx.stroke();
+      if (i === selected || i === hover) {
+        ctx.globalAlpha = 0.18; ctx.fillStyle = spColor(i); ctx.fill("evenodd");
+      }
+      ctx.globalAlpha = 0.85; ctx.strokeStyle = spColor(i); ctx.lineWidth = 1.3; ctx.stroke();
       ctx.globalAlpha = 1;
     }
     $("cellsnote").textContent = "cells at step " + D.frames.step[D.cells.frames[ci]];
@@ -336,6 +338,8 @@
       var r = canvas.getBoundingClientRect();
       return [r.left + drawn[2 * i], r.top + drawn[2 * i + 1]];
     },
+    /** Milliseconds from navigation start until the page was drawn and ready. */
+    readyMs: performance.now(),
     ready: true,
   };
 })();
