@@ -16,6 +16,29 @@
     "#e377c2", "#17becf"];
   var TERRAIN_COLORS = ["#b8a27a", "#5d9ccf", "#8fbf73", "#c193d4", "#e8b36f", "#9c9c9c",
     "#d67b7b", "#6fc4b8"];
+  // terrains coloured by what their names say (water blue, ground tan, ...), else in turn
+  var TERRAIN_HINTS = [[/water|lake|river|pond|sea|ocean|wet/i, "#5d9ccf"],
+    [/ground|land|soil|dirt|earth|floor|road/i, "#b8a27a"], [/grass|field|meadow|forest/i, "#8fbf73"],
+    [/sand|beach|desert/i, "#e8cf8f"], [/mud|swamp|marsh/i, "#8c7a5b"], [/rock|stone|gravel|hill/i, "#9c9c9c"],
+    [/ice|snow/i, "#d6ecf5"]];
+  var terrainColors = (function () {
+    var used = {}, out = [], k = 0;
+    D.terrains.forEach(function (t, i) {
+      out[i] = null;
+      for (var h = 0; h < TERRAIN_HINTS.length; h++) {
+        if (TERRAIN_HINTS[h][0].test(t.name) && !used[TERRAIN_HINTS[h][1]]) {
+          out[i] = TERRAIN_HINTS[h][1]; used[out[i]] = true; break;
+        }
+      }
+    });
+    D.terrains.forEach(function (t, i) {
+      while (out[i] === null) {
+        var c = TERRAIN_COLORS[k++ % TERRAIN_COLORS.length];
+        if (!used[c] || k > 2 * TERRAIN_COLORS.length) { out[i] = c; used[c] = true; }
+      }
+    });
+    return out;
+  })();
   function spColor(i) { return SPECIES_COLORS[D.robots.species[i] % SPECIES_COLORS.length]; }
 
   var $ = function (id) { return document.getElementById(id); };
@@ -85,7 +108,7 @@
     var x0 = sx(A[0]), x1 = sx(A[1]), y0 = sy(A[3]), y1 = sy(A[2]);
     // terrains, filled lightly, each component outlined
     D.terrains.forEach(function (t, ti) {
-      var col = TERRAIN_COLORS[ti % TERRAIN_COLORS.length];
+      var col = terrainColors[ti];
       t.components.forEach(function (c) {
         ctx.beginPath();
         c.rings.forEach(function (r) { ringPath(r, 0, 0, 1); });
@@ -262,7 +285,7 @@
     });
     html += "<div class='lh'>Terrains</div>";
     D.terrains.forEach(function (t, i) {
-      html += "<div><span class='sw sq' style='background:" + TERRAIN_COLORS[i % TERRAIN_COLORS.length] +
+      html += "<div><span class='sw sq' style='background:" + terrainColors[i] +
         "'></span>" + t.name + " (" + t.components.map(function (c) { return c.name; }).join(", ") + ")</div>";
     });
     html += "<div class='lh'>Density</div><div><span class='ramp'></span> 0 … " +
