@@ -101,6 +101,10 @@ def test_run_html_then_view_makes_the_same_page(tmp_path: Path, capsys) -> None:
         (lambda p: p.mkdir(), "viewer.json: missing"),
         (lambda p: (p.mkdir(), (p / "viewer.json").write_text("{")), "not valid JSON"),
         (lambda p: (p.mkdir(), (p / "viewer.json").write_text("[1]")), "not viewer data"),
+        (
+            lambda p: (p.mkdir(), (p / "viewer.json").write_text('{"format": 1}')),
+            "viewer data lacks scenario",
+        ),
     ],
 )
 def test_view_refuses_a_bad_folder_with_exit_2(tmp_path: Path, capsys, setup, message) -> None:  # type: ignore[no-untyped-def]
@@ -140,3 +144,15 @@ def test_reproduce_writes_every_page_and_an_index(tmp_path: Path) -> None:
         assert (out / link).is_file()
         data = json.loads((out / link).parent.joinpath("viewer.json").read_text())
         assert data["steps"] == 2
+
+
+def test_the_viewer_benchmark_runs_on_a_tiny_team(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from benchmarks import viewer
+
+    (row,) = viewer.main(["--robots", "4", "--steps", "3", "--opens", "0", "--keep", str(tmp_path)])
+    assert row["robots"] == 4 and row["steps"] == 3 and row["frames_kept"] == 4
+    assert 0 < row["page_mb"] < 1
+    assert "| robots | steps | page (MB)" in capsys.readouterr().out

@@ -24,6 +24,28 @@ BUNDLED = {"uPlot": {"version": "1.6.32", "licence": "MIT", "files": ["uPlot.iif
 #: The page's data in a run folder, and the page's name there.
 DATA_FILE = "viewer.json"
 PAGE_FILE = "view.html"
+#: The keys every page data has (those the page cannot do without).
+REQUIRED = (
+    "scenario",
+    "definition",
+    "backend",
+    "dt",
+    "steps",
+    "converged",
+    "arena",
+    "terrains",
+    "species",
+    "robots",
+    "density",
+    "frames",
+    "positions",
+    "h",
+    "speed",
+    "flags",
+    "cost",
+    "min_h",
+    "cells",
+)
 
 
 def _asset(name: str) -> str:
@@ -58,6 +80,9 @@ def render_page(data: dict[str, Any], title: str | None = None) -> str:
 
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ArgumentError(f"viewer data must be a dict of format {FORMAT}")
+    missing = [k for k in REQUIRED if k not in data]
+    if missing:
+        raise ArgumentError(f"viewer data lacks {', '.join(missing)}")
     title = title if title is not None else f"terracover: {data.get('scenario', 'run')}"
     frames = data["frames"]
     meta = (
@@ -149,4 +174,7 @@ def read_page_data(run_dir: str | Path) -> dict[str, Any]:
         raise OutputError(f"{file}: not valid JSON: {exc}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise OutputError(f"{file}: not viewer data of format {FORMAT}")
+    missing = [k for k in REQUIRED if k not in data]
+    if missing:
+        raise OutputError(f"{file}: viewer data lacks {', '.join(missing)}")
     return data
