@@ -106,6 +106,7 @@ def test_run_html_then_view_makes_the_same_page(tmp_path: Path, capsys) -> None:
             "viewer data lacks scenario",
         ),
     ],
+    ids=["no-folder", "no-data", "bad-json", "not-a-dict", "cut-short"],
 )
 def test_view_refuses_a_bad_folder_with_exit_2(tmp_path: Path, capsys, setup, message) -> None:  # type: ignore[no-untyped-def]
     folder = tmp_path / "run"
