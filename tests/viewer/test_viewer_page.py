@@ -92,3 +92,24 @@ def test_play_advances_and_zoom_keeps_positions_true(
     want = np.column_stack([trajectory["x"][12], trajectory["y"][12]])
     np.testing.assert_allclose(np.array(got["drawn"]), want, atol=1e-6)
     assert opened.errors == []
+
+
+def test_keys_and_a_click_pin_a_robot(opened: Opened) -> None:
+    page = opened.page
+    page.keyboard.press("End")
+    assert page.evaluate("window.terracover.frame()") == STEPS
+    page.keyboard.press("Home")
+    assert page.evaluate("window.terracover.frame()") == 0
+    page.keyboard.press(" ")
+    page.wait_for_function("() => window.terracover.frame() > 0")
+    page.keyboard.press(" ")
+    stopped = page.evaluate("window.terracover.frame()")
+    page.wait_for_timeout(200)
+    assert page.evaluate("window.terracover.frame()") == stopped
+    x, y = page.evaluate("window.terracover.robotOnPage(3)")
+    page.mouse.click(x, y)
+    page.mouse.move(5, 5)  # away from every robot: the pinned one stays shown
+    assert page.get_attribute("#info", "data-robot") == "3"
+    page.keyboard.press("Escape")
+    assert page.get_attribute("#info", "data-robot") == ""
+    assert opened.errors == []
