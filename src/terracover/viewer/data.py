@@ -242,6 +242,7 @@ def page_data(
         "h": _f32(h[frames]),
         "speed": _f32(speed[frames]),
         "flags": _b64(flags[frames]),
+        "heading": None if result.poses is None else _f32(result.poses[frames][..., 2]),
         "cost": cost,
         "min_h": min_h,
         "cells": _cells(result, frames, cell_frames, cell_bytes),

@@ -12,6 +12,7 @@
 
   var n = D.robots.n, F = D.frames.step.length;
   var P = f32(D.positions), H = f32(D.h), S = f32(D.speed), FL = bytes(D.flags);
+  var TH = D.heading ? f32(D.heading) : null; // unicycles: heading (rad) of each pose
   var SPECIES_COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
     "#e377c2", "#17becf"];
   var TERRAIN_COLORS = ["#b8a27a", "#5d9ccf", "#8fbf73", "#c193d4", "#e8b36f", "#9c9c9c",
@@ -152,6 +153,12 @@
       ctx.fillStyle = spColor(k); ctx.fill();
       ctx.lineWidth = (k === selected || k === hover) ? 3 : 1;
       ctx.strokeStyle = (k === selected || k === hover) ? "#000" : "#fff"; ctx.stroke();
+      if (TH) {
+        var th = TH[frame * n + k];
+        ctx.beginPath(); ctx.moveTo(px, py);
+        ctx.lineTo(px + 2.2 * rad * Math.cos(th), py - 2.2 * rad * Math.sin(th));
+        ctx.lineWidth = 2; ctx.strokeStyle = "#000"; ctx.stroke();
+      }
     }
     drawnFrame = frame;
     $("stepnote").textContent = "step " + D.frames.step[frame] + " / " + D.steps +
