@@ -504,3 +504,35 @@ def test_check_without_a_usable_interpreter_is_a_usage_error(
     assert main([*argv, "--steps", "5", "--python", str(tmp_path / "no-python")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("terracover: error: cannot run the interpreter "), err
+
+
+def test_check_reads_a_rejection_and_measures_the_poses(tmp_path: Path, exp2: Scenario) -> None:
+    """A stand-in script that prints V2.1's rejection and records two robots 0.1 m apart."""
+    pytest.importorskip("rps.robotarium")
+    from terracover.export.simcheck import check_script
+
+    team = exp2.with_team([RobotSpec("rabbit", (1.2, 0.3)), RobotSpec("turtle", (0.0, 0.0))])
+    script = tmp_path / "fake.py"
+    script.write_text(
+        "import os\nimport numpy as np\n"
+        "poses = np.zeros((3, 2, 3))\n"
+        "poses[0, 0], poses[1, 0] = 1.2, 0.3\n"
+        "poses[0, 1, 1] = 1.1\n"
+        "poses[1, 1, 1] = 0.3\n"
+        "np.save(os.environ['TERRACOVER_POSES'], poses)\n"
+        "print('terracover: x, 2 robots, 2 iterations')\n"
+        "print('terracover: control step 3.0 ms mean, 40.0 ms max at iteration 1 (the ...)')\n"
+        "print('terracover: smallest terrain barrier value 0.01 (>= 0 ...)')\n"
+        "print('Errors detected, your script will NOT run on the Robotarium!')\n",
+        encoding="utf-8",
+    )
+    checked = check_script(team, script)
+    assert not checked.accepted
+    assert checked.verdict.startswith("Errors detected")
+    assert checked.iterations == 2 and checked.slowest_iteration == 1
+    assert checked.slowest == pytest.approx(0.040)
+    assert checked.robot_gap == pytest.approx(0.1) and checked.robot_pair == (0, 1)
+    assert checked.smallest_barrier == pytest.approx(0.01)
+    # the rabbit's centre (1.2, 0.3) is on the ground: its edge is the parabola x = 1 - y^2
+    assert 0.0 < checked.terrain_edge < 0.3
+    assert "over the 33 ms budget" in checked.lines()[2]
