@@ -12,6 +12,7 @@ import pytest
 import terracover as tc
 from terracover.cli import main
 from terracover.errors import ArgumentError
+from terracover.jobs import BARRIER_SCENARIOS, PAPER_SCENARIOS
 from terracover.scenario.load import load_scenario
 from terracover.viewer import page_data, read_page_data, render_page, view_run
 from terracover.viewer.data import ROBOT_FRAMES
@@ -140,7 +141,8 @@ def test_reproduce_writes_every_page_and_an_index(tmp_path: Path) -> None:
     links = re.findall(r"href='([^']+)'", index)
     assert "report.md" in links
     pages = [link for link in links if link.endswith("view.html")]
-    assert len(pages) == 4
+    # Both paper experiments under both cell definitions, and the barrier scenarios.
+    assert len(pages) == 2 * len(PAPER_SCENARIOS) + len(BARRIER_SCENARIOS)
     for link in pages:
         assert (out / link).is_file()
         data = json.loads((out / link).parent.joinpath("viewer.json").read_text())
