@@ -95,3 +95,18 @@ def test_the_example_error_is_what_the_command_prints(
     assert err.rstrip("\n") in docs.splitlines() or f"    {err.rstrip()}" in docs.splitlines(), (
         f"docs/{doc} should show the line the command prints:\n{err}"
     )
+
+
+def test_the_robotarium_export_example_prints_what_the_docs_show(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """docs/robotarium.md's first console example, run as written."""
+    text = (ROOT / "docs" / "robotarium.md").read_text("utf-8")
+    console = text.split("```console\n", 1)[1].split("```", 1)[0]
+    command = console.splitlines()[0].removeprefix("$ terracover ").split()
+    monkeypatch.chdir(tmp_path)
+    assert main(command) == 0
+    printed = capsys.readouterr()
+    line = (printed.out + printed.err).strip().splitlines()[-1]
+    assert line in console.splitlines(), line
+    assert (tmp_path / "main.py").is_file()
