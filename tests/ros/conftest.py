@@ -153,6 +153,7 @@ class FakeTeam:
         self.period = 1.0 / rate
         self.next = 0.0
         self.last_sent: dict[int, float] = {}
+        self.last_sent_wall: dict[int, float] = {}
 
     def __call__(self) -> None:
         now = time.monotonic()
@@ -168,6 +169,7 @@ class FakeTeam:
             msg.pose.pose.orientation.w = 1.0
             self.pubs[i].publish(msg)
             self.last_sent[i] = time.monotonic()
+            self.last_sent_wall[i] = time.time()  # the bridge's status clock
 
 
 @pytest.fixture

@@ -30,6 +30,8 @@ RATE = 30.0
 TOLERANCE = 0.05
 #: Time the middleware and the observer may add to "stale + one period" on a loaded machine.
 SLACK = 0.15
+#: What a loaded machine (a load average of 8-11 on 2 cores) may add on the way to the robot.
+LOADED = 1.0
 
 
 @pytest.fixture(scope="module")
@@ -111,9 +113,15 @@ def test_stale_robot_is_stopped_others_go_on(ros, fake_team, scenario) -> None: 
     ros.spin(1.5, team)
     zeros = [t for t, vx, vy in ros.cmds[muted] if t > last_pose and vx == 0.0 and vy == 0.0]
     assert zeros, "the muted robot's command never became zero"
-    delay = zeros[0] - last_pose
-    print(f"zero command {delay * 1e3:.0f} ms after the last pose (stale 0.5 s)")
-    assert delay <= 0.5 + 1.0 / RATE + SLACK
+    assert any(muted in s["held"] for s in ros.status), "the bridge never held the muted robot"
+    # The bridge's decision, on its own clock: the first tick that held the muted robot.
+    sent = team.last_sent_wall[muted]
+    held_at = next(s["time"] for s in ros.status if s["time"] > sent and muted in s["held"])
+    decided = held_at - sent
+    delay = zeros[0] - last_pose  # as the robot sees it, through the middleware
+    print(f"held {decided * 1e3:.0f} ms, zero received {delay * 1e3:.0f} ms after the last pose")
+    assert decided <= 0.5 + 1.0 / RATE + SLACK, decided
+    assert delay <= 0.5 + 1.0 / RATE + LOADED, delay
     # it stays zero, and the others still get their (non-zero) commands
     assert all(vx == 0.0 and vy == 0.0 for t, vx, vy in ros.cmds[muted] if t > zeros[0])
     for i in range(n):
