@@ -362,10 +362,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     interrupt.install()  # first: nothing slow has been imported yet
     try:
-        return _main(argv)
+        code = _main(argv)
     finally:
         if argv is not None or not interrupt.committed():
             interrupt.uninstall()
+    if argv is None and code == EXIT_INTERRUPTED:
+        # Nothing is left to write (the staged folder is gone). An interrupt that landed inside an
+        # import can leave a C extension that aborts the interpreter's finalisation (seen as
+        # "Fatal Python error: PyThreadState_Get" and exit -6), so the command ends here.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
+    return code
 
 
 def _main(argv: Sequence[str] | None) -> int:
