@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-__all__ = ["commit", "committed", "install", "interrupted", "uninstall"]
+__all__ = ["commit", "committed", "held", "install", "interrupted", "uninstall"]
 
 _state = {"installed": False, "interrupted": False, "committed": False}
 _previous: list[object] = []
@@ -55,6 +55,24 @@ def interrupted() -> bool:
 def committed() -> bool:
     """Whether a :func:`commit` block has run since :func:`install`."""
     return bool(_state["committed"])
+
+
+@contextmanager
+def held() -> Iterator[None]:
+    """Hold SIGINT while the block runs; one that arrived meanwhile is raised after it.
+
+    For the few statements that must not be cut in two, e.g. creating a temporary folder and
+    recording its name for the cleanup: the KeyboardInterrupt then comes after the name is
+    known, never between. Without :func:`install`, a no-op.
+    """
+    if not _state["installed"] or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 @contextmanager

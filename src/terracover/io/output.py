@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from terracover.errors import ArgumentError, OutputError
-from terracover.interrupt import commit
+from terracover.interrupt import commit, held
 
 __all__ = ["check_target", "staged_folder", "write_text_atomic"]
 
@@ -86,24 +86,29 @@ def staged_folder(target: str | Path, *, force: bool = False) -> Iterator[Path]:
     target = _path(target)
     check_target(target, force)
     parent = target.resolve().parent
+    stage: Path | None = None
+    moving = False
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        stage = _unique_sibling(parent, f".{target.name}.partial-")
-        if target.is_dir():  # a replaced folder keeps its mode
-            stage.chmod(target.stat().st_mode & 0o7777)
-    except OSError as exc:
-        raise OutputError(f"{target}: cannot create output folder: {exc.strerror}") from None
-    try:
+        # One try from the stage's creation to its move, and the creation held from SIGINT:
+        # an interrupt at any point finds the stage's name known, and removes the stage.
+        with held():
+            try:
+                parent.mkdir(parents=True, exist_ok=True)
+                stage = _unique_sibling(parent, f".{target.name}.partial-")
+                if target.is_dir():  # a replaced folder keeps its mode
+                    stage.chmod(target.stat().st_mode & 0o7777)
+            except OSError as exc:
+                raise OutputError(
+                    f"{target}: cannot create output folder: {exc.strerror}"
+                ) from None
         yield stage
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    try:
+        moving = True
         with commit():  # an interrupt, even one a library swallowed, stops the job here
             _move_into_place(stage, target, parent)
     except BaseException as exc:
-        shutil.rmtree(stage, ignore_errors=True)
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+        if moving and isinstance(exc, OSError) and not isinstance(exc, OutputError):
             raise OutputError(
                 f"{target}: cannot move the results into place: {exc.strerror or exc}"
             ) from None
