@@ -40,6 +40,7 @@ from terracover.partition.base import (
     merge_sites,
 )
 from terracover.partition.clip import clip_rings
+from terracover.partition.kinetic import Triangulations, site_ids
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
     Moments,
@@ -47,7 +48,7 @@ from terracover.partition.quadrature import (
     polygon_moments,
     ring_moments,
 )
-from terracover.partition.voronoi import Rings, rings_from_polygons, voronoi_rings
+from terracover.partition.voronoi import Rings, rings_from_polygons
 from terracover.world.density import Density
 from terracover.world.world import World
 
@@ -240,6 +241,7 @@ class ExactPartitioner(Partitioner):
         self._pieces: dict[tuple[int, ...], BaseGeometry] = {}
         self._index: dict[tuple[int, ...], PieceIndex] = {}
         self._piece_moments: dict[tuple[int, ...], Moments] = {}
+        self._triangulations = Triangulations()
         # Clipped cells are integrated by Green's theorem only: it needs the x-primitives.
         self._green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
         atoms = np.array([t.geometry for t in world.atoms], dtype=object)
@@ -313,7 +315,7 @@ class ExactPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            cells = self._piece_cells(atoms, index, sites, batch)
+            cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch)
             cells.group, cells.robots, cells.site_of = g, robots, site_of
             pieces.append(cells)
             done.append(_Diagram(robots, site_of, cells.bounds))
@@ -355,9 +357,11 @@ class ExactPartitioner(Partitioner):
         atoms: tuple[int, ...],
         index: PieceIndex,
         sites: NDArray[np.float64],
+        ids: NDArray[np.intp] | None,
         batch: _Batch,
     ) -> _PieceCells:
-        """The cells of ``sites`` (sorted) cut to the piece; their integrals go to ``batch``."""
+        """The cells of ``sites`` (sorted; each the robot ``ids``, if not merged) cut to the
+        piece; their integrals go to ``batch``."""
         k = len(sites)
         out = _PieceCells(atoms, k)
         if k == 1:
@@ -374,7 +378,7 @@ class ExactPartitioner(Partitioner):
             out.mixed, out.mixed_geoms = np.arange(k), geoms
             batch.cut.append((out, out.mixed, geoms))
             return out
-        rings = voronoi_rings(sites, self._box)
+        rings = self._triangulations.rings(atoms, ids, sites, self._box)
         if rings is None:
             rings = rings_from_polygons(voronoi_cells(sites, self._extent))
         return self._cut(atoms, index, rings, np.arange(k), batch)
@@ -422,7 +426,10 @@ class ExactPartitioner(Partitioner):
         rank[order] = np.arange(len(order))
         sites, site_of = sites[order], rank[site_of]
         k = len(sites)
-        rings = voronoi_rings(sites, self._box) if k > _FEW_SITES else None
+        ids = site_ids(np.arange(len(positions)), site_of)
+        rings = (
+            self._triangulations.rings("team", ids, sites, self._box) if k > _FEW_SITES else None
+        )
         if rings is None:
             frags, owners = self._paper_geos(positions, access, reach)
             return (lambda: frags), self._moments(frags), owners

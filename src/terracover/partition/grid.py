@@ -34,9 +34,10 @@ from terracover.partition.base import (
     cell_statistics,
     merge_sites,
 )
+from terracover.partition.kinetic import Triangulations, site_ids
 from terracover.partition.pieces import OUTSIDE, PieceIndex
 from terracover.partition.raster import OwnerRaster, check_shape, pixel_boxes, pixel_of
-from terracover.partition.voronoi import Rings, voronoi_rings
+from terracover.partition.voronoi import Rings
 from terracover.world.world import World
 
 __all__ = ["DEFAULT_SHAPE", "GridPartition", "GridPartitioner"]
@@ -193,6 +194,7 @@ class GridPartitioner(Partitioner):
         self._box = (a.xmin, a.ymin, a.xmax, a.ymax)
         self._prefix: dict[int, FloatArray] = {}
         self._index: dict[tuple[int, ...], PieceIndex] = {}
+        self._triangulations = Triangulations()
 
     def labels_image(self, labels: NDArray[np.intp]) -> NDArray[np.intp]:
         """Reshape per-raster-cell labels to an image ``(ny, nx)``, row 0 at ``ymin``."""
@@ -358,7 +360,7 @@ class GridPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            owners, sums, rings = self._owners(atoms, sites)
+            owners, sums, rings = self._owners(atoms, sites, site_ids(robots, site_of))
             if rings is not None:
                 done.append((robots, site_of, rings))
             parts[g] = (robots, site_of, len(sites), owners, sums)
@@ -389,9 +391,10 @@ class GridPartitioner(Partitioner):
         return rows_arr, total, labels
 
     def _owners(
-        self, atoms: tuple[int, ...], sites: FloatArray
+        self, atoms: tuple[int, ...], sites: FloatArray, ids: IntArray | None
     ) -> tuple[_PieceOwners, FloatArray, Rings | None]:
-        """Who owns the piece's raster cells among ``sites`` (sorted), and the sums per site."""
+        """Who owns the piece's raster cells among ``sites`` (sorted; each the robot ``ids``,
+        if not merged), and the sums per site."""
         pixels = self._cells_of(atoms)
         k = len(sites)
         if k == 1:
@@ -400,7 +403,7 @@ class GridPartitioner(Partitioner):
                 self._pixel_sums(np.zeros(len(pixels), dtype=np.intp), pixels, 1),
                 None,
             )
-        rings = voronoi_rings(sites, self._box)
+        rings = self._triangulations.rings(atoms, ids, sites, self._box)
         runs = self._runs(rings) if rings is not None else None
         if runs is None:
             near = _nearest(sites, self.points[pixels])
@@ -420,7 +423,8 @@ class GridPartitioner(Partitioner):
         k = len(sites)
         runs = None
         if k > 1:
-            rings = voronoi_rings(sorted_sites, self._box)
+            ids = site_ids(np.arange(len(positions)), rank[site_of])
+            rings = self._triangulations.rings("team", ids, sorted_sites, self._box)
             runs = self._runs(rings) if rings is not None else None
         # Robot i owns fragment (site_of[i], a) for each atom a it reaches, shared with the other
         # robots at its site that reach a too.

@@ -28,7 +28,17 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import Delaunay, QhullError
 
-__all__ = ["Rings", "rings_from_polygons", "voronoi_rings"]
+__all__ = [
+    "Rings",
+    "Triangulation",
+    "circumcentres",
+    "delaunay",
+    "fans",
+    "guard_sites",
+    "orientation",
+    "rings_from_polygons",
+    "voronoi_rings",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -145,18 +155,79 @@ def voronoi_rings(sites: FloatArray, box: tuple[float, float, float, float]) -> 
     sites); outside it they are cut off somewhere by the guard sites. ``None`` where Qhull's
     triangulation cannot be used (see the module docstring).
     """
-    k = len(sites)
+    tri = delaunay(sites, box)
+    return None if tri is None else tri.rings()
+
+
+def guard_sites(sites: FloatArray, box: tuple[float, float, float, float]) -> FloatArray:
+    """The four far sites that bound every real cell (``(4, 2)``).
+
+    A guard is farther than ``2 size sqrt(2)`` from every point of the box and every site is
+    within the box's diagonal (``< size sqrt(2)``) of each of its points: guards own none of it.
+    """
     xmin = min(box[0], float(sites[:, 0].min()))
     ymin = min(box[1], float(sites[:, 1].min()))
     xmax = max(box[2], float(sites[:, 0].max()))
     ymax = max(box[3], float(sites[:, 1].max()))
-    # A guard is farther than 2 * size * sqrt(2) from every point of the box and every site is
-    # within the box's diagonal (< size * sqrt(2)) of each of its points: guards own none of it.
     size = max(xmax - xmin, ymax - ymin, 1e-300)
     gx = (xmin - 2.0 * size, xmax + 2.0 * size)
     gy = (ymin - 2.0 * size, ymax + 2.0 * size)
-    guards = np.array([[gx[0], gy[0]], [gx[1], gy[0]], [gx[1], gy[1]], [gx[0], gy[1]]])
-    pts = np.vstack([sites, guards])
+    return np.array([[gx[0], gy[0]], [gx[1], gy[0]], [gx[1], gy[1]], [gx[0], gy[1]]])
+
+
+def orientation(pts: FloatArray, simp: IntArray) -> tuple[FloatArray, FloatArray]:
+    """Twice each triangle's signed area, and the product of its two edge lengths from vertex 0
+    (a triangle is flat where ``|det| <= 1e-14 * scale``)."""
+    a, b, c = pts[simp[:, 0]], pts[simp[:, 1]], pts[simp[:, 2]]
+    ba, ca = b - a, c - a
+    det = ba[:, 0] * ca[:, 1] - ba[:, 1] * ca[:, 0]
+    return det, np.hypot(ba[:, 0], ba[:, 1]) * np.hypot(ca[:, 0], ca[:, 1])
+
+
+def circumcentres(pts: FloatArray, simp: IntArray) -> FloatArray:
+    """``(m, 2)``: the circumcentre of each (counter-clockwise, not flat) triangle."""
+    a, b, c = pts[simp[:, 0]], pts[simp[:, 1]], pts[simp[:, 2]]
+    ba, ca = b - a, c - a
+    det = ba[:, 0] * ca[:, 1] - ba[:, 1] * ca[:, 0]
+    bb = ba[:, 0] ** 2 + ba[:, 1] ** 2
+    cc = ca[:, 0] ** 2 + ca[:, 1] ** 2
+    inv = 0.5 / det
+    return np.column_stack(
+        [
+            a[:, 0] + (ca[:, 1] * bb - ba[:, 1] * cc) * inv,
+            a[:, 1] + (ba[:, 0] * cc - ca[:, 0] * bb) * inv,
+        ]
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Triangulation:
+    """A Delaunay triangulation of ``k`` sites and 4 guards, and the fan of each site.
+
+    ``points`` are the sites then the guards; ``simplices`` (counter-clockwise) and
+    ``neighbors`` as Qhull's (the neighbour opposite each corner). Site ``i``'s fan is the
+    triangles ``fan_tri[start[i]:start[i + 1]]`` counter-clockwise around it; ``other[j]`` is
+    the site across the Delaunay edge dual to the Voronoi edge that leaves fan slot ``j``.
+    """
+
+    points: FloatArray
+    simplices: IntArray
+    neighbors: IntArray
+    start: IntArray
+    fan_tri: IntArray
+    other: IntArray
+    centres: FloatArray  # of the triangles
+
+    def rings(self) -> Rings:
+        """The Voronoi cells: each site's ring of circumcentres."""
+        return Rings(self.centres[self.fan_tri], self.start, self.points, self.other)
+
+
+def delaunay(sites: FloatArray, box: tuple[float, float, float, float]) -> Triangulation | None:
+    """The Delaunay triangulation of ``sites`` and their guards (``None``: see the module
+    docstring)."""
+    k = len(sites)
+    pts = np.vstack([sites, guard_sites(sites, box)])
     try:
         tri = Delaunay(pts, qhull_options=_QHULL)
     except (QhullError, ValueError):
@@ -165,30 +236,24 @@ def voronoi_rings(sites: FloatArray, box: tuple[float, float, float, float]) -> 
     nbr = np.array(tri.neighbors, dtype=np.intp)
     if len(tri.coplanar) or not np.bincount(simp.ravel(), minlength=k + 4).all():
         return None  # a site left out of the triangulation
-    a, b, c = pts[simp[:, 0]], pts[simp[:, 1]], pts[simp[:, 2]]
-    ba, ca = b - a, c - a
-    det = ba[:, 0] * ca[:, 1] - ba[:, 1] * ca[:, 0]
-    scale = np.hypot(ba[:, 0], ba[:, 1]) * np.hypot(ca[:, 0], ca[:, 1])
+    det, scale = orientation(pts, simp)
     if not (np.abs(det) > 1e-14 * scale).all():
         return None  # a flat triangle: no circumcentre
     flip = det < 0.0  # orient every triangle counter-clockwise (swap vertices 1 and 2)
     if flip.any():
         simp[flip] = simp[flip][:, [0, 2, 1]]
         nbr[flip] = nbr[flip][:, [0, 2, 1]]
-        ba[flip], ca[flip] = ca[flip], ba[flip].copy()
-        det[flip] = -det[flip]
-    bb = ba[:, 0] ** 2 + ba[:, 1] ** 2
-    cc = ca[:, 0] ** 2 + ca[:, 1] ** 2
-    inv = 0.5 / det
-    centre = np.column_stack(
-        [
-            a[:, 0] + (ca[:, 1] * bb - ba[:, 1] * cc) * inv,
-            a[:, 1] + (ba[:, 0] * cc - ca[:, 0] * bb) * inv,
-        ]
-    )
-    if not np.isfinite(centre).all():
+    centres = circumcentres(pts, simp)
+    if not np.isfinite(centres).all():
         return None
+    fan = fans(simp, nbr, k)
+    if fan is None:
+        return None
+    return Triangulation(pts, simp, nbr, *fan, centres)
 
+
+def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, IntArray] | None:
+    """Each real site's triangles in counter-clockwise order: ``start, fan_tri, other``."""
     # One entry per (triangle, corner) of a real site. Around the corner's site, the next
     # triangle counter-clockwise is the neighbour across the edge to the next corner: the one
     # opposite corner (j + 1) % 3.
@@ -243,4 +308,4 @@ def voronoi_rings(sites: FloatArray, box: tuple[float, float, float, float]) -> 
     # from the site to the corner (j + 2) % 3: it lies on their bisector.
     other = np.empty(start[-1], dtype=np.intp)
     other[slot] = simp[tri_of[order], (corner[order] + 2) % 3]
-    return Rings(centre[ring_tri], start, pts, other)
+    return start, ring_tri, other

@@ -1,0 +1,312 @@
+"""Delaunay triangulations carried from one step to the next: robots move little per step.
+
+A control step moves every robot by ``dt * |u|``, a few millimetres, and the Delaunay
+triangulation of the sites rarely changes from one step to the next; building it again with
+Qhull costs most of a Voronoi diagram (2.1 of 3.2 ms at 500 sites, 37 of 54 ms at 5,000,
+measured by ``benchmarks/partition.py``). :class:`Triangulations` keeps, per diagram (a piece,
+or the team), the last triangulation and each site's fan, and reuses them for the new sites when
+they still form a Delaunay triangulation; otherwise it builds a new one, exactly as
+:func:`~terracover.partition.voronoi.voronoi_rings` does.
+
+Why the check suffices. The kept triangulation has the same vertices (the same robots, in any
+order, and the same four guard sites, which bound the convex hull). If every triangle is still
+counter-clockwise (and not flat, by the same test as a new one), the triangles tile the guards'
+square without folding: a triangulated disk whose triangles are all positively oriented and
+whose boundary is a convex polygon is embedded. If besides every interior edge is *locally
+Delaunay* (the vertex across it lies strictly outside the triangle's circumcircle), the
+triangulation is a Delaunay triangulation (Delaunay's lemma), and its dual is the Voronoi
+diagram. Where a vertex lies on a circumcircle to within rounding (cocircular sites), the check
+does not decide and Qhull is asked again, so what is returned is never less sure than a new
+build. Nothing else is approximated: the circumcentres are computed from the new sites by the
+same formula.
+
+Examples
+--------
+>>> import numpy as np
+>>> kept = Triangulations()
+>>> rng = np.random.default_rng(0)
+>>> sites = rng.uniform(0.0, 1.0, (50, 2))
+>>> ids = np.arange(50)
+>>> a = kept.rings("team", ids, sites, (0.0, 0.0, 1.0, 1.0))
+>>> b = kept.rings("team", ids, sites + 1e-6, (0.0, 0.0, 1.0, 1.0))
+>>> kept.reused, np.array_equal(a.counts, b.counts)
+(1, True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from terracover.partition.voronoi import (
+    Rings,
+    Triangulation,
+    circumcentres,
+    delaunay,
+    fans,
+    guard_sites,
+    orientation,
+)
+
+__all__ = ["Triangulations", "site_ids"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: A vertex within this fraction of the in-circle determinant's magnitude of a circumcircle is
+#: undecided (the determinant's rounding error is below 1e-15 of it; Shewchuk's bound).
+_INCIRCLE_SLACK = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class _Kept:
+    """A triangulation at the sites' last positions, and the identity of its sites."""
+
+    tri: Triangulation
+    ids: IntArray  # the id of each of its sites
+    where: IntArray  # id -> its site (-1: not one)
+
+    @classmethod
+    def of(cls, tri: Triangulation, ids: IntArray) -> _Kept:
+        where = np.full(int(ids.max()) + 1, -1, dtype=np.intp)
+        where[ids] = np.arange(len(ids))
+        return cls(tri, ids.copy(), where)
+
+    def moved(
+        self, ids: IntArray, sites: FloatArray, box: tuple[float, float, float, float]
+    ) -> tuple[_Kept, Rings] | None:
+        """This triangulation for the same sites moved to ``sites`` (ids ``ids``), repaired by
+        edge flips, and the Voronoi rings in the caller's order; ``None``: build anew."""
+        k = len(self.ids)
+        if len(ids) != k or int(ids.max()) >= len(self.where):
+            return None
+        local = self.where[ids]
+        if (local < 0).any():
+            return None  # ids are distinct: all found means the same set
+        tri = self.tri
+        guards = guard_sites(sites, box)
+        if not np.array_equal(guards, tri.points[k:]):
+            return None
+        pts = np.empty((k + 4, 2))
+        pts[local] = sites
+        pts[k:] = guards
+        topology = _advance(tri.points, tri.simplices, tri.neighbors, pts, _HALVINGS)
+        if topology is None:
+            return None
+        simp, nbr, flipped = topology
+        if flipped:
+            fan = fans(simp, nbr, k)
+            if fan is None:
+                return None
+            tri = Triangulation(pts, simp, nbr, *fan, circumcentres(pts, simp))
+        else:
+            tri = replace(tri, points=pts, centres=circumcentres(pts, simp))
+        return replace(self, tri=tri), _in_order(tri, local, sites, guards)
+
+
+#: How many times a step may be halved where it folds a triangle over.
+_HALVINGS = 6
+
+
+def _advance(
+    old: FloatArray, simp: IntArray, nbr: IntArray, new: FloatArray, halvings: int
+) -> tuple[IntArray, IntArray, bool] | None:
+    """The Delaunay triangulation at ``new`` from the one at ``old`` (same vertices), by flips:
+    ``simplices, neighbors, whether any edge flipped``.
+
+    Where the step folds a triangle over (a site crossed the opposite edge), it is taken in two
+    halves, each repaired in turn, at most ``halvings`` times deep.
+    """
+    if _unfolded(new, simp):
+        return _repair(new, simp, nbr)
+    if halvings == 0:
+        return None
+    mid = 0.5 * (old + new)
+    first = _advance(old, simp, nbr, mid, halvings - 1)
+    if first is None:
+        return None
+    second = _advance(mid, first[0], first[1], new, halvings - 1)
+    if second is None:
+        return None
+    return second[0], second[1], first[2] or second[2]
+
+
+def _unfolded(pts: FloatArray, simp: IntArray) -> bool:
+    """Whether every triangle is counter-clockwise and not flat (the test of a new build)."""
+    det, scale = orientation(pts, simp)
+    return bool((det > 1e-14 * scale).all())
+
+
+def _repair(
+    pts: FloatArray, simp: IntArray, nbr: IntArray
+) -> tuple[IntArray, IntArray, bool] | None:
+    """The unfolded triangulation made Delaunay by flips (``None``: undecided or stuck)."""
+    t, j = np.nonzero(nbr >= 0)
+    u = nbr[t, j]
+    once = t < u
+    t, j, u = t[once], j[once], u[once]
+    far = simp[u, np.argmax(nbr[u] == t[:, None], axis=1)]
+    side = _incircle(pts, simp[t], far)
+    if (np.abs(side) <= _INCIRCLE_SLACK).any():
+        return None  # cocircular to within rounding: Qhull decides
+    bad = side > 0.0
+    if not bad.any():
+        return simp, nbr, False
+    return _flip(pts, simp.copy(), nbr.copy(), t[bad], j[bad])
+
+
+def _in_order(tri: Triangulation, local: IntArray, sites: FloatArray, guards: FloatArray) -> Rings:
+    """The rings of ``tri`` (its sites' order) in the caller's: site ``i`` is ``local[i]``."""
+    k = len(local)
+    counts = np.diff(tri.start)[local]
+    start = np.zeros(k + 1, dtype=np.intp)
+    np.cumsum(counts, out=start[1:])
+    take = np.repeat(tri.start[local] - start[:-1], counts) + np.arange(start[-1])
+    label = np.empty(k + 4, dtype=np.intp)
+    label[local] = np.arange(k)
+    label[k:] = np.arange(k, k + 4)
+    return Rings(
+        tri.centres[tri.fan_tri[take]], start, np.vstack([sites, guards]), label[tri.other[take]]
+    )
+
+
+def _incircle(pts: FloatArray, tri: IntArray, far: IntArray) -> FloatArray:
+    """Where each vertex ``far`` lies against the circumcircle of its triangle ``tri``
+    (counter-clockwise): the in-circle determinant relative to its magnitude, in ``[-1, 1]``,
+    positive inside."""
+    d = pts[far]
+    a, b, c = pts[tri[:, 0]] - d, pts[tri[:, 1]] - d, pts[tri[:, 2]] - d
+    la = a[:, 0] ** 2 + a[:, 1] ** 2
+    lb = b[:, 0] ** 2 + b[:, 1] ** 2
+    lc = c[:, 0] ** 2 + c[:, 1] ** 2
+    bc = b[:, 0] * c[:, 1] - c[:, 0] * b[:, 1]
+    ca = c[:, 0] * a[:, 1] - a[:, 0] * c[:, 1]
+    ab = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
+    det = la * bc + lb * ca + lc * ab
+    size = la * np.abs(bc) + lb * np.abs(ca) + lc * np.abs(ab)
+    out: FloatArray = det / size
+    return out
+
+
+def _incircle_one(pa: FloatArray, pb: FloatArray, pc: FloatArray, pd: FloatArray) -> float:
+    """:func:`_incircle` of one vertex ``pd`` and triangle ``pa, pb, pc``, in floats."""
+    dx, dy = float(pd[0]), float(pd[1])
+    ax, ay = float(pa[0]) - dx, float(pa[1]) - dy
+    bx, by = float(pb[0]) - dx, float(pb[1]) - dy
+    cx, cy = float(pc[0]) - dx, float(pc[1]) - dy
+    la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
+    return (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
+
+
+#: Most edge flips per site in one repair before building anew.
+_FLIPS_PER_SITE = 4
+
+
+def _flip(
+    pts: FloatArray, simp: IntArray, nbr: IntArray, bad_tri: IntArray, bad_corner: IntArray
+) -> tuple[IntArray, IntArray, bool] | None:
+    """Lawson's flips from the edges found not locally Delaunay, until none is left.
+
+    Each flip replaces the two triangles on an edge by the two on the quadrilateral's other
+    diagonal (an edge that is surely not locally Delaunay always has a convex quadrilateral);
+    the four outer edges are then checked in turn. Flips only ever lower the triangulation's
+    lifting onto the paraboloid, so they end, at the Delaunay triangulation; an edge found
+    undecided (cocircular within rounding) or too many flips return ``None``: the caller
+    builds anew. ``simp`` and ``nbr`` are changed in place.
+    """
+    k = len(pts) - 4
+    stack = list(zip(bad_tri.tolist(), bad_corner.tolist(), strict=True))
+    budget = _FLIPS_PER_SITE * k + 16
+    while stack:
+        t, j = stack.pop()
+        u = int(nbr[t, j])
+        if u < 0:
+            continue
+        a, b, c = int(simp[t, j]), int(simp[t, (j + 1) % 3]), int(simp[t, (j + 2) % 3])
+        jj = int(np.flatnonzero(nbr[u] == t)[0])
+        d = int(simp[u, jj])
+        side = _incircle_one(pts[a], pts[b], pts[c], pts[d])
+        if side < -_INCIRCLE_SLACK:
+            continue  # Delaunay by now
+        if side <= _INCIRCLE_SLACK:
+            return None
+        budget -= 1
+        if budget < 0:
+            return None
+        n_tb, n_tc = int(nbr[t, (j + 1) % 3]), int(nbr[t, (j + 2) % 3])
+        n_uc, n_ub = int(nbr[u, (jj + 1) % 3]), int(nbr[u, (jj + 2) % 3])
+        # t becomes (a, b, d), u becomes (a, d, c); each keeps its slot.
+        simp[t] = (a, b, d)
+        nbr[t] = (n_uc, u, n_tc)
+        simp[u] = (a, d, c)
+        nbr[u] = (n_ub, n_tb, t)
+        if n_uc >= 0:
+            nbr[n_uc][nbr[n_uc] == u] = t
+        if n_tb >= 0:
+            nbr[n_tb][nbr[n_tb] == t] = u
+        stack.extend([(t, 0), (t, 2), (u, 0), (u, 1)])
+    if not _unfolded(pts, simp):
+        return None
+    return simp, nbr, True
+
+
+class Triangulations:
+    """The last Delaunay triangulation of each diagram, reused while it stays Delaunay.
+
+    ``reused`` and ``built`` count the calls answered each way.
+    """
+
+    def __init__(self) -> None:
+        self._kept: dict[Hashable, _Kept] = {}
+        self.reused = 0
+        self.built = 0
+
+    def rings(
+        self,
+        key: Hashable,
+        ids: IntArray | None,
+        sites: FloatArray,
+        box: tuple[float, float, float, float],
+    ) -> Rings | None:
+        """:func:`~terracover.partition.voronoi.voronoi_rings` of ``sites``, whose identities
+        (distinct integers >= 0, e.g. robot indices) are ``ids``; ``None`` ids: not kept.
+
+        The triangulation kept under ``key`` is used if it is one of these sites (see the
+        module docstring); otherwise a new one is built, and kept.
+        """
+        kept = self._kept.get(key)
+        if kept is not None and ids is not None:
+            moved = kept.moved(ids, sites, box)
+            if moved is not None:
+                self.reused += 1
+                self._kept[key], rings = moved
+                return rings
+        self.built += 1
+        tri = delaunay(sites, box)
+        if tri is None or ids is None:
+            self._kept.pop(key, None)
+            return None if tri is None else tri.rings()
+        self._kept[key] = _Kept.of(tri, ids)
+        return tri.rings()
+
+
+def site_ids(robots: IntArray, site_of: IntArray) -> IntArray | None:
+    """The robot at each site, where no two robots share one (else ``None``): the ``ids`` of
+    :meth:`Triangulations.rings` for ``robots`` at sites ``site_of``.
+
+    Examples
+    --------
+    >>> site_ids(np.array([4, 7, 9]), np.array([2, 0, 1])).tolist()
+    [7, 9, 4]
+    >>> site_ids(np.array([4, 7, 9]), np.array([0, 0, 1])) is None
+    True
+    """
+    if len(site_of) == 0 or int(site_of.max()) + 1 != len(site_of):
+        return None
+    ids = np.empty(len(site_of), dtype=np.intp)
+    ids[site_of] = robots
+    return ids
