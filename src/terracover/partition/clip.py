@@ -11,13 +11,16 @@ any shape work as long as exteriors run counter-clockwise and holes clockwise. T
 not valid polygons in general: they are for integration only (the partition makes real cell
 polygons with GEOS only when they are asked for).
 
-Everything is numpy over all rings: one pass per half-plane index, no Python loop over cells.
+Everything is numpy over all rings: one pass per half-plane index, no Python loop over cells;
+with numba, :func:`terracover.partition.compiled.clip_rings` takes the rings one by one instead.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+
+from terracover.partition import compiled
 
 __all__ = ["clip_rings", "drop_far_vertices"]
 
@@ -94,6 +97,10 @@ def clip_rings(
     if box is not None:
         keep = drop_far_vertices(coords, rid, box)
         coords, rid = coords[keep], rid[keep]
+    if compiled.ENABLED and (len(rid) < 2 or bool((rid[1:] >= rid[:-1]).all())):
+        # Rings numbered in order: the compiled loop takes them one by one.
+        first = np.searchsorted(rid, np.arange(len(plane_n) + 1))
+        return compiled.clip_rings(coords, first, plane_lo, plane_n, normal, offset)
     # Rings renumbered by falling number of half-planes: those still to clip at pass p are then
     # the rings 0 .. active(p) - 1, the vertices a prefix; the others are set aside.
     order = np.argsort(-plane_n, kind="stable")

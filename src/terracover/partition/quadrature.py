@@ -33,6 +33,7 @@ import shapely.errors
 from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError, PartitionError
+from terracover.partition import compiled
 from terracover.world.density import Density
 
 __all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
@@ -428,6 +429,9 @@ def _ring_sums(
     factor = seg[:, 3] * sign[seg_ring] / n  # dy of one sub-edge, orientation included
     where = ring_owner[seg_ring]
     u, wu = _gauss_legendre01(order)
+    terms = density.kernel_terms() if compiled.ENABLED else None
+    if terms is not None:
+        return compiled.gaussian_edge_sums(seg, where, factor, n.astype(np.intp), k, u, wu, terms)
     if len(n) == 0 or n.max() == 1.0:
         # Every edge is short enough (the usual case): no sub-edges to lay out.
         t = np.broadcast_to(u, (len(n), order))

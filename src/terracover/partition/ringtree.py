@@ -25,6 +25,8 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from terracover.partition import compiled
+
 __all__ = ["FANOUT", "LEAF", "RingTree"]
 
 FloatArray = NDArray[np.float64]
@@ -164,6 +166,15 @@ class RingTree:
             first, count = _group(np.zeros(len(below.lo), dtype=np.intp), FANOUT)
             levels.append(_level(below.lo, below.hi, below.box, first, count))
         self._levels = levels
+        sizes = np.array([len(level.lo) for level in levels])
+        self._flat = (
+            np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp),
+            np.concatenate([level.lo for level in levels]).astype(np.intp),
+            np.concatenate([level.hi for level in levels]).astype(np.intp),
+            np.ascontiguousarray(np.concatenate([level.box for level in levels])),
+            np.concatenate([level.child_lo for level in levels]).astype(np.intp),
+            np.concatenate([level.child_n for level in levels]).astype(np.intp),
+        )
 
     @property
     def n_vertices(self) -> int:
@@ -181,6 +192,8 @@ class RingTree:
         empty = (np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp))
         if len(boxes) == 0 or self.n_rings == 0:
             return empty
+        if compiled.ENABLED:
+            return compiled.near(self._flat, self._ring_level, self.ring, self.coords, boxes)
         # Items in ring order: a node still to look at (open), or a final vertex range. From
         # the single root down: a node of whole rings (at or above the rings' roots) beyond one
         # side of a box winds around nothing in it and is left out; a run of one ring beyond

@@ -155,6 +155,16 @@ class Density(abc.ABC):
         """
         return None
 
+    def kernel_terms(self) -> NDArray[np.float64] | None:
+        """The density as a Gaussian mixture for the compiled quadrature, or ``None``.
+
+        ``(C, 6)``: per component its weight, mean ``(mu_x, mu_y)``, ``sigma_y``, the slope
+        ``beta`` of ``x`` on ``y`` and the conditional ``sigma`` of ``x`` given ``y`` (see
+        :func:`terracover.partition.compiled.gaussian_edge_sums`). Other densities keep the
+        numpy quadrature of their :meth:`x_primitives`.
+        """
+        return None
+
     @property
     @abc.abstractmethod
     def length_scale(self) -> float:
@@ -262,6 +272,17 @@ class Gaussian(Density):
     def length_scale(self) -> float:
         """The smallest standard deviation, ``sqrt`` of ``Sigma``'s smallest eigenvalue."""
         return math.sqrt(self._lmin)
+
+    def kernel_terms(self) -> NDArray[np.float64]:
+        """One component of weight 1 (see :meth:`Density.kernel_terms`).
+
+        Examples
+        --------
+        >>> Gaussian([1.0, 2.0], [[4.0, 0.0], [0.0, 1.0]]).kernel_terms().tolist()
+        [[1.0, 1.0, 2.0, 1.0, 0.0, 2.0]]
+        """
+        mx, my = float(self.mean[0]), float(self.mean[1])
+        return np.array([[1.0, mx, my, self._sy, self._beta, self._s]])
 
     def _conditional(
         self, x: NDArray[np.float64], y: NDArray[np.float64]
@@ -393,6 +414,12 @@ class GaussianMixture(Density):
         for w, c in zip(self.weights, self.components, strict=True):
             out += w * c._evaluate(points)
         return out
+
+    def kernel_terms(self) -> NDArray[np.float64]:
+        """The components, each with its weight (see :meth:`Density.kernel_terms`)."""
+        terms = np.concatenate([c.kernel_terms() for c in self.components])
+        terms[:, 0] = self.weights
+        return terms
 
     def x_primitives(
         self, x: ArrayLike, y: ArrayLike, *, anchor: Anchor | None = None

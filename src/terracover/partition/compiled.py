@@ -1,0 +1,316 @@
+"""Compiled loops (numba) for the partition's per-step work; the numpy code stays the reference.
+
+At a few hundred robots a partition step is a few hundred numpy calls on small arrays, each
+costing microseconds whatever its size, and the boundary quadrature evaluates ``exp`` and
+``erfc`` through a dozen temporaries. The kernels here do the same arithmetic in single loops:
+
+* :func:`gaussian_edge_sums`: ``∮ F_j dy`` of a Gaussian mixture over many edges (what
+  :func:`terracover.partition.quadrature._ring_sums` does with ``Gaussian.x_primitives``);
+* :func:`clip_rings`: Sutherland-Hodgman of many rings by their cells' half-planes (what
+  :func:`terracover.partition.clip.clip_rings` does pass by pass);
+* :func:`near`: a piece's boundary rings cut down to many boxes (what
+  :meth:`terracover.partition.ringtree.RingTree.near` does level by level).
+
+They are used when numba can be imported and the environment variable ``TERRACOVER_COMPILED``
+is not ``0`` (:data:`ENABLED`); the callers keep their numpy path, and the tests run both and
+compare them (``tests/partition/test_compiled.py``). numba compiles each kernel on its first
+call and caches the machine code beside this file (``__pycache__``), so only the first run on a
+machine pays the compilation (a few seconds).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ENABLED", "clip_rings", "gaussian_edge_sums", "near"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+try:  # pragma: no cover - which branch depends on the installation
+    import numba
+
+    _jit: Callable[..., Any] = numba.njit(cache=True, nogil=True)
+    _HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    _HAVE_NUMBA = False
+
+    def _jit(f: Any) -> Any:
+        return f
+
+
+#: Whether the compiled kernels are used (numba importable, ``TERRACOVER_COMPILED`` not ``0``).
+ENABLED = _HAVE_NUMBA and os.environ.get("TERRACOVER_COMPILED", "1") != "0"
+
+_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+_INV_SQRT_2 = 1.0 / math.sqrt(2.0)
+
+
+@_jit
+def gaussian_edge_sums(
+    seg: FloatArray,
+    where: IntArray,
+    factor: FloatArray,
+    n_sub: IntArray,
+    k: int,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+) -> FloatArray:  # pragma: no cover - compiled
+    """``(6, k)``: per row, ``sum_e factor_e sum_sub sum_q wu_q F(x, y)`` of a Gaussian mixture.
+
+    ``seg`` is ``(E, 6)``: each edge's start, its step and its ring's anchor
+    (``x0 y0 dx dy ax ay``); edge ``e`` is cut into ``n_sub[e]`` equal sub-edges, each with the
+    Gauss-Legendre nodes ``u`` on ``[0, 1]`` and weights ``wu``, and adds to row ``where[e]``.
+    ``comp`` is ``(C, 6)``: per component its weight, mean, ``sigma_y``, the regression slope
+    ``beta`` of ``x`` on ``y`` and the conditional ``sigma`` (see ``Gaussian.kernel_terms``).
+    The arrays must be C-contiguous, ``where`` and ``n_sub`` of ``numpy.intp``.
+    """
+    out = np.zeros((6, k))
+    for e in range(len(where)):
+        x0, y0, dx, dy, ax, ay = seg[e, 0], seg[e, 1], seg[e, 2], seg[e, 3], seg[e, 4], seg[e, 5]
+        n = n_sub[e]
+        f = factor[e]
+        r = where[e]
+        for c in range(comp.shape[0]):
+            w, mux, muy, sy, beta, s = (
+                comp[c, 0],
+                comp[c, 1],
+                comp[c, 2],
+                comp[c, 3],
+                comp[c, 4],
+                comp[c, 5],
+            )
+            # The branch of the primitive follows the anchor (see Gaussian.x_primitives).
+            sign = -1.0 if (ax - (mux + beta * (ay - muy))) / s > 0.0 else 1.0
+            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+            for sub in range(n):
+                for q in range(len(u)):
+                    t = (sub + u[q]) / n
+                    x = x0 + t * dx
+                    y = y0 + t * dy
+                    uy = (y - muy) / sy
+                    ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
+                    m = mux + beta * (y - muy)
+                    tt = (x - m) / s
+                    pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
+                    cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
+                    p0 = ny * cdf
+                    p1 = ny * (m * cdf - s * pdf)
+                    p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+                    wq = wu[q]
+                    a0 += wq * p0
+                    a1 += wq * p1
+                    a2 += wq * y * p0
+                    a3 += wq * p3
+                    a4 += wq * y * p1
+                    a5 += wq * y * y * p0
+            g = w * f
+            out[0, r] += g * a0
+            out[1, r] += g * a1
+            out[2, r] += g * a2
+            out[3, r] += g * a3
+            out[4, r] += g * a4
+            out[5, r] += g * a5
+    return out
+
+
+@_jit
+def _clip_rings(
+    x: FloatArray,
+    y: FloatArray,
+    first: IntArray,
+    plane_lo: IntArray,
+    plane_n: IntArray,
+    normal: FloatArray,
+    offset: FloatArray,
+) -> tuple[FloatArray, FloatArray, IntArray]:  # pragma: no cover - compiled
+    n_rings = len(first) - 1
+    cap = 2 * len(x) + 16
+    ox = np.empty(cap)
+    oy = np.empty(cap)
+    orid = np.empty(cap, dtype=np.intp)
+    size = 0
+    bx = np.empty(16)
+    by = np.empty(16)
+    for r in range(n_rings):
+        m = first[r + 1] - first[r]
+        if len(bx) < 2 * m + 4:
+            bx = np.empty(2 * m + 4)
+            by = np.empty(2 * m + 4)
+        for i in range(m):
+            bx[i] = x[first[r] + i]
+            by[i] = y[first[r] + i]
+        for p in range(plane_lo[r], plane_lo[r] + plane_n[r]):
+            if m == 0:
+                break
+            nx, ny, off = normal[p, 0], normal[p, 1], offset[p]
+            # Vertices in place: the output of vertex i never overtakes vertex i + 1's input
+            # unless an edge crosses, so work on a copy of the ring.
+            cx = bx[:m].copy()
+            cy = by[:m].copy()
+            need = 0
+            for i in range(m):
+                if off - nx * cx[i] - ny * cy[i] >= 0.0:
+                    need += 1
+            if need == m:
+                continue
+            if len(bx) < 2 * m + 4:
+                bx = np.empty(2 * m + 4)
+                by = np.empty(2 * m + 4)
+            out = 0
+            s = off - nx * cx[0] - ny * cy[0]
+            for i in range(m):
+                j = i + 1 if i + 1 < m else 0
+                sn = off - nx * cx[j] - ny * cy[j]
+                if s >= 0.0:
+                    bx[out] = cx[i]
+                    by[out] = cy[i]
+                    out += 1
+                if s * sn < 0.0:
+                    t = s / (s - sn)
+                    bx[out] = cx[i] + t * (cx[j] - cx[i])
+                    by[out] = cy[i] + t * (cy[j] - cy[i])
+                    out += 1
+                s = sn
+            m = out
+        if size + m > cap:
+            cap = 2 * (size + m)
+            nx_ = np.empty(cap)
+            ny_ = np.empty(cap)
+            nr_ = np.empty(cap, dtype=np.intp)
+            nx_[:size] = ox[:size]
+            ny_[:size] = oy[:size]
+            nr_[:size] = orid[:size]
+            ox, oy, orid = nx_, ny_, nr_
+        for i in range(m):
+            ox[size] = bx[i]
+            oy[size] = by[i]
+            orid[size] = r
+            size += 1
+    return ox[:size], oy[:size], orid[:size]
+
+
+def clip_rings(
+    coords: FloatArray,
+    first: IntArray,
+    plane_lo: IntArray,
+    plane_n: IntArray,
+    normal: FloatArray,
+    offset: FloatArray,
+) -> tuple[FloatArray, IntArray]:
+    """Rings ``coords[first[r]:first[r + 1]]`` clipped by their half-planes, in ring order.
+
+    The same Sutherland-Hodgman passes as :func:`terracover.partition.clip.clip_rings`: against
+    each half-plane ``normal . q <= offset`` a vertex is kept if inside (``s >= 0``), and the
+    crossing point is added where an edge has its ends strictly on both sides.
+    """
+    x, y, rid = _clip_rings(
+        coords[:, 0].copy(), coords[:, 1].copy(), first, plane_lo, plane_n, normal, offset
+    )
+    return np.column_stack([x, y]), rid
+
+
+@_jit
+def _near(
+    off: IntArray,
+    lo: IntArray,
+    hi: IntArray,
+    nbox: FloatArray,
+    child_lo: IntArray,
+    child_n: IntArray,
+    ring_level: int,
+    ring: IntArray,
+    coords: FloatArray,
+    boxes: FloatArray,
+) -> tuple[FloatArray, IntArray, IntArray]:  # pragma: no cover - compiled
+    top = len(off) - 2
+    cap = 1024
+    out = np.empty((cap, 2))
+    rid = np.empty(cap, dtype=np.intp)
+    box_of = np.empty(cap, dtype=np.intp)
+    size = 0
+    n_out_rings = 0
+    stack_d = np.empty(64 * (top + 2), dtype=np.intp)
+    stack_i = np.empty(64 * (top + 2), dtype=np.intp)
+    emit = np.empty(2, dtype=np.intp)
+    for b in range(len(boxes)):
+        bx0, by0, bx1, by1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        last_ring = -1
+        sp = 0
+        stack_d[0] = top
+        stack_i[0] = 0
+        sp = 1
+        while sp > 0:
+            sp -= 1
+            d = stack_d[sp]
+            g = off[d] + stack_i[sp]
+            beyond = nbox[g, 2] < bx0 or nbox[g, 0] > bx1 or nbox[g, 3] < by0 or nbox[g, 1] > by1
+            if beyond and d >= ring_level:
+                continue  # whole rings beyond one side: nothing of the box inside them
+            v0, v1 = lo[g], hi[g]
+            n_emit = 0
+            if beyond:  # a run of one ring: its chord
+                emit[0] = v0
+                emit[1] = v1
+                n_emit = 1 if v1 == v0 else 2
+            elif d > 0:
+                # children in reverse, so that they are taken in order
+                c0 = child_lo[g]
+                for c in range(child_n[g] - 1, -1, -1):
+                    if sp >= len(stack_d):
+                        grow_d = np.empty(2 * len(stack_d), dtype=np.intp)
+                        grow_i = np.empty(2 * len(stack_i), dtype=np.intp)
+                        grow_d[:sp] = stack_d[:sp]
+                        grow_i[:sp] = stack_i[:sp]
+                        stack_d, stack_i = grow_d, grow_i
+                    stack_d[sp] = d - 1
+                    stack_i[sp] = c0 + c
+                    sp += 1
+                continue
+            count = n_emit if beyond else v1 - v0 + 1
+            if size + count > cap:
+                cap = 2 * (size + count)
+                o2 = np.empty((cap, 2))
+                r2 = np.empty(cap, dtype=np.intp)
+                b2 = np.empty(cap, dtype=np.intp)
+                o2[:size] = out[:size]
+                r2[:size] = rid[:size]
+                b2[:n_out_rings] = box_of[:n_out_rings]
+                out, rid, box_of = o2, r2, b2
+            for e in range(count):
+                v = emit[e] if beyond else v0 + e
+                r = ring[v]
+                if r != last_ring:
+                    last_ring = r
+                    box_of[n_out_rings] = b
+                    n_out_rings += 1
+                out[size, 0] = coords[v, 0]
+                out[size, 1] = coords[v, 1]
+                rid[size] = n_out_rings - 1
+                size += 1
+    return out[:size], rid[:size], box_of[:n_out_rings]
+
+
+def near(
+    levels: tuple[IntArray, IntArray, IntArray, FloatArray, IntArray, IntArray],
+    ring_level: int,
+    ring: IntArray,
+    coords: FloatArray,
+    boxes: FloatArray,
+) -> tuple[FloatArray, IntArray, IntArray]:
+    """:meth:`terracover.partition.ringtree.RingTree.near` as one walk per box, depth first.
+
+    ``levels`` are the tree's levels laid end to end (``off[d]`` the first node of level
+    ``d``; each node's vertex range, box, first child and child count).
+    """
+    out: tuple[FloatArray, IntArray, IntArray] = _near(
+        *levels, ring_level, ring, coords, np.ascontiguousarray(boxes, dtype=np.float64)
+    )
+    return out

@@ -1,0 +1,125 @@
+"""The compiled kernels against the numpy code they replace, which stays the reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from benchmarks.step import random_team
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from terracover import Controller, load_scenario
+from terracover.partition import compiled
+from terracover.partition.clip import clip_rings
+from terracover.partition.quadrature import oriented_ring_moments
+from terracover.partition.ringtree import RingTree
+from terracover.scenario import RobotSpec
+from terracover.world.density import Gaussian, GaussianMixture
+
+pytestmark = pytest.mark.skipif(not compiled.ENABLED, reason="numba is not installed")
+
+
+def numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(compiled, "ENABLED", False)
+
+
+def random_polygon(rng: np.random.Generator, n: int) -> shapely.Polygon:
+    angle = np.sort(rng.uniform(0.0, 2 * np.pi, n))
+    radius = rng.uniform(0.3, 1.0, n)
+    ring = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+    hole = shapely.Point(0.0, 0.0).buffer(0.1)
+    return shapely.make_valid(shapely.Polygon(ring, [hole.exterior.coords]))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 60), boxes=st.integers(1, 20))
+def test_near_equals_the_level_walk(seed, n, boxes):
+    rng = np.random.default_rng(seed)
+    tree = RingTree(random_polygon(rng, n))
+    lo = rng.uniform(-1.2, 1.0, (boxes, 2))
+    query = np.column_stack([lo, lo + rng.uniform(0.01, 0.8, (boxes, 2))])
+    got = compiled.near(tree._flat, tree._ring_level, tree.ring, tree.coords, query)
+    compiled_flag = compiled.ENABLED
+    try:
+        compiled.ENABLED = False
+        want = tree.near(query)
+    finally:
+        compiled.ENABLED = compiled_flag
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), rings=st.integers(1, 12))
+def test_clip_equals_the_pass_by_pass_clip(seed, rings):
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(3, 30, rings)
+    rid = np.repeat(np.arange(rings), counts)
+    coords = rng.uniform(-1.0, 1.0, (len(rid), 2))
+    plane_n = rng.integers(0, 7, rings)
+    plane_lo = np.concatenate([[0], np.cumsum(plane_n)[:-1]])
+    m = int(plane_n.sum())
+    angle = rng.uniform(0.0, 2 * np.pi, m)
+    normal = np.column_stack([np.cos(angle), np.sin(angle)])
+    offset = rng.uniform(-0.3, 0.8, m)
+    got = clip_rings(coords, rid, plane_lo, plane_n, normal, offset)
+    flag = compiled.ENABLED
+    try:
+        compiled.ENABLED = False
+        want = clip_rings(coords, rid, plane_lo, plane_n, normal, offset)
+    finally:
+        compiled.ENABLED = flag
+    # The numpy path returns rings grouped by their number of planes: compare ring by ring.
+    for r in range(rings):
+        np.testing.assert_array_equal(got[0][got[1] == r], want[0][want[1] == r])
+
+
+@pytest.mark.parametrize(
+    "density",
+    [
+        Gaussian([0.1, -0.2], [[0.3, 0.1], [0.1, 0.2]]),
+        GaussianMixture(
+            [1.0, 2.5],
+            (
+                Gaussian([0.5, 0.0], [[0.05, 0.0], [0.0, 0.2]]),
+                Gaussian([-1.0, 0.3], [[0.4, -0.1], [-0.1, 0.1]]),
+            ),
+        ),
+    ],
+)
+def test_edge_sums_equal_the_primitives(density, monkeypatch):
+    rng = np.random.default_rng(5)
+    rid = np.repeat(np.arange(40), rng.integers(3, 12, 40))
+    coords = rng.uniform(-2.0, 2.0, (len(rid), 2))
+    owner = rng.integers(0, 7, 40)
+    got = oriented_ring_moments(coords, rid, owner, 7, density, max_edge=0.3)
+    numpy_path(monkeypatch)
+    want = oriented_ring_moments(coords, rid, owner, 7, density, max_edge=0.3)
+    for name in ("mass", "first", "second"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("definition", ["capable", "paper"])
+def test_a_controlled_run_is_the_same_either_way(definition, monkeypatch):
+    """Twenty closed-loop steps of paper-exp2 with 120 robots (diagrams of more sites than
+    GEOS is left with): the same centroids and commands to rounding."""
+    base = load_scenario("paper-exp2").with_settings({"partition": definition})
+    species, start = random_team(base.world, 120, np.random.default_rng(2))
+    sc = base.with_team(
+        [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    )
+
+    def run() -> list[np.ndarray]:
+        ctrl = Controller(sc)
+        p, out = sc.start_poses, []
+        for _ in range(20):
+            cmd = ctrl.step(p)
+            out.append(np.concatenate([cmd.partition.centroid.ravel(), cmd.velocity.ravel()]))
+            p = p + sc.simulation.dt * cmd.velocity
+        return out
+
+    got = run()
+    numpy_path(monkeypatch)
+    want = run()
+    np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
