@@ -14,6 +14,7 @@ from terracover.partition import compiled
 from terracover.partition.clip import clip_rings
 from terracover.partition.quadrature import oriented_ring_moments
 from terracover.partition.ringtree import RingTree
+from terracover.partition.voronoi import delaunay, fans
 from terracover.scenario import RobotSpec
 from terracover.world.density import Gaussian, GaussianMixture
 
@@ -123,3 +124,31 @@ def test_a_controlled_run_is_the_same_either_way(definition, monkeypatch):
     numpy_path(monkeypatch)
     want = run()
     np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 200))
+def test_fans_equal_the_pointer_jumping(seed, n):
+    rng = np.random.default_rng(seed)
+    sites = rng.uniform(0.0, 1.0, (n, 2))
+    tri = delaunay(sites, (0.0, 0.0, 1.0, 1.0))
+    assert tri is not None
+    got = compiled.fans(tri.simplices, tri.neighbors, n)
+    flag = compiled.ENABLED
+    try:
+        compiled.ENABLED = False
+        want = fans(tri.simplices, tri.neighbors, n)
+    finally:
+        compiled.ENABLED = flag
+    assert got is not None and want is not None
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+
+
+def test_a_fan_that_does_not_close_is_refused():
+    sites = np.array([[0.2, 0.2], [0.8, 0.3], [0.5, 0.9], [0.4, 0.5]])
+    tri = delaunay(sites, (0.0, 0.0, 1.0, 1.0))
+    assert tri is not None
+    nbr = tri.neighbors.copy()
+    nbr[nbr >= 0] = 0  # every neighbour the first triangle: no proper fans
+    assert compiled.fans(tri.simplices, nbr, 4) is None

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from terracover.partition import compiled
 from terracover.partition.kinetic import Triangulations, site_ids
 from terracover.partition.voronoi import Rings, voronoi_rings
 
@@ -113,3 +114,19 @@ def test_site_ids(merged):
     site_of = np.array([0, 0, 1]) if merged else np.array([1, 2, 0])
     got = site_ids(robots, site_of)
     assert (got is None) if merged else (got.tolist() == [8, 5, 2])
+
+
+def test_the_flips_run_as_python_too(monkeypatch):
+    """Without the compiled kernels, the same flip loop runs interpreted, to the same diagram."""
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    rng = np.random.default_rng(4)
+    p = rng.uniform(0.05, 0.95, (80, 2))
+    kept = Triangulations()
+    for _ in range(8):
+        sites, ids = sorted_sites(p)
+        got = kept.rings("team", ids, sites, BOX)
+        want = voronoi_rings(sites, BOX)
+        assert got is not None and want is not None
+        assert_same_diagram(got, want)
+        p = np.clip(p + rng.normal(0.0, 1e-3, p.shape), 0.01, 0.99)
+    assert kept.reused > 0

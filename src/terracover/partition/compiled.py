@@ -9,7 +9,13 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
 * :func:`clip_rings`: Sutherland-Hodgman of many rings by their cells' half-planes (what
   :func:`terracover.partition.clip.clip_rings` does pass by pass);
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
-  :meth:`terracover.partition.ringtree.RingTree.near` does level by level).
+  :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
+* :func:`fans`: each site's triangles in order around it (what
+  :func:`terracover.partition.voronoi.fans` does by pointer jumping).
+
+Loops that are sequential by nature (the edge flips of :mod:`terracover.partition.kinetic`)
+are written once, compiled with :data:`jit` and called through :func:`run`, which interprets
+their Python source where the kernels are not enabled.
 
 They are used when numba can be imported and the environment variable ``TERRACOVER_COMPILED``
 is not ``0`` (:data:`ENABLED`); the callers keep their numpy path, and the tests run both and
@@ -28,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ENABLED", "clip_rings", "gaussian_edge_sums", "near"]
+__all__ = ["ENABLED", "clip_rings", "fans", "gaussian_edge_sums", "jit", "near", "run"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -47,6 +53,15 @@ except ImportError:  # pragma: no cover
 
 #: Whether the compiled kernels are used (numba importable, ``TERRACOVER_COMPILED`` not ``0``).
 ENABLED = _HAVE_NUMBA and os.environ.get("TERRACOVER_COMPILED", "1") != "0"
+
+#: Compile a loop written in the subset of Python numba takes (lazily, cached on disk).
+jit = _jit
+
+
+def run(kernel: Any, *args: Any) -> Any:
+    """``kernel(*args)``: compiled if :data:`ENABLED`, else its Python source, interpreted."""
+    return (kernel if ENABLED else getattr(kernel, "py_func", kernel))(*args)
+
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
@@ -314,3 +329,50 @@ def near(
         *levels, ring_level, ring, coords, np.ascontiguousarray(boxes, dtype=np.float64)
     )
     return out
+
+
+@_jit
+def _fans(
+    simp: IntArray, nbr: IntArray, k: int
+) -> tuple[bool, IntArray, IntArray, IntArray]:  # pragma: no cover - compiled
+    m = len(simp)
+    first_tri = np.full(k, -1, dtype=np.intp)
+    counts = np.zeros(k, dtype=np.intp)
+    for t in range(m):
+        for c in range(3):
+            v = simp[t, c]
+            if v < k:
+                counts[v] += 1
+                if first_tri[v] < 0:
+                    first_tri[v] = t
+    start = np.zeros(k + 1, dtype=np.intp)
+    for v in range(k):
+        if counts[v] < 3:
+            return False, start, start, start
+        start[v + 1] = start[v] + counts[v]
+    fan_tri = np.empty(start[k], dtype=np.intp)
+    other = np.empty(start[k], dtype=np.intp)
+    for v in range(k):
+        t = first_tri[v]
+        for slot in range(start[v], start[v + 1]):
+            c = 0
+            while c < 3 and simp[t, c] != v:
+                c += 1
+            if c == 3:
+                return False, start, start, start  # the walk left the site's triangles
+            fan_tri[slot] = t
+            other[slot] = simp[t, (c + 2) % 3]
+            t = nbr[t, (c + 1) % 3]
+            if t < 0:
+                return False, start, start, start  # a real site on the hull: its fan is open
+            if t == first_tri[v] and slot != start[v + 1] - 1:
+                return False, start, start, start  # a fan closes before all its triangles
+        if t != first_tri[v]:
+            return False, start, start, start  # the fan does not close where it began
+    return True, start, fan_tri, other
+
+
+def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, IntArray] | None:
+    """:func:`terracover.partition.voronoi.fans` as one walk around each site."""
+    ok, start, fan_tri, other = _fans(simp, nbr, k)
+    return (start, fan_tri, other) if ok else None

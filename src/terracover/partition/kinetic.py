@@ -41,6 +41,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from terracover.partition import compiled
 from terracover.partition.voronoi import (
     Rings,
     Triangulation,
@@ -191,17 +192,6 @@ def _incircle(pts: FloatArray, tri: IntArray, far: IntArray) -> FloatArray:
     return out
 
 
-def _incircle_one(pa: FloatArray, pb: FloatArray, pc: FloatArray, pd: FloatArray) -> float:
-    """:func:`_incircle` of one vertex ``pd`` and triangle ``pa, pb, pc``, in floats."""
-    dx, dy = float(pd[0]), float(pd[1])
-    ax, ay = float(pa[0]) - dx, float(pa[1]) - dy
-    bx, by = float(pb[0]) - dx, float(pb[1]) - dy
-    cx, cy = float(pc[0]) - dx, float(pc[1]) - dy
-    la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-    bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
-    return (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
-
-
 #: Most edge flips per site in one repair before building anew.
 _FLIPS_PER_SITE = 4
 
@@ -219,39 +209,68 @@ def _flip(
     builds anew. ``simp`` and ``nbr`` are changed in place.
     """
     k = len(pts) - 4
-    stack = list(zip(bad_tri.tolist(), bad_corner.tolist(), strict=True))
     budget = _FLIPS_PER_SITE * k + 16
-    while stack:
-        t, j = stack.pop()
-        u = int(nbr[t, j])
-        if u < 0:
-            continue
-        a, b, c = int(simp[t, j]), int(simp[t, (j + 1) % 3]), int(simp[t, (j + 2) % 3])
-        jj = int(np.flatnonzero(nbr[u] == t)[0])
-        d = int(simp[u, jj])
-        side = _incircle_one(pts[a], pts[b], pts[c], pts[d])
-        if side < -_INCIRCLE_SLACK:
-            continue  # Delaunay by now
-        if side <= _INCIRCLE_SLACK:
-            return None
-        budget -= 1
-        if budget < 0:
-            return None
-        n_tb, n_tc = int(nbr[t, (j + 1) % 3]), int(nbr[t, (j + 2) % 3])
-        n_uc, n_ub = int(nbr[u, (jj + 1) % 3]), int(nbr[u, (jj + 2) % 3])
-        # t becomes (a, b, d), u becomes (a, d, c); each keeps its slot.
-        simp[t] = (a, b, d)
-        nbr[t] = (n_uc, u, n_tc)
-        simp[u] = (a, d, c)
-        nbr[u] = (n_ub, n_tb, t)
-        if n_uc >= 0:
-            nbr[n_uc][nbr[n_uc] == u] = t
-        if n_tb >= 0:
-            nbr[n_tb][nbr[n_tb] == t] = u
-        stack.extend([(t, 0), (t, 2), (u, 0), (u, 1)])
-    if not _unfolded(pts, simp):
+    ok = compiled.run(_lawson, pts, simp, nbr, bad_tri, bad_corner, budget, _INCIRCLE_SLACK)
+    if not ok or not _unfolded(pts, simp):
         return None
     return simp, nbr, True
+
+
+@compiled.jit
+def _lawson(
+    pts: FloatArray,
+    simp: IntArray,
+    nbr: IntArray,
+    bad_tri: IntArray,
+    bad_corner: IntArray,
+    budget: int,
+    slack: float,
+) -> bool:
+    """The flips of :func:`_flip` (compiled where numba is, else run as Python)."""
+    stack_t = np.empty(len(bad_tri) + 4 * budget + 4, dtype=np.intp)
+    stack_j = np.empty(len(stack_t), dtype=np.intp)
+    sp = len(bad_tri)
+    stack_t[:sp] = bad_tri
+    stack_j[:sp] = bad_corner
+    while sp > 0:
+        sp -= 1
+        t, j = stack_t[sp], stack_j[sp]
+        u = nbr[t, j]
+        if u < 0:
+            continue
+        a, b, c = simp[t, j], simp[t, (j + 1) % 3], simp[t, (j + 2) % 3]
+        jj = 0
+        while nbr[u, jj] != t:
+            jj += 1
+        d = simp[u, jj]
+        dx, dy = pts[d, 0], pts[d, 1]
+        ax, ay = pts[a, 0] - dx, pts[a, 1] - dy
+        bx, by = pts[b, 0] - dx, pts[b, 1] - dy
+        cx, cy = pts[c, 0] - dx, pts[c, 1] - dy
+        la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+        bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
+        side = (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
+        if side < -slack:
+            continue  # Delaunay by now
+        if side <= slack or budget == 0:
+            return False
+        budget -= 1
+        n_tb, n_tc = nbr[t, (j + 1) % 3], nbr[t, (j + 2) % 3]
+        n_uc, n_ub = nbr[u, (jj + 1) % 3], nbr[u, (jj + 2) % 3]
+        # t becomes (a, b, d), u becomes (a, d, c); each keeps its slot.
+        simp[t, 0], simp[t, 1], simp[t, 2] = a, b, d
+        nbr[t, 0], nbr[t, 1], nbr[t, 2] = n_uc, u, n_tc
+        simp[u, 0], simp[u, 1], simp[u, 2] = a, d, c
+        nbr[u, 0], nbr[u, 1], nbr[u, 2] = n_ub, n_tb, t
+        for q in range(3):
+            if n_uc >= 0 and nbr[n_uc, q] == u:
+                nbr[n_uc, q] = t
+            if n_tb >= 0 and nbr[n_tb, q] == t:
+                nbr[n_tb, q] = u
+        for tt, jq in ((t, 0), (t, 2), (u, 0), (u, 1)):
+            stack_t[sp], stack_j[sp] = tt, jq
+            sp += 1
+    return True
 
 
 class Triangulations:

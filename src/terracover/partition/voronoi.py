@@ -28,6 +28,8 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import Delaunay, QhullError
 
+from terracover.partition import compiled
+
 __all__ = [
     "Rings",
     "Triangulation",
@@ -253,7 +255,13 @@ def delaunay(sites: FloatArray, box: tuple[float, float, float, float]) -> Trian
 
 
 def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, IntArray] | None:
-    """Each real site's triangles in counter-clockwise order: ``start, fan_tri, other``."""
+    """Each real site's triangles in counter-clockwise order: ``start, fan_tri, other``.
+
+    Each fan starts at the site's lowest-numbered triangle; ``None`` where the triangles do
+    not close a fan around every site (see the module docstring).
+    """
+    if compiled.ENABLED:
+        return compiled.fans(simp, nbr, k)
     # One entry per (triangle, corner) of a real site. Around the corner's site, the next
     # triangle counter-clockwise is the neighbour across the edge to the next corner: the one
     # opposite corner (j + 1) % 3.
