@@ -42,18 +42,24 @@ def sorted_sites(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points[order], order
 
 
-def test_a_small_motion_reuses_the_triangulation():
-    """Random steps of 1/100 of the spacing: edges flip, no triangle folds over."""
-    rng = np.random.default_rng(1)
-    p = rng.uniform(0.05, 0.95, (300, 2))
+def follow(n: int, steps: int, step: float, seed: int) -> Triangulations:
+    """``steps`` random steps of ``n`` sites, each diagram checked against a new build."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(0.05, 0.95, (n, 2))
     kept = Triangulations()
-    for _ in range(20):
+    for _ in range(steps):
         sites, ids = sorted_sites(p)
         got = kept.rings("team", ids, sites, BOX)
         want = voronoi_rings(sites, BOX)
         assert got is not None and want is not None
         assert_same_diagram(got, want)
-        p = np.clip(p + rng.normal(0.0, 5e-4, p.shape), 0.01, 0.99)
+        p = np.clip(p + rng.normal(0.0, step, p.shape), 0.01, 0.99)
+    return kept
+
+
+def test_a_small_motion_reuses_the_triangulation():
+    """Random steps of 1/100 of the spacing: edges flip, no triangle folds over for long."""
+    kept = follow(300, 20, 5e-4, seed=1)
     assert kept.reused == 19 and kept.built == 1
 
 
@@ -119,14 +125,4 @@ def test_site_ids(merged):
 def test_the_flips_run_as_python_too(monkeypatch):
     """Without the compiled kernels, the same flip loop runs interpreted, to the same diagram."""
     monkeypatch.setattr(compiled, "ENABLED", False)
-    rng = np.random.default_rng(4)
-    p = rng.uniform(0.05, 0.95, (80, 2))
-    kept = Triangulations()
-    for _ in range(8):
-        sites, ids = sorted_sites(p)
-        got = kept.rings("team", ids, sites, BOX)
-        want = voronoi_rings(sites, BOX)
-        assert got is not None and want is not None
-        assert_same_diagram(got, want)
-        p = np.clip(p + rng.normal(0.0, 1e-3, p.shape), 0.01, 0.99)
-    assert kept.reused > 0
+    assert follow(80, 8, 1e-3, seed=4).reused > 0
