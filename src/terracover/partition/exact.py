@@ -40,7 +40,7 @@ from terracover.partition.base import (
     merge_sites,
 )
 from terracover.partition.clip import clip_rings
-from terracover.partition.kinetic import Triangulations, site_ids
+from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
     Moments,
@@ -242,6 +242,7 @@ class ExactPartitioner(Partitioner):
         self._index: dict[tuple[int, ...], PieceIndex] = {}
         self._piece_moments: dict[tuple[int, ...], Moments] = {}
         self._triangulations = Triangulations()
+        self._robots: dict[tuple[int, ...], NDArray[np.intp]] = {}
         # Clipped cells are integrated by Green's theorem only: it needs the x-primitives.
         self._green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
         atoms = np.array([t.geometry for t in world.atoms], dtype=object)
@@ -309,7 +310,11 @@ class ExactPartitioner(Partitioner):
         for g in sorted(range(len(groups)), key=lambda g: (sizes[g], g)):
             atoms, robots = groups[g]
             index = self._piece_index(atoms)
-            robots = self._cull(robots, index, done, reach.shape[0])
+            culled = self._cull(robots, index, done, reach.shape[0])
+            # Robots culled since the last step may stay (they own nothing of the piece), so
+            # that the piece's triangulation can be carried over.
+            robots = steady_subset(self._robots.get(atoms), culled, robots)
+            self._robots[atoms] = robots
             sites, site_of = merge_sites(positions[robots])
             order = np.lexsort((sites[:, 1], sites[:, 0]))
             rank = np.empty_like(order)

@@ -34,7 +34,7 @@ from terracover.partition.base import (
     cell_statistics,
     merge_sites,
 )
-from terracover.partition.kinetic import Triangulations, site_ids
+from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
 from terracover.partition.pieces import OUTSIDE, PieceIndex
 from terracover.partition.raster import OwnerRaster, check_shape, pixel_boxes, pixel_of
 from terracover.partition.voronoi import Rings
@@ -195,6 +195,7 @@ class GridPartitioner(Partitioner):
         self._prefix: dict[int, FloatArray] = {}
         self._index: dict[tuple[int, ...], PieceIndex] = {}
         self._triangulations = Triangulations()
+        self._robots: dict[tuple[int, ...], IntArray] = {}
 
     def labels_image(self, labels: NDArray[np.intp]) -> NDArray[np.intp]:
         """Reshape per-raster-cell labels to an image ``(ny, nx)``, row 0 at ``ymin``."""
@@ -354,7 +355,10 @@ class GridPartitioner(Partitioner):
         for g in sorted(range(len(groups)), key=lambda g: (sizes[g], g)):
             atoms, robots = groups[g]
             index = self._piece_index(atoms)
-            robots = _cull(robots, index, done, reach.shape[0])
+            culled = _cull(robots, index, done, reach.shape[0])
+            # As in ExactPartitioner._capable: a steady set lets the triangulation carry over.
+            robots = steady_subset(self._robots.get(atoms), culled, robots)
+            self._robots[atoms] = robots
             sites, site_of = merge_sites(positions[robots])
             order = np.lexsort((sites[:, 1], sites[:, 0]))
             rank = np.empty_like(order)

@@ -52,7 +52,7 @@ from terracover.partition.voronoi import (
     orientation,
 )
 
-__all__ = ["Triangulations", "site_ids"]
+__all__ = ["Triangulations", "site_ids", "steady_subset"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -329,3 +329,26 @@ def site_ids(robots: IntArray, site_of: IntArray) -> IntArray | None:
     ids = np.empty(len(site_of), dtype=np.intp)
     ids[site_of] = robots
     return ids
+
+
+def steady_subset(previous: IntArray | None, required: IntArray, allowed: IntArray) -> IntArray:
+    """``previous`` if it still lies between ``required`` and ``allowed``, else ``required``.
+
+    For sets of robots (sorted indices) where any set between the two gives the same result
+    and a set kept from the last step lets its triangulation be carried over: e.g. the robots
+    of a piece's diagram, where ``allowed`` are those that reach the piece and ``required``
+    those left after culling the ones whose cells surely miss it.
+
+    Examples
+    --------
+    >>> steady_subset(np.array([1, 2, 5]), np.array([1, 5]), np.array([1, 2, 3, 5])).tolist()
+    [1, 2, 5]
+    >>> steady_subset(np.array([1, 2]), np.array([1, 5]), np.array([1, 2, 3, 5])).tolist()
+    [1, 5]
+    """
+    if previous is None or len(previous) < len(required) or len(previous) > len(allowed):
+        return required
+    inside = np.isin(previous, allowed, assume_unique=True).all()
+    if inside and np.isin(required, previous, assume_unique=True).all():
+        return previous
+    return required
