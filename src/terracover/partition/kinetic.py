@@ -348,7 +348,13 @@ def steady_subset(previous: IntArray | None, required: IntArray, allowed: IntArr
     """
     if previous is None or len(previous) < len(required) or len(previous) > len(allowed):
         return required
-    inside = np.isin(previous, allowed, assume_unique=True).all()
-    if inside and np.isin(required, previous, assume_unique=True).all():
+    if len(required) == 0:
+        return required
+    size = 1 + max(int(previous.max()), int(allowed.max()), int(required.max()))
+    mine = np.zeros(size, dtype=bool)
+    mine[previous] = True
+    ok = np.zeros(size, dtype=bool)
+    ok[allowed] = True
+    if mine[required].all() and ok[previous].all():
         return previous
     return required
