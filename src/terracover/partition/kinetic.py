@@ -2,11 +2,13 @@
 
 A control step moves every robot by ``dt * |u|``, a few millimetres, and the Delaunay
 triangulation of the sites rarely changes from one step to the next; building it again with
-Qhull costs most of a Voronoi diagram (2.1 of 3.2 ms at 500 sites, 37 of 54 ms at 5,000,
-measured by ``benchmarks/partition.py``). :class:`Triangulations` keeps, per diagram (a piece,
-or the team), the last triangulation and each site's fan, and reuses them for the new sites when
-they still form a Delaunay triangulation; otherwise it builds a new one, exactly as
-:func:`~terracover.partition.voronoi.voronoi_rings` does.
+Qhull costs nearly all of a Voronoi diagram (``python -m benchmarks.voronoi``: 1.7 ms at 500
+sites, 22-29 ms at 5,000, against 0.4 and 8.5 ms carried over for steps of 1% of the
+spacing). :class:`Triangulations` keeps, per diagram (a piece, or the team), the last
+triangulation and each site's fan, and reuses them for the new sites when they still form a
+Delaunay triangulation once repaired by edge flips; otherwise it builds a new one, exactly as
+:func:`~terracover.partition.voronoi.voronoi_rings` does. With the compiled kernels the check
+and the flips are one loop (:func:`_carry`).
 
 Why the check suffices. The kept triangulation has the same vertices (the same robots, in any
 order, and the same four guard sites, which bound the convex hull). If every triangle is still
@@ -35,6 +37,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable
 from dataclasses import dataclass, replace
 
@@ -94,10 +97,18 @@ class _Kept:
         pts = np.empty((k + 4, 2))
         pts[local] = sites
         pts[k:] = guards
-        topology = _advance(tri.points, tri.simplices, tri.neighbors, pts, _HALVINGS)
-        if topology is None:
-            return None
-        simp, nbr, flipped = topology
+        if compiled.ENABLED:
+            simp, nbr = tri.simplices.copy(), tri.neighbors.copy()
+            budget = _FLIPS_PER_SITE * k + 16
+            status = _carry(tri.points, pts, simp, nbr, _HALVINGS, _INCIRCLE_SLACK, budget)
+            if status < 0:
+                return None
+            flipped = status > 0
+        else:
+            topology = _advance(tri.points, tri.simplices, tri.neighbors, pts, _HALVINGS)
+            if topology is None:
+                return None
+            simp, nbr, flipped = topology
         if flipped:
             fan = fans(simp, nbr, k)
             if fan is None:
@@ -217,6 +228,84 @@ def _flip(
 
 
 @compiled.jit
+def _side(pts: FloatArray, a: int, b: int, c: int, d: int) -> float:
+    """:func:`_incircle` of the vertex ``d`` and the triangle ``a, b, c``."""
+    dx, dy = pts[d, 0], pts[d, 1]
+    ax, ay = pts[a, 0] - dx, pts[a, 1] - dy
+    bx, by = pts[b, 0] - dx, pts[b, 1] - dy
+    cx, cy = pts[c, 0] - dx, pts[c, 1] - dy
+    la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
+    out: float = (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
+    return out
+
+
+@compiled.jit
+def _carry(
+    old: FloatArray,
+    new: FloatArray,
+    simp: IntArray,
+    nbr: IntArray,
+    halvings: int,
+    slack: float,
+    budget: int,
+) -> int:  # pragma: no cover - compiled; _advance is its numpy twin
+    """:func:`_advance` as one compiled loop: ``-1`` give up, ``0`` no flip, ``1`` flipped.
+
+    The step from ``old`` to ``new`` is taken whole, or, where it folds a triangle over, in
+    parts along the same line, each at least ``2**-halvings`` of it; ``simp`` and ``nbr`` are
+    changed in place.
+    """
+    m = len(simp)
+    pts = new.copy()
+    bad_t = np.empty(3 * m, dtype=np.intp)
+    bad_j = np.empty(3 * m, dtype=np.intp)
+    flipped = 0
+    done, part = 0.0, 1.0
+    while done < 1.0:
+        trial = min(done + part, 1.0)
+        if trial == 1.0:
+            pts[:] = new
+        else:
+            pts[:] = old + trial * (new - old)
+        folded = False
+        for t in range(m):
+            a, b, c = simp[t, 0], simp[t, 1], simp[t, 2]
+            bx, by = pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1]
+            cx, cy = pts[c, 0] - pts[a, 0], pts[c, 1] - pts[a, 1]
+            if not bx * cy - by * cx > 1e-14 * math.hypot(bx, by) * math.hypot(cx, cy):
+                folded = True
+                break
+        if folded:
+            part *= 0.5
+            if part < 0.5**halvings:
+                return -1
+            continue
+        nb = 0
+        for t in range(m):
+            for j in range(3):
+                u = nbr[t, j]
+                if u > t:
+                    jj = 0
+                    while nbr[u, jj] != t:
+                        jj += 1
+                    side = _side(
+                        pts, simp[t, j], simp[t, (j + 1) % 3], simp[t, (j + 2) % 3], simp[u, jj]
+                    )
+                    if abs(side) <= slack:
+                        return -1  # cocircular to within rounding: Qhull decides
+                    if side > 0.0:
+                        bad_t[nb], bad_j[nb] = t, j
+                        nb += 1
+        if nb:
+            if not _lawson(pts, simp, nbr, bad_t[:nb], bad_j[:nb], budget, slack):
+                return -1
+            flipped = 1
+        done = trial
+    return flipped
+
+
+@compiled.jit
 def _lawson(
     pts: FloatArray,
     simp: IntArray,
@@ -243,13 +332,7 @@ def _lawson(
         while nbr[u, jj] != t:
             jj += 1
         d = simp[u, jj]
-        dx, dy = pts[d, 0], pts[d, 1]
-        ax, ay = pts[a, 0] - dx, pts[a, 1] - dy
-        bx, by = pts[b, 0] - dx, pts[b, 1] - dy
-        cx, cy = pts[c, 0] - dx, pts[c, 1] - dy
-        la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-        bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
-        side = (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
+        side = _side(pts, a, b, c, d)
         if side < -slack:
             continue  # Delaunay by now
         if side <= slack or budget == 0:
