@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from terracover import Controller, load_scenario
 from terracover.partition import compiled
 from terracover.partition.clip import clip_rings
+from terracover.partition.pieces import PieceIndex
 from terracover.partition.quadrature import oriented_ring_moments
 from terracover.partition.ringtree import RingTree
 from terracover.partition.voronoi import delaunay, fans
@@ -64,11 +65,13 @@ def test_clip_equals_the_pass_by_pass_clip(seed, rings):
     angle = rng.uniform(0.0, 2 * np.pi, m)
     normal = np.column_stack([np.cos(angle), np.sin(angle)])
     offset = rng.uniform(-0.3, 0.8, m)
-    got = clip_rings(coords, rid, plane_lo, plane_n, normal, offset)
+    lo = rng.uniform(-1.0, 0.5, (rings, 2))
+    box = np.column_stack([lo, lo + rng.uniform(0.1, 1.0, (rings, 2))]) if seed % 2 else None
+    got = clip_rings(coords, rid, plane_lo, plane_n, normal, offset, box)
     flag = compiled.ENABLED
     try:
         compiled.ENABLED = False
-        want = clip_rings(coords, rid, plane_lo, plane_n, normal, offset)
+        want = clip_rings(coords, rid, plane_lo, plane_n, normal, offset, box)
     finally:
         compiled.ENABLED = flag
     # The numpy path returns rings grouped by their number of planes: compare ring by ring.
@@ -152,3 +155,20 @@ def test_a_fan_that_does_not_close_is_refused():
     nbr = tri.neighbors.copy()
     nbr[nbr >= 0] = 0  # every neighbour the first triangle: no proper fans
     assert compiled.fans(tri.simplices, nbr, 4) is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 40))
+def test_classify_equals_the_table_lookups(seed, n):
+    rng = np.random.default_rng(seed)
+    index = PieceIndex(random_polygon(rng, n), (-1.0, -1.0, 1.0, 1.0))
+    lo = rng.uniform(-1.5, 1.2, (50, 2))
+    boxes = np.column_stack([lo, lo + rng.uniform(0.0, 0.9, (50, 2))])
+    got = index.classify(boxes)
+    flag = compiled.ENABLED
+    try:
+        compiled.ENABLED = False
+        want = index.classify(boxes)
+    finally:
+        compiled.ENABLED = flag
+    np.testing.assert_array_equal(got, want)

@@ -94,13 +94,13 @@ def clip_rings(
     """
     if len(rid) == 0:
         return np.empty((0, 2)), np.empty(0, dtype=np.intp)
-    if box is not None:
-        keep = drop_far_vertices(coords, rid, box)
-        coords, rid = coords[keep], rid[keep]
     if compiled.ENABLED and (len(rid) < 2 or bool((rid[1:] >= rid[:-1]).all())):
         # Rings numbered in order: the compiled loop takes them one by one.
         first = np.searchsorted(rid, np.arange(len(plane_n) + 1))
-        return compiled.clip_rings(coords, first, plane_lo, plane_n, normal, offset)
+        return compiled.clip_rings(coords, first, plane_lo, plane_n, normal, offset, box)
+    if box is not None:
+        keep = drop_far_vertices(coords, rid, box)
+        coords, rid = coords[keep], rid[keep]
     # Rings renumbered by falling number of half-planes: those still to clip at pass p are then
     # the rings 0 .. active(p) - 1, the vertices a prefix; the others are set aside.
     order = np.argsort(-plane_n, kind="stable")

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ENABLED", "clip_rings", "fans", "gaussian_edge_sums", "jit", "near", "run"]
+__all__ = ["ENABLED", "classify", "clip_rings", "fans", "gaussian_edge_sums", "jit", "near", "run"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -145,8 +145,10 @@ def _clip_rings(
     plane_n: IntArray,
     normal: FloatArray,
     offset: FloatArray,
+    box: FloatArray,
 ) -> tuple[FloatArray, FloatArray, IntArray]:  # pragma: no cover - compiled
     n_rings = len(first) - 1
+    side = np.zeros(16, dtype=np.int8)
     cap = 2 * len(x) + 16
     ox = np.empty(cap)
     oy = np.empty(cap)
@@ -159,9 +161,26 @@ def _clip_rings(
         if len(bx) < 2 * m + 4:
             bx = np.empty(2 * m + 4)
             by = np.empty(2 * m + 4)
-        for i in range(m):
-            bx[i] = x[first[r] + i]
-            by[i] = y[first[r] + i]
+        if len(box):
+            # drop_far_vertices: a vertex beyond the same side of the box as both neighbours.
+            if len(side) < m:
+                side = np.zeros(m, dtype=np.int8)
+            x0, y0, x1, y1 = box[r, 0], box[r, 1], box[r, 2], box[r, 3]
+            for i in range(m):
+                vx, vy = x[first[r] + i], y[first[r] + i]
+                side[i] = 1 if vx < x0 else 2 if vx > x1 else 3 if vy < y0 else 4 if vy > y1 else 0
+            kept = 0
+            for i in range(m):
+                s0 = side[i]
+                if s0 == 0 or side[i - 1 if i > 0 else m - 1] != s0 or side[(i + 1) % m] != s0:
+                    bx[kept] = x[first[r] + i]
+                    by[kept] = y[first[r] + i]
+                    kept += 1
+            m = kept
+        else:
+            for i in range(m):
+                bx[i] = x[first[r] + i]
+                by[i] = y[first[r] + i]
         for p in range(plane_lo[r], plane_lo[r] + plane_n[r]):
             if m == 0:
                 break
@@ -219,15 +238,24 @@ def clip_rings(
     plane_n: IntArray,
     normal: FloatArray,
     offset: FloatArray,
+    box: FloatArray | None = None,
 ) -> tuple[FloatArray, IntArray]:
     """Rings ``coords[first[r]:first[r + 1]]`` clipped by their half-planes, in ring order.
 
-    The same Sutherland-Hodgman passes as :func:`terracover.partition.clip.clip_rings`: against
-    each half-plane ``normal . q <= offset`` a vertex is kept if inside (``s >= 0``), and the
-    crossing point is added where an edge has its ends strictly on both sides.
+    The same passes as :func:`terracover.partition.clip.clip_rings`: first, if ``box`` is
+    given, the vertices :func:`~terracover.partition.clip.drop_far_vertices` leaves out; then
+    against each half-plane ``normal . q <= offset`` a vertex is kept if inside (``s >= 0``),
+    and the crossing point is added where an edge has its ends strictly on both sides.
     """
     x, y, rid = _clip_rings(
-        coords[:, 0].copy(), coords[:, 1].copy(), first, plane_lo, plane_n, normal, offset
+        coords[:, 0].copy(),
+        coords[:, 1].copy(),
+        first,
+        plane_lo,
+        plane_n,
+        normal,
+        offset,
+        np.empty((0, 4)) if box is None else np.ascontiguousarray(box, dtype=np.float64),
     )
     return np.column_stack([x, y]), rid
 
@@ -376,3 +404,57 @@ def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, Int
     """:func:`terracover.partition.voronoi.fans` as one walk around each site."""
     ok, start, fan_tri, other = _fans(simp, nbr, k)
     return (start, fan_tri, other) if ok else None
+
+
+@_jit
+def _classify(
+    bounds: FloatArray,
+    grid: FloatArray,
+    not_inside: IntArray,
+    not_outside: IntArray,
+    codes: NDArray[np.int8],
+) -> NDArray[np.int8]:  # pragma: no cover - compiled
+    x0, y0, tw, th = grid[0], grid[1], grid[2], grid[3]
+    ny, nx = not_inside.shape[0] - 1, not_inside.shape[1] - 1
+    out = np.empty(len(bounds), dtype=np.int8)
+    for r in range(len(bounds)):
+        i0 = math.floor((bounds[r, 0] - x0) / tw)
+        j0 = math.floor((bounds[r, 1] - y0) / th)
+        i1 = math.floor((bounds[r, 2] - x0) / tw)
+        j1 = math.floor((bounds[r, 3] - y0) / th)
+        beyond = i0 < 0 or j0 < 0 or i1 >= nx or j1 >= ny
+        a0, b0 = min(max(i0, 0), nx), min(max(j0, 0), ny)
+        a1, b1 = min(max(i1 + 1, 0), nx), min(max(j1 + 1, 0), ny)
+        if a1 <= a0 or b1 <= b0:
+            out[r] = codes[0]  # wholly outside the arena
+            continue
+        n_out = not_outside[b1, a1] - not_outside[b0, a1] - not_outside[b1, a0]
+        if n_out + not_outside[b0, a0] == 0:
+            out[r] = codes[0]
+            continue
+        n_in = not_inside[b1, a1] - not_inside[b0, a1] - not_inside[b1, a0]
+        out[r] = codes[1] if n_in + not_inside[b0, a0] == 0 and not beyond else codes[2]
+    return out
+
+
+def classify(
+    bounds: FloatArray,
+    grid: tuple[float, float, float, float],
+    not_inside: IntArray,
+    not_outside: IntArray,
+    codes: NDArray[np.int8],
+) -> NDArray[np.int8]:
+    """:meth:`terracover.partition.pieces.PieceIndex.classify` as one loop over the boxes.
+
+    ``grid`` is the tiles' origin and size ``(x0, y0, tw, th)``; the tables count the tiles
+    not inside and not outside the piece (summed-area tables); ``codes`` are the outside,
+    inside and mixed codes.
+    """
+    out: NDArray[np.int8] = _classify(
+        np.ascontiguousarray(bounds, dtype=np.float64),
+        np.array(grid, dtype=np.float64),
+        not_inside,
+        not_outside,
+        codes,
+    )
+    return out

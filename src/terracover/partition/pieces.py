@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 from shapely.geometry.base import BaseGeometry
 
+from terracover.partition import compiled
 from terracover.partition.ringtree import RingTree
 
 __all__ = ["INSIDE", "MIXED", "OUTSIDE", "PieceIndex"]
@@ -28,6 +29,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 OUTSIDE, INSIDE, MIXED = 0, 1, 2
+_CODES = np.array([OUTSIDE, INSIDE, MIXED], dtype=np.int8)
 
 #: Tiles along the arena's longer side (about 6 mm on the Robotarium's 3.2 m).
 TILES = 512
@@ -110,6 +112,9 @@ class PieceIndex:
         """
         if len(bounds) == 0:
             return np.zeros(0, dtype=np.int8)
+        if compiled.ENABLED:
+            grid = (self.x0, self.y0, self.tw, self.th)
+            return compiled.classify(bounds, grid, self._not_inside, self._not_outside, _CODES)
         i0 = np.floor((bounds[:, 0] - self.x0) / self.tw)
         j0 = np.floor((bounds[:, 1] - self.y0) / self.th)
         i1 = np.floor((bounds[:, 2] - self.x0) / self.tw)
