@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 import shapely
@@ -26,6 +29,17 @@ def numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(compiled, "ENABLED", False)
 
 
+@contextmanager
+def numpy_only() -> Iterator[None]:
+    """The numpy path for the block (hypothesis tests cannot take ``monkeypatch``)."""
+    flag = compiled.ENABLED
+    compiled.ENABLED = False
+    try:
+        yield
+    finally:
+        compiled.ENABLED = flag
+
+
 def random_polygon(rng: np.random.Generator, n: int) -> shapely.Polygon:
     angle = np.sort(rng.uniform(0.0, 2 * np.pi, n))
     radius = rng.uniform(0.3, 1.0, n)
@@ -42,12 +56,8 @@ def test_near_equals_the_level_walk(seed, n, boxes):
     lo = rng.uniform(-1.2, 1.0, (boxes, 2))
     query = np.column_stack([lo, lo + rng.uniform(0.01, 0.8, (boxes, 2))])
     got = compiled.near(tree._flat, tree._ring_level, tree.ring, tree.coords, query)
-    compiled_flag = compiled.ENABLED
-    try:
-        compiled.ENABLED = False
+    with numpy_only():
         want = tree.near(query)
-    finally:
-        compiled.ENABLED = compiled_flag
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
 
@@ -68,12 +78,8 @@ def test_clip_equals_the_pass_by_pass_clip(seed, rings):
     lo = rng.uniform(-1.0, 0.5, (rings, 2))
     box = np.column_stack([lo, lo + rng.uniform(0.1, 1.0, (rings, 2))]) if seed % 2 else None
     got = clip_rings(coords, rid, plane_lo, plane_n, normal, offset, box)
-    flag = compiled.ENABLED
-    try:
-        compiled.ENABLED = False
+    with numpy_only():
         want = clip_rings(coords, rid, plane_lo, plane_n, normal, offset, box)
-    finally:
-        compiled.ENABLED = flag
     # The numpy path returns rings grouped by their number of planes: compare ring by ring.
     for r in range(rings):
         np.testing.assert_array_equal(got[0][got[1] == r], want[0][want[1] == r])
@@ -137,12 +143,8 @@ def test_fans_equal_the_pointer_jumping(seed, n):
     tri = delaunay(sites, (0.0, 0.0, 1.0, 1.0))
     assert tri is not None
     got = compiled.fans(tri.simplices, tri.neighbors, n)
-    flag = compiled.ENABLED
-    try:
-        compiled.ENABLED = False
+    with numpy_only():
         want = fans(tri.simplices, tri.neighbors, n)
-    finally:
-        compiled.ENABLED = flag
     assert got is not None and want is not None
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
@@ -165,10 +167,6 @@ def test_classify_equals_the_table_lookups(seed, n):
     lo = rng.uniform(-1.5, 1.2, (50, 2))
     boxes = np.column_stack([lo, lo + rng.uniform(0.0, 0.9, (50, 2))])
     got = index.classify(boxes)
-    flag = compiled.ENABLED
-    try:
-        compiled.ENABLED = False
+    with numpy_only():
         want = index.classify(boxes)
-    finally:
-        compiled.ENABLED = flag
     np.testing.assert_array_equal(got, want)
