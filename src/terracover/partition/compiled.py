@@ -34,7 +34,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ENABLED", "classify", "clip_rings", "fans", "gaussian_edge_sums", "jit", "near", "run"]
+__all__ = [
+    "ENABLED",
+    "classify",
+    "clip_rings",
+    "fans",
+    "gaussian_edge_sums",
+    "gaussian_ring_sums",
+    "jit",
+    "near",
+    "run",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -68,6 +78,65 @@ _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
 
 
 @_jit
+def _edge_sums(
+    out: FloatArray,
+    r: int,
+    x0: float,
+    y0: float,
+    dx: float,
+    dy: float,
+    ax: float,
+    ay: float,
+    n: int,
+    f: float,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+) -> None:  # pragma: no cover - compiled
+    """Add one edge's ``factor * sum_sub sum_q wu_q F`` to row ``r`` of ``out``."""
+    for c in range(comp.shape[0]):
+        w, mux, muy, sy, beta, s = (
+            comp[c, 0],
+            comp[c, 1],
+            comp[c, 2],
+            comp[c, 3],
+            comp[c, 4],
+            comp[c, 5],
+        )
+        # The branch of the primitive follows the anchor (see Gaussian.x_primitives).
+        sign = -1.0 if (ax - (mux + beta * (ay - muy))) / s > 0.0 else 1.0
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for sub in range(n):
+            for q in range(len(u)):
+                t = (sub + u[q]) / n
+                x = x0 + t * dx
+                y = y0 + t * dy
+                uy = (y - muy) / sy
+                ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
+                m = mux + beta * (y - muy)
+                tt = (x - m) / s
+                pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
+                cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
+                p0 = ny * cdf
+                p1 = ny * (m * cdf - s * pdf)
+                p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+                wq = wu[q]
+                a0 += wq * p0
+                a1 += wq * p1
+                a2 += wq * y * p0
+                a3 += wq * p3
+                a4 += wq * y * p1
+                a5 += wq * y * y * p0
+        g = w * f
+        out[0, r] += g * a0
+        out[1, r] += g * a1
+        out[2, r] += g * a2
+        out[3, r] += g * a3
+        out[4, r] += g * a4
+        out[5, r] += g * a5
+
+
+@_jit
 def gaussian_edge_sums(
     seg: FloatArray,
     where: IntArray,
@@ -89,50 +158,44 @@ def gaussian_edge_sums(
     """
     out = np.zeros((6, k))
     for e in range(len(where)):
-        x0, y0, dx, dy, ax, ay = seg[e, 0], seg[e, 1], seg[e, 2], seg[e, 3], seg[e, 4], seg[e, 5]
-        n = n_sub[e]
-        f = factor[e]
-        r = where[e]
-        for c in range(comp.shape[0]):
-            w, mux, muy, sy, beta, s = (
-                comp[c, 0],
-                comp[c, 1],
-                comp[c, 2],
-                comp[c, 3],
-                comp[c, 4],
-                comp[c, 5],
-            )
-            # The branch of the primitive follows the anchor (see Gaussian.x_primitives).
-            sign = -1.0 if (ax - (mux + beta * (ay - muy))) / s > 0.0 else 1.0
-            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-            for sub in range(n):
-                for q in range(len(u)):
-                    t = (sub + u[q]) / n
-                    x = x0 + t * dx
-                    y = y0 + t * dy
-                    uy = (y - muy) / sy
-                    ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
-                    m = mux + beta * (y - muy)
-                    tt = (x - m) / s
-                    pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
-                    cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
-                    p0 = ny * cdf
-                    p1 = ny * (m * cdf - s * pdf)
-                    p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
-                    wq = wu[q]
-                    a0 += wq * p0
-                    a1 += wq * p1
-                    a2 += wq * y * p0
-                    a3 += wq * p3
-                    a4 += wq * y * p1
-                    a5 += wq * y * y * p0
-            g = w * f
-            out[0, r] += g * a0
-            out[1, r] += g * a1
-            out[2, r] += g * a2
-            out[3, r] += g * a3
-            out[4, r] += g * a4
-            out[5, r] += g * a5
+        _edge_sums(
+            out, where[e], seg[e, 0], seg[e, 1], seg[e, 2], seg[e, 3], seg[e, 4], seg[e, 5],
+            n_sub[e], factor[e], u, wu, comp,
+        )  # fmt: skip
+    return out
+
+
+@_jit
+def gaussian_ring_sums(
+    coords: FloatArray,
+    first: IntArray,
+    ring_owner: IntArray,
+    k: int,
+    max_edge: float,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+) -> FloatArray:  # pragma: no cover - compiled
+    """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
+
+    Ring ``r`` is ``coords[first[r]:first[r + 1]]`` (implicitly closed, anchored at its first
+    vertex) and adds to row ``ring_owner[r]``; each edge is cut into sub-edges of at most
+    ``max_edge``. What :func:`terracover.partition.quadrature.oriented_ring_moments` lays out
+    in numpy before its edge sums.
+    """
+    out = np.zeros((6, k))
+    for r in range(len(first) - 1):
+        lo, hi = first[r], first[r + 1]
+        ax, ay = coords[lo, 0], coords[lo, 1]
+        for i in range(lo, hi):
+            j = i + 1 if i + 1 < hi else lo
+            dx = coords[j, 0] - coords[i, 0]
+            dy = coords[j, 1] - coords[i, 1]
+            if dy == 0.0:
+                continue
+            n = max(math.ceil(math.hypot(dx, dy) / max_edge), 1)
+            x0, y0 = coords[i, 0], coords[i, 1]
+            _edge_sums(out, ring_owner[r], x0, y0, dx, dy, ax, ay, n, dy / n, u, wu, comp)
     return out
 
 

@@ -165,8 +165,7 @@ def polygon_moments(
         sums = _green(polys, owner, k, density, edge, order)
     else:
         sums = _triangles(polys, owner, k, density, edge, triangle_order)
-    second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
-    return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
+    return _moments_of(sums, k)
 
 
 def _positive_int(value: Any, name: str) -> int:
@@ -325,8 +324,7 @@ def ring_moments(
         edge_len,
         order,
     )
-    second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
-    return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
+    return _moments_of(sums, k)
 
 
 def oriented_ring_moments(
@@ -354,6 +352,14 @@ def oriented_ring_moments(
         return Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
     n = len(coords)
     cut = np.flatnonzero(rid[1:] != rid[:-1])
+    terms = density.kernel_terms() if compiled.ENABLED else None
+    if terms is not None:
+        first = np.concatenate([[0], cut + 1, [n]])
+        u, wu = _gauss_legendre01(order)
+        sums = compiled.gaussian_ring_sums(
+            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms
+        )
+        return _moments_of(sums, k)
     first = np.concatenate([[0], cut + 1])
     last = np.concatenate([cut, [n - 1]])
     nxt = np.arange(1, n + 1, dtype=np.intp)
@@ -378,6 +384,11 @@ def oriented_ring_moments(
         order,
         signs=np.ones(len(first)),
     )
+    return _moments_of(sums, k)
+
+
+def _moments_of(sums: FloatArray, k: int) -> Moments:
+    """The moments of ``k`` regions from their ``(6, k)`` sums of ``w_j phi``."""
     second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
     return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
 
