@@ -22,6 +22,7 @@ outside its domain; :class:`SafeLoop` keeps one bad robot from stopping the othe
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -61,6 +62,9 @@ class Tick:
         The partition's total cost at the poses the controller was fed (NaN after an error).
     command : Command or None
         The controller's command (``None`` after a numerical failure).
+    step_ms : float
+        The time spent in :meth:`~terracover.control.Controller.step` for this tick (ms, wall
+        clock; every pass of it when a robot found outside its domain made it solve again).
     """
 
     time: float
@@ -70,25 +74,30 @@ class Tick:
     h: NDArray[np.float64]
     cost: float
     command: Command | None = field(repr=False)
+    step_ms: float = 0.0
 
     def status(self, species: tuple[str, ...], compute_ms: float | None = None) -> dict[str, Any]:
         """The tick as the JSON object of ``/terracover/status`` (see docs/ros2.md)."""
+        held = self.held.tolist()
+        commands = self.commands.tolist()
+        h = self.h.tolist()
         return {
             "time": self.time,
             "cost": None if math.isnan(self.cost) else self.cost,
             "compute_ms": compute_ms,
-            "held": [i for i in range(len(self.held)) if self.held[i]],
+            "step_ms": self.step_ms,
+            "held": [i for i, x in enumerate(held) if x],
             "robots": [
                 {
                     "robot": i,
                     "species": species[i],
-                    "h": None if not math.isfinite(self.h[i]) else float(self.h[i]),
-                    "held": bool(self.held[i]),
+                    "h": h[i] if math.isfinite(h[i]) else None,
+                    "held": held[i],
                     "stale": self.reason[i] in ("never", "stale"),
                     "reason": self.reason[i],
-                    "command": [float(self.commands[i, 0]), float(self.commands[i, 1])],
+                    "command": commands[i],
                 }
-                for i in range(len(self.held))
+                for i in range(len(held))
             ],
         }
 
@@ -196,14 +205,17 @@ class SafeLoop:
         reason: list[str | None],
     ) -> Tick:
         n = self.n
+        step = 0.0
         for _ in range(n + 1):  # each pass holds one more robot, or succeeds
             feed = np.where(held[:, None], self.good, poses)
+            t0 = time.perf_counter()
             try:
                 cmd = self.controller.step(feed)
             except PlacementError as exc:
                 i = exc.robot
                 if i is None or held[i]:  # a substitute refused: cannot happen, but be safe
                     return self._fail(now, reason, str(exc))
+                step += time.perf_counter() - t0
                 held[i] = True
                 reason[i] = "outside"
                 self.outside[i] = True
@@ -211,13 +223,15 @@ class SafeLoop:
                 continue
             except (SafetyFilterError, PartitionError, ArgumentError) as exc:
                 return self._fail(now, reason, str(exc))
+            step += time.perf_counter() - t0
             self.good = np.where(held[:, None], self.good, feed)
             out = cmd.velocity
             if cmd.linear is not None and cmd.angular is not None:  # unicycles: (v, omega)
                 out = np.column_stack([cmd.linear, cmd.angular])
             commands = np.where(held[:, None], 0.0, out)
             h = np.where(held, np.nan, cmd.h)
-            return Tick(now, commands, held, reason, h, float(cmd.partition.total_cost), cmd)
+            cost = float(cmd.partition.total_cost)
+            return Tick(now, commands, held, reason, h, cost, cmd, 1e3 * step)
         return self._fail(now, reason, "every robot is held")  # pragma: no cover
 
     def _fail(self, now: float, reason: list[str | None], message: str) -> Tick:
