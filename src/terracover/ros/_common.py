@@ -16,8 +16,11 @@ import rclpy.executors
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+
+from terracover.ros.cdr import read_pose, read_twist
 
 __all__ = [
     "POSE_TOPIC",
@@ -25,16 +28,21 @@ __all__ = [
     "cmd_class",
     "pose_class",
     "pose_of",
-    "quaternion_z",
+    "read_command",
+    "read_pose_message",
     "start",
 ]
 
 #: The pose topic of each ``--pose-type``, under the robot's namespace.
 POSE_TOPIC = {"odometry": "odom", "pose-stamped": "pose"}
 #: Commands are reliable (a zero must arrive); poses are best effort (a late one is useless,
-#: and a best-effort subscriber also hears a reliable publisher).
-CMD_QOS = QoSProfile(depth=10)
-POSE_QOS = qos_profile_sensor_data
+#: and a best-effort subscriber also hears a reliable publisher). Both keep only the latest
+#: message: a command or pose that a newer one has overtaken is not worth delivering, and a
+#: subscriber that fell behind takes the newest at once instead of working through a queue.
+CMD_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST)
+POSE_QOS = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 
 
 def pose_class(kind: str) -> Any:
@@ -53,9 +61,37 @@ def pose_of(msg: Any) -> tuple[float, float, float]:
     return float(pose.position.x), float(pose.position.y), yaw
 
 
-def quaternion_z(yaw: float) -> tuple[float, float]:
-    """``(z, w)`` of the rotation by ``yaw`` about z."""
-    return math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+def read_pose_message(data: bytes, kind: Any) -> tuple[bytes, float, float, float] | None:
+    """``(frame_id, x, y, yaw)`` of a serialized Odometry or PoseStamped (``kind``).
+
+    Plain CDR is read in place (:func:`~terracover.ros.cdr.read_pose`); anything else goes
+    through rclpy's deserialisation; bytes that neither reads give None (the pose is dropped,
+    and its robot goes stale if no good one follows).
+    """
+    got = read_pose(data, 2 if kind is Odometry else 1)
+    if got is not None:
+        frame, (x, y, _z, qx, qy, qz, qw) = got
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        return frame, x, y, yaw
+    try:
+        msg = deserialize_message(data, kind)
+    except Exception:  # whatever rclpy raises for bytes it cannot read
+        return None
+    return (msg.header.frame_id.encode(), *pose_of(msg))
+
+
+def read_command(data: bytes, kind: Any) -> tuple[float, ...] | None:
+    """The 6 floats of a serialized Twist or TwistStamped (``kind``), or None (see above)."""
+    stamped = kind is TwistStamped
+    got = read_twist(data, stamped)
+    if got is not None:
+        return got
+    try:
+        msg = deserialize_message(data, kind)
+    except Exception:  # whatever rclpy raises for bytes it cannot read
+        return None
+    t = msg.twist if stamped else msg
+    return (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
 
 
 class Stop:
@@ -76,8 +112,17 @@ class Stop:
         return self.event.is_set()
 
 
+#: Fast DDS's publication mode, unless the environment sets one. In its default (synchronous)
+#: mode a reliable publish sends the sample from the caller's thread: 31-45 us per command
+#: with the subscriber in another process (100 in 3.1-4.6 ms, measured in
+#: docs/ros2.md), against 13 us when the sending is left to Fast DDS's own thread, which can
+#: run on another core while the node goes on with the next robot.
+PUBLICATION_MODE = ("RMW_FASTRTPS_PUBLICATION_MODE", "ASYNCHRONOUS")
+
+
 def start(name: str, use_sim_time: bool) -> tuple[Any, Stop]:
     """A new context and node; our own signal handlers, so we can stop the robots first."""
+    os.environ.setdefault(*PUBLICATION_MODE)  # read by the rmw when the context starts
     stop = Stop()
     context = rclpy.context.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)

@@ -5,6 +5,13 @@ At ``--rate`` it takes each robot's latest pose, runs :class:`~terracover.ros.lo
 robot's command, then ``/terracover/status``; ``/terracover/cells`` at 1 Hz. On SIGINT/SIGTERM
 it publishes a zero command to every robot, gives the middleware a moment to deliver it, and
 exits 0. Topics and formats: docs/ros2.md.
+
+The node handles a hundred messages each way per tick, so no message becomes a Python object:
+poses are subscribed raw and read from their bytes into the loop's preallocated arrays (one
+``struct`` read, a yaw and two stores per message; :mod:`terracover.ros.cdr`), and the
+commands are written, all at once, into one preallocated array of their bytes and published
+raw, row by row. Receipt times come from ``time.time`` (the node's clock without
+``--use-sim-time``), not from a ROS ``Time`` object per message.
 """
 
 from __future__ import annotations
@@ -27,10 +34,11 @@ from terracover.ros._common import (
     cmd_class,
     finish,
     pose_class,
-    pose_of,
+    read_pose_message,
     spin,
     start,
 )
+from terracover.ros.cdr import Batch
 from terracover.ros.loop import SafeLoop, Tick
 
 if TYPE_CHECKING:
@@ -39,7 +47,8 @@ if TYPE_CHECKING:
 
 __all__ = ["CELLS_PERIOD", "Bridge", "run_bridge"]
 
-#: Seconds between two ``/terracover/cells`` messages (the cells are computed on demand).
+#: Seconds between two ``/terracover/cells`` messages: sent after a tick's status, in the gap
+#: before the next frame of poses (building the markers takes milliseconds at 100 robots).
 CELLS_PERIOD = 1.0
 #: With ``--sync poses``, a tick comes early (when every live robot's new pose is in) only
 #: after this fraction of the period, so that faster poses cannot drive the loop much faster
@@ -74,20 +83,34 @@ class Bridge:
         self.names = names
         self.cmd_type = cmd_class(args.cmd_type)
         self.pubs = [node.create_publisher(self.cmd_type, f"{ns}/cmd_vel", CMD_QOS) for ns in names]
-        #: Monotonic receipt times, for the latency in the status (the loop uses the ROS clock).
+        #: Every robot's command as CDR bytes (Twist: linear.x/y or linear.x, angular.z).
+        self.out = Batch(ctrl.n, 6, (self.frame,) if self.stamped else ())
+        self._columns = [0, 5] if self.unicycle else [0, 1]
+        #: The loop's clock: the node's, read once per message only under --use-sim-time.
+        self._clock = self._now if args.use_sim_time else time.time
+        #: Monotonic receipt times, for the latency in the status (the loop uses its clock).
         self.arrived = np.full(ctrl.n, np.nan)
+        #: When each robot's last command was published (same clock).
+        self.sent = np.full(ctrl.n, np.nan)
         self._previous = -np.inf
         # --sync poses: tick as soon as every live robot has a new pose (see _receiver).
         self.sync = args.sync == "poses"
         self.period = 1.0 / args.rate
-        self._new = np.zeros(ctrl.n, dtype=bool)
+        self._new = [False] * ctrl.n
         self._live = np.zeros(ctrl.n, dtype=bool)
+        self._live_list = [False] * ctrl.n
+        self._n_live = 0
         self._count = 0
-        self._frames_warned: set[str] = set()
-        kind = pose_class(args.pose_type)
+        self._frames_warned: set[bytes] = set()
+        self._frame = self.frame.lstrip("/").encode()
+        self._kind = pose_class(args.pose_type)
         self.subs = [
             node.create_subscription(
-                kind, f"{ns}/{POSE_TOPIC[args.pose_type]}", self._receiver(i), POSE_QOS
+                self._kind,
+                f"{ns}/{POSE_TOPIC[args.pose_type]}",
+                self._receiver(i),
+                POSE_QOS,
+                raw=True,
             )
             for i, ns in enumerate(names)
         ]
@@ -100,72 +123,83 @@ class Bridge:
             node.create_timer(max(self.period / 4, WATCH), self._watch)
         else:
             node.create_timer(self.period, self.tick)
-        node.create_timer(CELLS_PERIOD, self.publish_cells)
+        self._cells_at = -np.inf
 
     def _now(self) -> float:
         return float(self.node.get_clock().now().nanoseconds) * 1e-9
 
     def _receiver(self, i: int) -> Any:
-        def receive(msg: Any) -> None:
-            frame = msg.header.frame_id
-            if (
-                frame
-                and frame.lstrip("/") != self.frame.lstrip("/")
-                and frame not in self._frames_warned
-            ):
-                self._frames_warned.add(frame)
-                self.log.warning(
-                    f"robot {i}: pose in frame {frame!r}, not --frame {self.frame!r}; used as it is"
-                )
-            self.loop.update(i, pose_of(msg), self._now())
-            now = self.arrived[i] = time.perf_counter()
+        kind, update, arrived = self._kind, self.loop.update, self.arrived
+        clock, perf_counter = self._clock, time.perf_counter
+
+        def receive(data: bytes) -> None:
+            got = read_pose_message(data, kind)
+            if got is None:
+                return
+            frame, x, y, yaw = got
+            if frame and frame != self._frame and frame not in self._frames_warned:
+                self._check_frame(i, frame)
+            update(i, (x, y, yaw), clock())
+            now = arrived[i] = perf_counter()
             if not self.sync or self._new[i]:
                 return
             self._new[i] = True
-            self._count += bool(self._live[i])
-            if self._count >= self._live.sum() and now - self._previous >= EARLY * self.period:
+            self._count += self._live_list[i]
+            if self._count >= self._n_live and now - self._previous >= EARLY * self.period:
                 self.tick()  # the whole frame is in: no need to wait
 
         return receive
 
+    def _check_frame(self, i: int, frame: bytes) -> None:
+        if frame.lstrip(b"/") == self._frame:
+            return
+        self._frames_warned.add(frame)
+        self.log.warning(
+            f"robot {i}: pose in frame {frame.decode(errors='replace')!r}, not --frame "
+            f"{self.frame!r}; used as it is"
+        )
+
     def _watch(self) -> None:
         now = time.perf_counter()
         since = now - self._previous
-        due = self._count >= self._live.sum() and since >= EARLY * self.period
+        due = self._count >= self._n_live and since >= EARLY * self.period
         stale = (now - self.arrived[self._live] > self.stale).any()
         if due or since >= LATE * self.period or stale:
             self.tick()
 
-    def _message(self, row: np.ndarray) -> Any:
-        msg = self.cmd_type()
-        twist = msg.twist if self.stamped else msg
-        if self.unicycle:
-            twist.linear.x, twist.angular.z = float(row[0]), float(row[1])
-        else:
-            twist.linear.x, twist.linear.y = float(row[0]), float(row[1])
+    def _publish(self, commands: np.ndarray) -> None:
+        """Every robot's command: one write of the array, then one raw publish per robot."""
+        self.out.values[:, self._columns] = commands
         if self.stamped:
-            msg.header.stamp = self.node.get_clock().now().to_msg()
-            msg.header.frame_id = self.frame
-        return msg
+            self.out.stamp(self.node.get_clock().now().nanoseconds)
+        message, sent, perf_counter = self.out.message, self.sent, time.perf_counter
+        for i, pub in enumerate(self.pubs):
+            pub.publish(message(i))
+            sent[i] = perf_counter()
 
     def tick(self) -> None:
         """One sample: the loop, the commands, the status."""
         t0 = time.perf_counter()
-        tick = self.loop.tick(self._now())
-        for pub, row in zip(self.pubs, tick.commands, strict=True):
-            pub.publish(self._message(row))
+        tick = self.loop.tick(self._clock())
+        self._publish(tick.commands)
         t1 = time.perf_counter()
         self.last = tick
         # Poses that arrived since the last tick: this tick's commands are the first from them.
         fresh = ~tick.held & (self.arrived > self._previous)
         self._previous = t0
-        self._live = np.array([r is None or r == "outside" for r in tick.reason], dtype=bool)
-        self._new[:] = False
+        live = [r is None or r == "outside" for r in tick.reason]
+        self._live = np.array(live, dtype=bool)
+        self._live_list = live
+        self._n_live = sum(live)
+        self._new = [False] * len(live)
         self._count = 0
         status = tick.status(self.species, compute_ms=1e3 * (t1 - t0))
-        ages = 1e3 * (t1 - self.arrived[fresh])
-        status["pose_to_cmd_ms"] = float(np.median(ages)) if fresh.any() else None
-        status["pose_to_cmd_max_ms"] = float(ages.max()) if fresh.any() else None
+        if fresh.any():  # each robot's pose in to its own command out
+            ages = 1e3 * (self.sent[fresh] - self.arrived[fresh])
+            status["pose_to_cmd_ms"] = float(np.median(ages))
+            status["pose_to_cmd_max_ms"] = float(ages.max())
+        else:
+            status["pose_to_cmd_ms"] = status["pose_to_cmd_max_ms"] = None
         self.status.publish(String(data=json.dumps(status)))
         held = tuple(i for i in range(len(tick.held)) if tick.held[i])
         if held != self._reported:
@@ -173,6 +207,9 @@ class Bridge:
                 "held: " + (", ".join(f"{i} ({tick.reason[i]})" for i in held) if held else "none")
             )
             self._reported = held
+        if t1 - self._cells_at >= CELLS_PERIOD:  # in the gap before the next frame of poses
+            self._cells_at = t1
+            self.publish_cells()
 
     def publish_cells(self) -> None:
         """The last tick's cells as line strips in ``--frame``, one colour per species."""
@@ -209,9 +246,7 @@ class Bridge:
         self.cells.publish(out)
 
     def zero_all(self) -> None:
-        zero = np.zeros(2)
-        for pub in self.pubs:
-            pub.publish(self._message(zero))
+        self._publish(np.zeros((len(self.pubs), 2)))
 
 
 def run_bridge(

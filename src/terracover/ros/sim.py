@@ -8,6 +8,11 @@ the heading), ``--latency`` seconds late, and each lost with probability ``--dro
 older than ``--cmd-timeout`` is taken as zero, as a TurtleBot's firmware does. The true pose
 goes, without noise, delay or loss, to ``/<ns>/ground_truth`` (nav_msgs/Odometry), for tests
 and for RViz.
+
+Like the bridge, it builds no message objects: the poses of the whole team are written into one
+preallocated array of their CDR bytes and published raw, and commands are read from theirs
+(:mod:`terracover.ros.cdr`), so that at a hundred robots the simulated team does not take the
+CPU the bridge is being measured on.
 """
 
 from __future__ import annotations
@@ -29,10 +34,11 @@ from terracover.ros._common import (
     cmd_class,
     finish,
     pose_class,
-    quaternion_z,
+    read_command,
     spin,
     start,
 )
+from terracover.ros.cdr import Batch
 
 if TYPE_CHECKING:
     from terracover.control.controller import Controller
@@ -65,6 +71,10 @@ class SimTeam:
         kind = pose_class(args.pose_type)
         self.kind = kind
         self.odometry = kind is Odometry
+        # The poses' bytes: Odometry (85 floats after frame_id and child_frame_id) or
+        # PoseStamped (7 after frame_id); the true poses are Odometry.
+        self.poses = Batch(n, 85, (self.frame, "")) if self.odometry else Batch(n, 7, (self.frame,))
+        self.truths = Batch(n, 85, (self.frame, ""))
         self.pubs = [
             node.create_publisher(kind, f"{ns}/{POSE_TOPIC[args.pose_type]}", POSE_QOS)
             for ns in names
@@ -72,23 +82,25 @@ class SimTeam:
         self.truth = [node.create_publisher(Odometry, f"{ns}/ground_truth", 10) for ns in names]
         self.subs = [
             node.create_subscription(
-                cmd_class(args.cmd_type), f"{ns}/cmd_vel", self._receiver(i), CMD_QOS
+                cmd_class(args.cmd_type), f"{ns}/cmd_vel", self._receiver(i), CMD_QOS, raw=True
             )
             for i, ns in enumerate(names)
         ]
-        #: Poses waiting out their latency: (due time, robot, message).
-        self.queue: collections.deque[tuple[float, int, Any]] = collections.deque()
+        #: Poses waiting out their latency: (due time, robot, message bytes).
+        self.queue: collections.deque[tuple[float, int, bytes]] = collections.deque()
         node.create_timer(self.dt, self.step)
         if self.latency > 0:  # release delayed poses on time, not at the next step
             node.create_timer(min(0.005, self.latency / 4), self._release)
 
     def _receiver(self, i: int) -> Any:
-        def receive(msg: Any) -> None:
-            twist = msg.twist if self.stamped else msg
-            if self.unicycle:
-                self.command[i] = (twist.linear.x, twist.angular.z)
-            else:
-                self.command[i] = (twist.linear.x, twist.linear.y)
+        kind = cmd_class("twist-stamped" if self.stamped else "twist")
+        use = (0, 5) if self.unicycle else (0, 1)
+
+        def receive(data: bytes) -> None:
+            got = read_command(data, kind)
+            if got is None:
+                return
+            self.command[i] = (got[use[0]], got[use[1]])
             self.heard[i] = time.monotonic()
 
         return receive
@@ -109,29 +121,30 @@ class SimTeam:
         dy = np.where(straight, v * dt * np.sin(th), -v / ws * (np.cos(th1) - np.cos(th)))
         self.state = np.column_stack([x + dx, y + dy, (th1 + np.pi) % (2 * np.pi) - np.pi])
 
-    def _pose_msg(self, kind: Any, pose: np.ndarray, stamp: Any) -> Any:
-        msg = kind()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.frame
-        target = msg.pose.pose if kind is Odometry else msg.pose
-        target.position.x, target.position.y = float(pose[0]), float(pose[1])
-        target.orientation.z, target.orientation.w = quaternion_z(float(pose[2]))
-        return msg
+    @staticmethod
+    def _write(batch: Batch, pose: np.ndarray, stamp: int) -> None:
+        """Poses ``(n, 3)`` into ``batch``: position x, y and the yaw's quaternion z, w."""
+        batch.stamp(stamp)
+        batch.values[:, 0:2] = pose[:, :2]
+        half = 0.5 * pose[:, 2]
+        batch.values[:, 5] = np.sin(half)
+        batch.values[:, 6] = np.cos(half)
 
     def step(self) -> None:
         """Integrate one period, then publish (and release the poses whose delay is over)."""
         self._integrate()
         now = time.monotonic()
-        stamp = self.node.get_clock().now().to_msg()
+        stamp = self.node.get_clock().now().nanoseconds
         n = len(self.state)
         noisy = self.state + (self.rng.normal(0.0, self.noise, (n, 3)) if self.noise else 0.0)
         lost = self.rng.random(n) < self.drop if self.drop else np.zeros(n, dtype=bool)
-        for i in range(n):
-            self.truth[i].publish(self._pose_msg(Odometry, self.state[i], stamp))
-            if not lost[i]:
-                msg = self._pose_msg(self.kind, noisy[i], stamp)
-                self.queue.append((now + self.latency, i, msg))
-        self._release()
+        self._write(self.poses, noisy, stamp)
+        due = now + self.latency
+        self.queue.extend((due, i, self.poses.message(i)) for i in np.flatnonzero(~lost).tolist())
+        self._release()  # the poses first: they are what the bridge waits for
+        self._write(self.truths, self.state, stamp)
+        for i, pub in enumerate(self.truth):
+            pub.publish(self.truths.message(i))
 
     def _release(self) -> None:
         now = time.monotonic()
