@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import signal
 import subprocess
@@ -56,6 +57,8 @@ class Harness:
         self.executor.add_node(self.node)
         self.status: list[dict[str, Any]] = []
         self.cmds: dict[int, list[tuple[float, float, float]]] = {}
+        #: Each command's angular.z, in the order of ``cmds`` (the unicycles' turn rate).
+        self.turns: dict[int, list[float]] = {}
         self.truth: dict[int, list[tuple[float, float, float]]] = {}
         self.node.create_subscription(String, "/terracover/status", self._status, 100)
 
@@ -81,6 +84,7 @@ class Harness:
 
         for i in range(n):
             self.cmds[i] = []
+            self.turns[i] = []
             self.node.create_subscription(
                 Twist, f"/robot_{i}/cmd_vel", self._cmd(i), QoSProfile(depth=50)
             )
@@ -93,6 +97,7 @@ class Harness:
     def _cmd(self, i: int) -> Any:
         def f(msg: Any) -> None:
             self.cmds[i].append((time.monotonic(), msg.linear.x, msg.linear.y))
+            self.turns[i].append(msg.angular.z)
 
         return f
 
@@ -137,9 +142,12 @@ class Harness:
 
 
 class FakeTeam:
-    """The observer playing a team: poses published at a rate, robots that can be muted."""
+    """The observer playing a team: poses published at a rate, robots that can be muted.
 
-    def __init__(self, harness: Harness, poses: list[tuple[float, float]], rate: float = 30.0):
+    Each pose is ``(x, y)`` (heading 0) or ``(x, y, yaw)``.
+    """
+
+    def __init__(self, harness: Harness, poses: list[tuple[float, ...]], rate: float = 30.0):
         from nav_msgs.msg import Odometry
 
         self.h = harness
@@ -160,13 +168,15 @@ class FakeTeam:
         if now < self.next:
             return
         self.next = now + self.period
-        for i, (x, y) in enumerate(self.poses):
+        for i, pose in enumerate(self.poses):
             if i in self.muted:
                 continue
             msg = self.odometry()
             msg.header.frame_id = "map"
-            msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
-            msg.pose.pose.orientation.w = 1.0
+            msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
+            yaw = float(pose[2]) if len(pose) > 2 else 0.0
+            msg.pose.pose.orientation.z = math.sin(yaw / 2.0)
+            msg.pose.pose.orientation.w = math.cos(yaw / 2.0)
             self.pubs[i].publish(msg)
             self.last_sent[i] = time.monotonic()
             self.last_sent_wall[i] = time.time()  # the bridge's status clock

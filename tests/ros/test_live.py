@@ -194,3 +194,37 @@ def test_refused_before_any_topic(argv: list[str], needle: str, tmp_path) -> Non
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], out.stderr
+
+
+def test_unicycles_get_the_controllers_linear_and_angular(ros, fake_team) -> None:  # type: ignore[no-untyped-def]
+    """A unicycle team through the bridge: Twist linear.x, angular.z are Controller.step's."""
+    from visualization_msgs.msg import MarkerArray
+
+    scenario = tc.load_scenario("paper-exp2-robotarium")
+    ctrl = tc.Controller(scenario.with_settings({"dt": 1.0 / RATE}))  # as the bridge builds it
+    n = ctrl.n
+    poses = ctrl.start.copy()
+    poses[:, 2] += 0.7  # turned away from the start: every robot has to turn
+    expected = ctrl.step(poses)
+    assert expected.linear is not None and expected.angular is not None
+    assert (np.abs(expected.angular) > 0.5).all() and (expected.linear < 0).any()
+    team = fake_team(ros, [tuple(p) for p in poses])
+    ros.listen(n)
+    cells: list[Any] = []
+    ros.node.create_subscription(MarkerArray, "/terracover/cells", cells.append, 10)
+    ros.spawn("ros2", "paper-exp2-robotarium", "--rate", str(RATE))
+    assert ros.wait_for(lambda: bool(ros.status) and not ros.status[-1]["held"], 30, team)
+    ros.spin(1.5, team)
+    for i in range(n):
+        _, v, lateral = ros.cmds[i][-1]
+        omega = ros.turns[i][-1]
+        assert v == pytest.approx(expected.linear[i], abs=1e-9), i
+        assert omega == pytest.approx(expected.angular[i], abs=1e-9), i
+        assert lateral == 0.0
+    last = ros.status[-1]["robots"]
+    np.testing.assert_allclose(
+        [r["command"] for r in last],
+        np.column_stack([expected.linear, expected.angular]),
+        atol=1e-9,
+    )
+    assert cells and len(cells[-1].markers) > n  # a DELETEALL, then at least a strip per cell
