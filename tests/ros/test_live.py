@@ -228,3 +228,18 @@ def test_unicycles_get_the_controllers_linear_and_angular(ros, fake_team) -> Non
         atol=1e-9,
     )
     assert cells and len(cells[-1].markers) > n  # a DELETEALL, then at least a strip per cell
+
+
+def test_stamped_poses_and_commands_close_the_loop(ros: Harness, scenario: tc.Scenario) -> None:
+    """PoseStamped in, TwistStamped out (both read and written as bytes): the team moves."""
+    n = len(scenario.team)
+    stamped = ("--pose-type", "pose-stamped", "--cmd-type", "twist-stamped")
+    ros.spawn("ros2-sim", "paper-exp2", "--rate", str(RATE), *stamped)
+    ros.spawn("ros2", "paper-exp2", "--rate", str(RATE), *stamped)
+    _running(ros, n)
+    first = ros.status[-1]
+    ros.wait_for(lambda: ros.status[-1]["time"] - first["time"] >= 3.0, 20)
+    last = ros.status[-1]
+    assert last["held"] == [] and last["time"] - first["time"] >= 3.0
+    assert last["cost"] < first["cost"] - 0.01, (first["cost"], last["cost"])
+    assert any(abs(v) > 0 for r in last["robots"] for v in r["command"])
