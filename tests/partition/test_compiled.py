@@ -170,3 +170,13 @@ def test_classify_equals_the_table_lookups(seed, n):
     with numpy_only():
         want = index.classify(boxes)
     np.testing.assert_array_equal(got, want)
+
+
+def test_classify_of_huge_and_infinite_boxes():
+    """A box reaching far out of the arena is never called outside (numpy says mixed)."""
+    index = PieceIndex(shapely.box(0.0, 0.0, 1.0, 1.0), (-1.0, -1.0, 1.0, 1.0))
+    boxes = np.array([[-0.1, -0.1, 1e19, 0.1], [-0.1, -0.1, np.inf, 0.1], [-np.inf, 0, 0.5, 0.5]])
+    got = index.classify(boxes)
+    with numpy_only():
+        want = index.classify(boxes)
+    np.testing.assert_array_equal(got, want)

@@ -126,3 +126,26 @@ def test_the_flips_run_as_python_too(monkeypatch):
     """Without the compiled kernels, the same flip loop runs interpreted, to the same diagram."""
     monkeypatch.setattr(compiled, "ENABLED", False)
     assert follow(80, 8, 1e-3, seed=4).reused > 0
+
+
+@pytest.mark.parametrize("backend", ["exact", "grid"])
+def test_a_warm_partitioner_gives_a_fresh_ones_cells(backend):
+    """Kept triangulations and robot sets, across teams that shrink, grow and permute."""
+    from terracover import load_scenario
+    from terracover.partition import make_partitioner
+
+    world = load_scenario("paper-exp2").world
+    rng = np.random.default_rng(8)
+    warm = make_partitioner(world, backend, "capable")
+    xmin, ymin, xmax, ymax = -1.5, -0.9, 1.5, 0.9
+    for n in (120, 100, 120, 60):
+        p = np.column_stack([rng.uniform(xmin, xmax, n), rng.uniform(ymin, ymax, n)])
+        access = world.locate(["turtle"] * n, p)
+        for _ in range(3):
+            got = warm(p, access)
+            want = make_partitioner(world, backend, "capable")(p, access)
+            np.testing.assert_allclose(got.mass, want.mass, rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(got.centroid, want.centroid, atol=1e-12)
+            p = p + rng.normal(0.0, 2e-3, p.shape)
+            p[:, 0] = np.clip(p[:, 0], xmin, xmax)
+            p[:, 1] = np.clip(p[:, 1], ymin, ymax)

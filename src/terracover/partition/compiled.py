@@ -470,6 +470,12 @@ def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, Int
 
 
 @_jit
+def _tile(v: float, n: int) -> int:  # pragma: no cover - compiled
+    """``floor(v)`` clamped to ``-1 .. n + 1``, as floats first (a huge ``v`` converts safely)."""
+    return math.floor(min(max(v, -1.0), n + 1.0))
+
+
+@_jit
 def _classify(
     bounds: FloatArray,
     grid: FloatArray,
@@ -481,10 +487,12 @@ def _classify(
     ny, nx = not_inside.shape[0] - 1, not_inside.shape[1] - 1
     out = np.empty(len(bounds), dtype=np.int8)
     for r in range(len(bounds)):
-        i0 = math.floor((bounds[r, 0] - x0) / tw)
-        j0 = math.floor((bounds[r, 1] - y0) / th)
-        i1 = math.floor((bounds[r, 2] - x0) / tw)
-        j1 = math.floor((bounds[r, 3] - y0) / th)
+        b = bounds[r]
+        if not (b[0] == b[0] and b[1] == b[1] and b[2] == b[2] and b[3] == b[3]):
+            out[r] = codes[2]  # NaN: nothing is known of the box
+            continue
+        i0, j0 = _tile((b[0] - x0) / tw, nx), _tile((b[1] - y0) / th, ny)
+        i1, j1 = _tile((b[2] - x0) / tw, nx), _tile((b[3] - y0) / th, ny)
         beyond = i0 < 0 or j0 < 0 or i1 >= nx or j1 >= ny
         a0, b0 = min(max(i0, 0), nx), min(max(j0, 0), ny)
         a1, b1 = min(max(i1 + 1, 0), nx), min(max(j1 + 1, 0), ny)

@@ -198,7 +198,12 @@ def _incircle(pts: FloatArray, tri: IntArray, far: IntArray) -> FloatArray:
     ca = c[:, 0] * a[:, 1] - a[:, 0] * c[:, 1]
     ab = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
     det = la * bc + lb * ca + lc * ab
-    size = la * np.abs(bc) + lb * np.abs(ca) + lc * np.abs(ab)
+    # The permanent: what the determinant's rounding error is relative to (Shewchuk).
+    size = (
+        la * (np.abs(b[:, 0] * c[:, 1]) + np.abs(c[:, 0] * b[:, 1]))
+        + lb * (np.abs(c[:, 0] * a[:, 1]) + np.abs(a[:, 0] * c[:, 1]))
+        + lc * (np.abs(a[:, 0] * b[:, 1]) + np.abs(b[:, 0] * a[:, 1]))
+    )
     out: FloatArray = det / size
     return out
 
@@ -235,9 +240,35 @@ def _side(pts: FloatArray, a: int, b: int, c: int, d: int) -> float:
     bx, by = pts[b, 0] - dx, pts[b, 1] - dy
     cx, cy = pts[c, 0] - dx, pts[c, 1] - dy
     la, lb, lc = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-    bc, ca, ab = bx * cy - cx * by, cx * ay - ax * cy, ax * by - bx * ay
-    out: float = (la * bc + lb * ca + lc * ab) / (la * abs(bc) + lb * abs(ca) + lc * abs(ab))
+    det = la * (bx * cy - cx * by) + lb * (cx * ay - ax * cy) + lc * (ax * by - bx * ay)
+    size = (
+        la * (abs(bx * cy) + abs(cx * by))
+        + lb * (abs(cx * ay) + abs(ax * cy))
+        + lc * (abs(ax * by) + abs(bx * ay))
+    )
+    out: float = det / size
     return out
+
+
+@compiled.jit
+def _folded(pts: FloatArray, simp: IntArray) -> bool:
+    """Whether a triangle is not counter-clockwise or is flat (not :func:`_unfolded`)."""
+    for t in range(len(simp)):
+        a, b, c = simp[t, 0], simp[t, 1], simp[t, 2]
+        bx, by = pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1]
+        cx, cy = pts[c, 0] - pts[a, 0], pts[c, 1] - pts[a, 1]
+        if not bx * cy - by * cx > 1e-14 * math.hypot(bx, by) * math.hypot(cx, cy):
+            return True
+    return False
+
+
+@compiled.jit
+def _across(nbr: IntArray, u: int, t: int) -> int:
+    """The corner of triangle ``u`` opposite its edge shared with ``t`` (-1: none)."""
+    for jj in range(3):
+        if nbr[u, jj] == t:
+            return jj
+    return -1
 
 
 @compiled.jit
@@ -268,15 +299,7 @@ def _carry(
             pts[:] = new
         else:
             pts[:] = old + trial * (new - old)
-        folded = False
-        for t in range(m):
-            a, b, c = simp[t, 0], simp[t, 1], simp[t, 2]
-            bx, by = pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1]
-            cx, cy = pts[c, 0] - pts[a, 0], pts[c, 1] - pts[a, 1]
-            if not bx * cy - by * cx > 1e-14 * math.hypot(bx, by) * math.hypot(cx, cy):
-                folded = True
-                break
-        if folded:
+        if _folded(pts, simp):
             part *= 0.5
             if part < 0.5**halvings:
                 return -1
@@ -286,9 +309,9 @@ def _carry(
             for j in range(3):
                 u = nbr[t, j]
                 if u > t:
-                    jj = 0
-                    while nbr[u, jj] != t:
-                        jj += 1
+                    jj = _across(nbr, u, t)
+                    if jj < 0:
+                        return -1  # an inconsistent table: build anew
                     side = _side(
                         pts, simp[t, j], simp[t, (j + 1) % 3], simp[t, (j + 2) % 3], simp[u, jj]
                     )
@@ -300,6 +323,8 @@ def _carry(
         if nb:
             if not _lawson(pts, simp, nbr, bad_t[:nb], bad_j[:nb], budget, slack):
                 return -1
+            if _folded(pts, simp):
+                return -1  # a flip left a triangle flat: as the numpy path, build anew
             flipped = 1
         done = trial
     return flipped
@@ -328,9 +353,9 @@ def _lawson(
         if u < 0:
             continue
         a, b, c = simp[t, j], simp[t, (j + 1) % 3], simp[t, (j + 2) % 3]
-        jj = 0
-        while nbr[u, jj] != t:
-            jj += 1
+        jj = _across(nbr, u, t)
+        if jj < 0:
+            return False
         d = simp[u, jj]
         side = _side(pts, a, b, c, d)
         if side < -slack:
@@ -407,7 +432,7 @@ def site_ids(robots: IntArray, site_of: IntArray) -> IntArray | None:
     >>> site_ids(np.array([4, 7, 9]), np.array([0, 0, 1])) is None
     True
     """
-    if len(site_of) == 0 or int(site_of.max()) + 1 != len(site_of):
+    if len(site_of) == 0 or np.bincount(site_of, minlength=len(site_of)).max() != 1:
         return None
     ids = np.empty(len(site_of), dtype=np.intp)
     ids[site_of] = robots
@@ -431,9 +456,10 @@ def steady_subset(previous: IntArray | None, required: IntArray, allowed: IntArr
     """
     if previous is None or len(previous) < len(required) or len(previous) > len(allowed):
         return required
-    if len(required) == 0:
-        return required
-    size = 1 + max(int(previous.max()), int(allowed.max()), int(required.max()))
+    if len(previous) == 0:
+        return previous  # and required is empty too
+    top = int(required.max()) if len(required) else 0
+    size = 1 + max(int(previous.max()), int(allowed.max()), top)
     mine = np.zeros(size, dtype=bool)
     mine[previous] = True
     ok = np.zeros(size, dtype=bool)
