@@ -32,9 +32,11 @@ from terracover.control.alpha import Alpha, Cubic
 from terracover.control.barriers.base import Barrier
 from terracover.control.barriers.collision import CollisionBarrier
 from terracover.control.barriers.distance import SynthesisReport, domain_barrier
+from terracover.control.barriers.fused import FusedRows
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
-from terracover.control.qp import QP, BatchQP, build_batch_qp, build_qp, solve_batch, solve_qp
+from terracover.control.qp import QP, BatchQP, build_qp, solve_qp
+from terracover.control.qp.batch import _solve as _solve_batch
 from terracover.errors import ArgumentError, PlacementError, SafetyFilterError
 from terracover.settings import setting, validate
 from terracover.world.world import World
@@ -44,6 +46,8 @@ __all__ = ["FilterConfig", "FilterOutput", "Predict", "SafetyFilter"]
 Predict = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 _BISECTION_STEPS = 40
+#: The batched QPs' relative feasibility tolerance (:func:`terracover.control.qp.solve_batch`).
+_QP_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -208,6 +212,14 @@ class SafetyFilter:
             self.groups.append((np.flatnonzero(self.access == d), barriers))
         self.width = max((len(b) for _, b in self.groups), default=0)
         self.exact = all(b.exact_curvature for _, bs in self.groups for b in bs)
+        a = world.arena
+        probe = np.array(
+            [[x, y] for x in (a.xmin, 0.5 * (a.xmin + a.xmax), a.xmax) for y in (a.ymin, a.ymax)]
+        )
+        #: Every robot's barrier rows in one evaluation (:mod:`terracover.control.barriers.fused`).
+        self.rows = FusedRows(
+            self.groups, self.n, self.width, config.alpha, self.dt, config.speed_limit, probe
+        )
         self.collisions = (
             CollisionBarrier(config.safety_distance, config.alpha, self.dt, config.speed_limit)
             if config.collisions
@@ -268,10 +280,7 @@ class SafetyFilter:
             Naming the first such robot at its written position, its barrier value, and only
             the reasons that apply to it (margin, synthesised barrier, robot spacing).
         """
-        terrain = np.full(self.n, np.inf)
-        for idx, barriers in self.groups:
-            for b in barriers:
-                terrain[idx] = np.minimum(terrain[idx], b.value(positions[idx]))
+        terrain = self.rows.smallest(positions)
         spacing = (
             self.collisions.per_robot(positions)
             if self.collisions is not None
@@ -310,10 +319,7 @@ class SafetyFilter:
 
     def barrier_values(self, positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each robot's smallest barrier value, collisions included (``inf``: no barrier)."""
-        h = np.full(self.n, np.inf)
-        for idx, barriers in self.groups:
-            for b in barriers:
-                h[idx] = np.minimum(h[idx], b.value(positions[idx]))
+        h = self.rows.smallest(self._points(positions, "positions"))
         if self.collisions is not None:
             h = np.minimum(h, self.collisions.per_robot(positions))
         return h
@@ -322,18 +328,21 @@ class SafetyFilter:
         self, positions: NDArray[np.float64], nominal: NDArray[np.float64]
     ) -> tuple[BatchQP, NDArray[np.float64]]:
         """The batch QP of this step and each robot's smallest barrier value."""
-        n, k = self.n, self.width
-        A = np.zeros((n, k, 2))
-        b = np.zeros((n, k))
-        mask = np.zeros((n, k), dtype=bool)
-        h = np.full(n, np.inf)
-        v = np.full(n, self.config.speed_limit)
-        for idx, barriers in self.groups:
-            for j, barrier in enumerate(barriers):
-                hj, aj, bj = barrier.rows(positions[idx], self.config.alpha, self.dt, v[idx])
-                A[idx, j], b[idx, j], mask[idx, j] = aj, bj, True
-                h[idx] = np.minimum(h[idx], hj)
-        return build_batch_qp(nominal, A, b, mask=mask, speed_limit=v), h
+        h, A, b = self.rows.rows(self._points(positions, "positions"))
+        target = np.array(self._points(nominal, "nominal"))
+        return BatchQP._trusted(target, A, b, self.rows.mask, self.rows.speed_limit), h
+
+    def _points(self, value: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+        """``value`` as a float ``(n, 2)`` array (one row per robot), or an ArgumentError."""
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(f"{name} must be an (n, 2) array of numbers: {exc}") from None
+        if arr.shape != (self.n, 2):
+            raise ArgumentError(
+                f"{name} must have shape ({self.n}, 2), one row per robot; got {arr.shape}"
+            )
+        return arr
 
     def __call__(
         self,
@@ -409,7 +418,7 @@ class SafetyFilter:
         alone = np.flatnonzero(cluster < 0)
         if len(alone):
             # With no cluster every robot is alone: solve the batch as built, no copy.
-            sol = solve_batch(qp if len(alone) == self.n else qp.subset(alone))
+            sol = _solve_batch(qp if len(alone) == self.n else qp.subset(alone), _QP_TOL)
             u[alone] = sol.u
             speed[alone] = sol.speed_active
             barrier[alone] = sol.active.any(axis=1)

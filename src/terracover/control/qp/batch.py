@@ -6,9 +6,10 @@ See :mod:`terracover.control.qp` for the method and its tolerances.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from terracover.control.qp._checks import (
     _CHUNK_ELEMENTS,
@@ -27,6 +28,8 @@ from terracover.control.qp._checks import (
 from terracover.errors import ArgumentError, SafetyFilterError
 
 __all__ = ["BatchQP", "BatchSolution", "build_batch_qp", "solve_batch", "solve_batch_or_raise"]
+
+_FIELDS = ("target", "A", "b", "mask", "speed_limit")
 
 # ---------------------------------------------------------------------------------------------
 # Batched 2-D problems
@@ -100,14 +103,36 @@ class BatchQP:
                 f"speed_limit must be > 0 (np.inf for none); speed_limit[{bad}] = "
                 f"{speed_limit[bad]}"
             )
-        for name, arr in (
-            ("target", target),
-            ("A", A),
-            ("b", b),
-            ("mask", mask),
-            ("speed_limit", speed_limit),
-        ):
+        self._freeze(target, A, b, mask, speed_limit)
+
+    def _freeze(self, *arrays: NDArray[Any]) -> None:
+        """Store the five arrays, in field order, read-only."""
+        for name, arr in zip(_FIELDS, arrays, strict=True):
             object.__setattr__(self, name, _readonly(arr))
+
+    @classmethod
+    def _trusted(
+        cls,
+        target: FloatArray,
+        A: FloatArray,
+        b: FloatArray,
+        mask: BoolArray,
+        speed_limit: FloatArray,
+    ) -> BatchQP:
+        """A batch of arrays the caller built: float64 (bool ``mask``) of consistent shapes,
+        owned by the batch from now on (frozen in place, not copied), ``speed_limit`` > 0.
+
+        Only finiteness is checked (one sum per array; the located check runs only if a sum is
+        not finite). The safety filter builds a batch every step: this skips the copies and
+        shape checks of the public constructor.
+        """
+        if not np.isfinite(target.sum() + A.sum() + b.sum()):
+            _check_finite(target, "target")
+            _check_finite(A, "A")
+            _check_finite(b, "b")
+        qp = object.__new__(cls)
+        qp._freeze(target, A, b, mask, speed_limit)
+        return qp
 
     @property
     def n(self) -> int:
@@ -368,9 +393,14 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
     >>> sol.u.tolist(), sol.active.tolist()
     ([[1.0, 1.0]], [[True, True]])
     """
-    _check_positive(tol, "tol")
+    tol = _check_positive(tol, "tol")
     if not isinstance(qp, BatchQP):
         raise ArgumentError(f"qp must be a BatchQP (see build_batch_qp), got {type(qp).__name__}")
+    return _solve(qp, tol)
+
+
+def _solve(qp: BatchQP, tol: float) -> BatchSolution:
+    """:func:`solve_batch` without its argument checks (the filter's per-step call)."""
     n, K = qp.n, qp.K
     t, r = qp.target, qp.speed_limit
     tnorm = np.hypot(t[:, 0], t[:, 1])
