@@ -1,0 +1,109 @@
+"""``Controller.step`` without its partition: the coverage input, the safety filter, the overhead.
+
+The online controller (:class:`terracover.Controller`) on ``paper-exp2`` with teams as in
+``benchmarks.step`` (half rabbits, half turtles, seed 0), in closed loop with the caller's own
+Euler step, as in ``benchmarks.user``. The controller's partitioner is wrapped by a timer, so
+each step gives its whole time and its partition's; the rest -- the argument checks, the
+coverage input ``u_hat = -k (p - c)``, the safety filter's rows and QPs, the ``Command`` -- is
+their difference. Medians over ``--repeats`` steps after ``--warmup`` untimed ones, wall-clock
+and, in parentheses, CPU time of the process (the machine is shared).
+
+Run from the repository root::
+
+    PYTHONPATH=src python -m benchmarks.filter [--sizes 100 1000 10000] [--repeats 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from benchmarks.step import random_team
+from terracover import Controller, load_scenario
+from terracover.scenario import RobotSpec
+
+SCENARIO = "paper-exp2"
+SIZES = (100, 1000, 10000)
+
+
+class _Timed:
+    """A callable that records the wall and CPU time of each call of ``inner``."""
+
+    def __init__(self, inner: Callable[..., Any]) -> None:
+        self.inner = inner
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+
+    def __call__(self, *args: Any) -> Any:
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = self.inner(*args)
+        self.wall.append(time.perf_counter() - t0)
+        self.cpu.append(time.process_time() - c0)
+        return out
+
+
+def run(n: int, repeats: int, warmup: int, seed: int = 0) -> dict[str, Any]:
+    """Median ms of the step, its partition and the rest, for ``n`` robots in closed loop."""
+    base = load_scenario(SCENARIO)
+    species, start = random_team(base.world, n, np.random.default_rng(seed))
+    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    scenario = base.with_team(team)
+    ctrl = Controller(scenario)
+    partition = ctrl.partitioner = _Timed(ctrl.partitioner)  # type: ignore[assignment]
+    step = _Timed(ctrl.step)
+    p = scenario.start_poses
+    for _ in range(warmup + repeats):
+        p = p + scenario.simulation.dt * step(p).velocity
+    wall, cpu = step.wall[warmup:], step.cpu[warmup:]
+    part_wall, part_cpu = partition.wall[warmup:], partition.cpu[warmup:]
+
+    def ms(values: Sequence[float]) -> float:
+        return 1e3 * statistics.median(values)
+
+    return {
+        "n": n,
+        "step_ms": ms(wall),
+        "step_cpu_ms": ms(cpu),
+        "partition_ms": ms(part_wall),
+        "partition_cpu_ms": ms(part_cpu),
+        "rest_ms": ms([s - q for s, q in zip(wall, part_wall, strict=True)]),
+        "rest_cpu_ms": ms([s - q for s, q in zip(cpu, part_cpu, strict=True)]),
+        "rest_p90_ms": 1e3
+        * float(np.percentile([s - q for s, q in zip(wall, part_wall, strict=True)], 90)),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.filter", description=__doc__)
+    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    ap.add_argument("--repeats", type=int, default=60)
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    print(
+        f"Controller.step on {SCENARIO} without its partition; load average at start "
+        f"{os.getloadavg()[0]:.2f}; median of {args.repeats} closed-loop steps"
+    )
+    print("| n | step (ms) wall (CPU) | partition | rest: coverage, filter, overhead | p90 rest |")
+    print("|---|---|---|---|---|")
+    rows = []
+    for n in args.sizes:
+        r = run(n, args.repeats, args.warmup, args.seed)
+        rows.append(r)
+        print(
+            f"| {n:,} | {r['step_ms']:.2f} ({r['step_cpu_ms']:.2f}) | {r['partition_ms']:.2f} "
+            f"({r['partition_cpu_ms']:.2f}) | {r['rest_ms']:.3f} ({r['rest_cpu_ms']:.3f}) | "
+            f"{r['rest_p90_ms']:.3f} |"
+        )
+    print(f"load average at end {os.getloadavg()[0]:.2f}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
