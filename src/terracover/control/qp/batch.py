@@ -361,6 +361,49 @@ def _solve_enumerated(
     return u, found
 
 
+def _on_the_circle(
+    todo: IntArray,
+    t: FloatArray,
+    tnorm: FloatArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    beta: FloatArray,
+    use: BoolArray,
+    r: FloatArray,
+    s: FloatArray,
+    tol: float,
+    u: FloatArray,
+    feasible: BoolArray,
+) -> IntArray:
+    """Solve the robots of ``todo`` that only the speed limit holds back; return the others.
+
+    When ``u_hat`` lies outside the disc, ``c = u_hat r / |u_hat|`` minimises the distance over
+    the disc, so it is the optimum if it meets every row. It is also what the enumeration
+    returns, bit for bit, when every used row clears ``c`` by more than ``2 w`` with
+    ``w = sqrt(2 e (r + e)) + e``, ``e = 2 tol s``: a candidate the enumeration could prefer
+    (its objective no larger, itself within the tolerance ``tol s`` of the disc, and computed
+    to within rounding) lies within ``w`` of ``c`` -- the lens between the disc grown by ``e``
+    and the ball around ``u_hat`` through ``c`` has that radius -- and every other candidate
+    lies on a row's line, which passes farther than ``w`` from ``c``. ``c`` is computed as the
+    enumeration computes it. Most robots a coverage controller sends to the filter are such:
+    far from their centroid, away from any edge.
+    """
+    rt, st, tn = r[todo], s[todo], tnorm[todo]
+    e = 2.0 * tol * st
+    outside = tn > rt + e  # False for an infinite radius
+    scale = np.where(outside, rt, 0.0)  # no inf * 0
+    cx = np.divide(t[todo, 0], tn, out=np.zeros_like(tn), where=outside) * scale
+    cy = np.divide(t[todo, 1], tn, out=np.zeros_like(tn), where=outside) * scale
+    slack = ax[todo] * cx[:, None] + ay[todo] * cy[:, None] - beta[todo]
+    worst = np.where(use[todo], slack, np.inf).min(axis=1, initial=np.inf)
+    done = outside & (worst > 2.0 * (np.sqrt(2.0 * e * (rt + e)) + e))
+    rows = todo[done]
+    u[rows, 0] = cx[done]
+    u[rows, 1] = cy[done]
+    feasible[rows] = True
+    return todo[~done]
+
+
 def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
     """Solve every problem of ``qp`` exactly by closed-form active-set enumeration.
 
@@ -419,13 +462,18 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
 
     # Fast path: u_hat is admissible.
     ok0 = ~blocked & (tnorm <= r + slack_tol)
+    slack0 = ax * t[:, :1] + ay * t[:, 1:] - beta
     if K:
-        ok0 &= np.all(ax * t[:, :1] + ay * t[:, 1:] - beta >= -slack_tol[:, None], axis=1)
-    u = np.full((n, 2), np.nan)
-    u[ok0] = t[ok0]
+        ok0 &= np.all(slack0 >= -slack_tol[:, None], axis=1)
+    everyone = bool(ok0.all())
+    u = t.copy() if everyone else np.full((n, 2), np.nan)
+    if not everyone:
+        u[ok0] = t[ok0]
     feasible = ok0.copy()
 
     todo = np.flatnonzero(~ok0 & ~blocked)
+    if todo.size:
+        todo = _on_the_circle(todo, t, tnorm, ax, ay, beta, use, r, s, tol, u, feasible)
     n_cand = 2 + 3 * K + K * (K - 1) // 2
     chunk = max(1, _CHUNK_ELEMENTS // max(1, n_cand * K))
     for start in range(0, todo.size, chunk):  # chunks of robots, not robots
@@ -435,8 +483,11 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
         feasible[idx] = ok_c
 
     # NaN rows of infeasible robots compare False here, without warnings.
-    resid = ax * u[:, :1] + ay * u[:, 1:] - beta
-    unorm = np.hypot(u[:, 0], u[:, 1])
+    if everyone:  # u is u_hat: its residuals and norms are known
+        resid, unorm = slack0, tnorm
+    else:
+        resid = ax * u[:, :1] + ay * u[:, 1:] - beta
+        unorm = np.hypot(u[:, 0], u[:, 1])
     utol = tol * np.maximum(s, unorm)
     active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
     speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)

@@ -1,0 +1,64 @@
+"""The batched QP's shortcuts give what its enumeration gives, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import terracover.control.qp.batch as batch
+from terracover.control.qp import build_batch_qp, solve_batch
+
+
+def random_batch(seed: int, n: int = 400, k: int = 5, near: bool = False):
+    """Rows through random points near the speed circle (``near``: through the scaled target)."""
+    rng = np.random.default_rng(seed)
+    v = rng.choice([0.2, 1.0, np.inf], size=n)
+    target = rng.normal(scale=rng.choice([0.05, 0.5, 3.0], size=(n, 1)), size=(n, 2))
+    normals = rng.normal(size=(n, k, 2))
+    through = rng.normal(scale=0.3, size=(n, k, 2))
+    if near:  # lines through, or a hair from, the target scaled onto the circle
+        radius = np.where(np.isfinite(v), v, 1.0)
+        on = target / np.linalg.norm(target, axis=1, keepdims=True) * radius[:, None]
+        hair = rng.choice([0.0, 1e-12, 1e-9, 1e-6, 1e-4], size=(n, k, 1))
+        through = on[:, None, :] + hair * normals
+    b = np.einsum("nkd,nkd->nk", normals, through)
+    mask = rng.random((n, k)) < 0.8
+    return build_batch_qp(target, normals, b, mask=mask, speed_limit=v)
+
+
+def without_shortcut(qp, monkeypatch: pytest.MonkeyPatch):
+    with monkeypatch.context() as m:
+        m.setattr(batch, "_on_the_circle", lambda todo, *args: todo)
+        return solve_batch(qp)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), near=st.booleans())
+def test_the_circle_shortcut_changes_nothing(seed: int, near: bool) -> None:
+    qp = random_batch(seed, near=near)
+    fast = solve_batch(qp)
+    with pytest.MonkeyPatch.context() as mp:
+        slow = without_shortcut(qp, mp)
+    np.testing.assert_array_equal(fast.u, slow.u)
+    for name in ("feasible", "active", "speed_active"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+
+
+def test_the_shortcut_takes_the_speed_limited_robots(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Far over the limit, away from every line: solved without the enumeration."""
+    qp = build_batch_qp(
+        [[3.0, 4.0], [0.1, 0.0]], [[[1.0, 0.0]], [[-1.0, 0.0]]], [[-5.0], [0.0]], speed_limit=0.2
+    )
+    enumerated: list[int] = []
+    real = batch._solve_enumerated
+
+    def spy(t, *args):
+        enumerated.append(len(t))
+        return real(t, *args)
+
+    monkeypatch.setattr(batch, "_solve_enumerated", spy)
+    sol = solve_batch(qp)
+    np.testing.assert_allclose(sol.u, [[0.12, 0.16], [0.0, 0.0]], atol=1e-15)
+    assert enumerated == [1]  # only the second robot, whose row binds
