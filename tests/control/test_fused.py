@@ -97,7 +97,10 @@ def test_groups_evaluated_one_by_one_agree(monkeypatch):
     )
     spread = SafetyFilter(world, access, FilterConfig(), DT).rows.rows(p)
     monkeypatch.setattr(fused, "_MAX_BLOCKS", 1)
+    monkeypatch.setattr(fused, "_ROWS", 2)  # products in chunks of two robots
     looped = SafetyFilter(world, access, FilterConfig(), DT)
     assert not looped.rows._spread
     for a, b in zip(looped.rows.rows(p), spread, strict=True):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+    single = SafetyFilter(world, np.full(len(p), 2), FilterConfig(), DT)  # one group, chunked
+    np.testing.assert_array_equal(single.rows.rows(p)[1], per_barrier(single, p)[1])

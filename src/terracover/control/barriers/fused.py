@@ -48,9 +48,14 @@ _A = TypeVar("_A", bound=np.ndarray[Any, Any])
 
 #: Relative disagreement (to 1 + |h|) above which read-off coefficients are not trusted.
 _AGREEMENT = 1e-9
-#: Above this many groups the monomials are not spread over per-group columns (the product
-#: grows with the groups); such teams evaluate per group.
+#: Teams of up to this many robots and groups have their monomials spread over per-group
+#: columns, one product for all; larger ones take one product per group (the spread product
+#: grows with the groups, and at 10,000 robots cost 0.5 ms single-threaded against 0.1 ms).
 _MAX_BLOCKS = 16
+_SPREAD_ROBOTS = 1024
+#: Rows per product: OpenBLAS threads products above about 10^6 multiply-adds, which on a
+#: loaded 2-core machine took 16 ms instead of 0.1 ms for 20,000 x 6 by 6 x 18 (measured).
+_ROWS = 4096
 
 
 def quadratic_coefficients(barrier: Barrier, probe: FloatArray | None = None) -> FloatArray | None:
@@ -168,7 +173,7 @@ class FusedRows:
         self.speed_limit = _frozen(np.full(n, float(speed_limit)))
         self._v = np.full(n, v)
         g_count = len(groups)
-        self._spread = 1 < g_count <= _MAX_BLOCKS
+        self._spread = 1 < g_count <= _MAX_BLOCKS and n <= _SPREAD_ROBOTS
         if self._spread:
             self._onehot = np.zeros((n, g_count, 1))
             self._onehot[np.arange(n), self._group, 0] = 1.0
@@ -182,12 +187,16 @@ class FusedRows:
             spread = (mono[:, None, :] * self._onehot).reshape(self.n, self._stacked.shape[0])
             out: FloatArray = spread @ self._stacked
             return out
+        out = np.empty((self.n, 3 * self.width))
         if len(self._groups) == 1:
-            out = mono @ self._blocks[0]
+            w = self._blocks[0]
+            for start in range(0, self.n, _ROWS):
+                np.matmul(mono[start : start + _ROWS], w, out=out[start : start + _ROWS])
             return out
-        out = np.zeros((self.n, 3 * self.width))
         for idx, g in self._groups:
-            out[idx] = mono[idx] @ self._blocks[g]
+            for start in range(0, len(idx), _ROWS):
+                rows = idx[start : start + _ROWS]
+                out[rows] = mono[rows] @ self._blocks[g]
         return out
 
     def values(self, points: FloatArray) -> FloatArray:
