@@ -377,17 +377,11 @@ class SafetyFilter:
         corrected = np.zeros(self.n, dtype=bool)
         if predict is not None or not self.exact:
             u, corrected = self._backtrack(positions, u, h, predict)
-        scale = 1.0 + np.linalg.norm(nominal, axis=1)
-        intervened = np.linalg.norm(u - nominal, axis=1) > 1e-12 * scale
+        scale = 1.0 + _row_norms(nominal)
+        intervened = _row_norms(u - nominal) > 1e-12 * scale
+        moved = intervened & ~fallback
         return FilterOutput(
-            u,
-            nominal,
-            h,
-            intervened,
-            fallback,
-            corrected,
-            intervened & speed & ~fallback,
-            intervened & barrier & ~fallback,
+            u, nominal, h, intervened, fallback, corrected, moved & speed, moved & barrier
         )
 
     def _infeasible(
@@ -410,6 +404,15 @@ class SafetyFilter:
         Returns ``u``, the held robots, and from the active set at the solution the robots
         whose speed limit and whose barrier rows are active.
         """
+        if not len(pairs):  # every robot alone: the batch as built, no copies
+            sol = _solve_batch(qp, _QP_TOL)
+            u = np.array(sol.u)
+            fallback = ~sol.feasible
+            if not sol.feasible.all():
+                bad = np.flatnonzero(fallback)
+                self._infeasible(qp, bad, positions)
+                u[bad] = 0.0  # hold: u = 0 keeps every h unchanged
+            return u, fallback, np.array(sol.speed_active), np.any(sol.active, axis=1)
         u = np.zeros((self.n, 2))
         fallback = np.zeros(self.n, dtype=bool)
         speed = np.zeros(self.n, dtype=bool)
@@ -523,6 +526,12 @@ class SafetyFilter:
         else:
             scale[corrected] = 0.0
         return scale[:, None] * u, corrected
+
+
+def _row_norms(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.linalg.norm(v, axis=1)``, the same sums, without its Python-level dispatch."""
+    out: NDArray[np.float64] = np.sqrt(np.add.reduce(v * v, axis=1))
+    return out
 
 
 def _scale_to(u: NDArray[np.float64], limit: float) -> NDArray[np.float64]:

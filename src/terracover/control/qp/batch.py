@@ -445,33 +445,39 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
 def _solve(qp: BatchQP, tol: float) -> BatchSolution:
     """:func:`solve_batch` without its argument checks (the filter's per-step call)."""
     n, K = qp.n, qp.K
-    t, r = qp.target, qp.speed_limit
+    t, r, A, b, mask = qp.target, qp.speed_limit, qp.A, qp.b, qp.mask
     tnorm = np.hypot(t[:, 0], t[:, 1])
-    s = np.maximum(np.maximum(1.0, tnorm), np.where(np.isfinite(r), r, 0.0))
+    finite_r = np.isfinite(r)
+    s = np.maximum(np.maximum(1.0, tnorm), np.where(finite_r, r, 0.0))
     slack_tol = tol * s
 
-    norm = np.hypot(qp.A[..., 0], qp.A[..., 1])
+    norm = np.hypot(A[..., 0], A[..., 1])
     # A line farther than s / tol from the origin is "at infinity" (covers a = 0 exactly).
-    degenerate = qp.mask & (norm * s[:, None] <= tol * np.abs(qp.b))
-    blocked = np.any(degenerate & (qp.b > 0.0), axis=1)
-    use = qp.mask & ~degenerate  # implies norm > 0
+    degenerate = mask & (norm * s[:, None] <= tol * np.abs(b))
+    blocked: BoolArray | None = None  # None: no robot is (the usual case, in fewer calls)
+    use = mask
+    if degenerate.any():
+        blocked = np.any(degenerate & (b > 0.0), axis=1)
+        use = mask & ~degenerate  # implies norm > 0
     inv_norm = np.divide(1.0, norm, out=np.zeros_like(norm), where=use)
-    ax = qp.A[..., 0] * inv_norm
-    ay = qp.A[..., 1] * inv_norm
-    beta = qp.b * inv_norm
+    ax = A[..., 0] * inv_norm
+    ay = A[..., 1] * inv_norm
+    beta = b * inv_norm
 
     # Fast path: u_hat is admissible.
-    ok0 = ~blocked & (tnorm <= r + slack_tol)
+    ok0 = tnorm <= r + slack_tol
+    if blocked is not None:
+        ok0 &= ~blocked
     slack0 = ax * t[:, :1] + ay * t[:, 1:] - beta
     if K:
-        ok0 &= np.all(slack0 >= -slack_tol[:, None], axis=1)
+        ok0 &= (slack0 >= -slack_tol[:, None]).all(axis=1)
     everyone = bool(ok0.all())
     u = t.copy() if everyone else np.full((n, 2), np.nan)
     if not everyone:
         u[ok0] = t[ok0]
     feasible = ok0.copy()
 
-    todo = np.flatnonzero(~ok0 & ~blocked)
+    todo = np.flatnonzero(~ok0 if blocked is None else ~ok0 & ~blocked)
     if todo.size:
         todo = _on_the_circle(todo, t, tnorm, ax, ay, beta, use, r, s, tol, u, feasible)
     n_cand = 2 + 3 * K + K * (K - 1) // 2
@@ -489,8 +495,11 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
         resid = ax * u[:, :1] + ay * u[:, 1:] - beta
         unorm = np.hypot(u[:, 0], u[:, 1])
     utol = tol * np.maximum(s, unorm)
-    active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
-    speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)
+    active = use & (np.abs(resid) <= utol[:, None])
+    speed_active = finite_r & (unorm >= r - utol)
+    if not (everyone or feasible.all()):
+        active &= feasible[:, None]
+        speed_active &= feasible
     return BatchSolution(u=u, feasible=feasible, active=active, speed_active=speed_active)
 
 
