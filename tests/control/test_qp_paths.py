@@ -62,3 +62,16 @@ def test_the_shortcut_takes_the_speed_limited_robots(monkeypatch: pytest.MonkeyP
     sol = solve_batch(qp)
     np.testing.assert_allclose(sol.u, [[0.12, 0.16], [0.0, 0.0]], atol=1e-15)
     assert enumerated == [1]  # only the second robot, whose row binds
+
+
+@pytest.mark.parametrize("k", [0, 1, 6])
+def test_row_reductions_are_numpys(k: int) -> None:
+    from terracover.control.qp._checks import _row_all, _row_any, _row_min
+
+    rng = np.random.default_rng(k)
+    a = rng.normal(size=(50, k))
+    a[3, :1] = np.nan
+    np.testing.assert_array_equal(_row_min(a), a.min(axis=1, initial=np.inf))
+    flags = rng.random((50, k)) < 0.5
+    np.testing.assert_array_equal(_row_all(flags), flags.all(axis=1))
+    np.testing.assert_array_equal(_row_any(flags), flags.any(axis=1))

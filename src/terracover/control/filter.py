@@ -36,6 +36,7 @@ from terracover.control.barriers.fused import FusedRows
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
 from terracover.control.qp import QP, BatchQP, build_qp, solve_qp
+from terracover.control.qp._checks import _row_any
 from terracover.control.qp.batch import _solve as _solve_batch
 from terracover.errors import ArgumentError, PlacementError, SafetyFilterError
 from terracover.settings import setting, validate
@@ -412,7 +413,7 @@ class SafetyFilter:
                 bad = np.flatnonzero(fallback)
                 self._infeasible(qp, bad, positions)
                 u[bad] = 0.0  # hold: u = 0 keeps every h unchanged
-            return u, fallback, np.array(sol.speed_active), np.any(sol.active, axis=1)
+            return u, fallback, np.array(sol.speed_active), _row_any(sol.active)
         u = np.zeros((self.n, 2))
         fallback = np.zeros(self.n, dtype=bool)
         speed = np.zeros(self.n, dtype=bool)
@@ -530,7 +531,8 @@ class SafetyFilter:
 
 def _row_norms(v: NDArray[np.float64]) -> NDArray[np.float64]:
     """``np.linalg.norm(v, axis=1)``, the same sums, without its Python-level dispatch."""
-    out: NDArray[np.float64] = np.sqrt(np.add.reduce(v * v, axis=1))
+    x, y = v[:, 0], v[:, 1]
+    out: NDArray[np.float64] = np.sqrt(x * x + y * y)
     return out
 
 

@@ -70,3 +70,32 @@ def _format_indices(index: IntArray) -> str:
     shown = ", ".join(str(int(i)) for i in index[:_MAX_LISTED])
     more = f", ... ({index.size - _MAX_LISTED} more)" if index.size > _MAX_LISTED else ""
     return f"[{shown}{more}]"
+
+
+# Reductions over a short last axis (the K <= ~10 rows of each robot), one column at a time:
+# numpy reduces a short trailing axis element by element, 15x slower at 10,000 x 6 (measured
+# 470 us against 31 us for the minimum); the results are the same.
+
+
+def _row_min(a: FloatArray) -> FloatArray:
+    """``a.min(axis=1, initial=inf)`` of an ``(n, K)`` array."""
+    out = np.full(a.shape[0], np.inf)
+    for j in range(a.shape[1]):
+        np.minimum(out, a[:, j], out=out)
+    return out
+
+
+def _row_all(a: BoolArray) -> BoolArray:
+    """``a.all(axis=1)`` of an ``(n, K)`` boolean array."""
+    out = np.ones(a.shape[0], dtype=bool)
+    for j in range(a.shape[1]):
+        out &= a[:, j]
+    return out
+
+
+def _row_any(a: BoolArray) -> BoolArray:
+    """``a.any(axis=1)`` of an ``(n, K)`` boolean array."""
+    out = np.zeros(a.shape[0], dtype=bool)
+    for j in range(a.shape[1]):
+        out |= a[:, j]
+    return out

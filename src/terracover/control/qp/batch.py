@@ -6,6 +6,7 @@ See :mod:`terracover.control.qp` for the method and its tolerances.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -24,12 +25,23 @@ from terracover.control.qp._checks import (
     _float_array,
     _format_indices,
     _readonly,
+    _row_all,
+    _row_any,
+    _row_min,
 )
 from terracover.errors import ArgumentError, SafetyFilterError
 
 __all__ = ["BatchQP", "BatchSolution", "build_batch_qp", "solve_batch", "solve_batch_or_raise"]
 
 _FIELDS = ("target", "A", "b", "mask", "speed_limit")
+
+
+@lru_cache(maxsize=64)
+def _pairs(k: int) -> tuple[IntArray, IntArray]:
+    """``np.triu_indices(k, 1)``, read-only, once per ``k``."""
+    i, j = np.triu_indices(k, 1)
+    return _readonly(i), _readonly(j)
+
 
 # ---------------------------------------------------------------------------------------------
 # Batched 2-D problems
@@ -306,7 +318,7 @@ def _solve_enumerated(
         ys.append(ty + d * ay)
         # Intersections of each pair of lines (Cramer's rule); parallel pairs become NaN,
         # which fails every feasibility comparison without raising a warning.
-        i, j = np.triu_indices(K, 1)
+        i, j = _pairs(K)
         if i.size:
             a1x, a1y, b1 = ax[:, i], ay[:, i], beta[:, i]
             a2x, a2y, b2 = ax[:, j], ay[:, j], beta[:, j]
@@ -395,7 +407,7 @@ def _on_the_circle(
     cx = np.divide(t[todo, 0], tn, out=np.zeros_like(tn), where=outside) * scale
     cy = np.divide(t[todo, 1], tn, out=np.zeros_like(tn), where=outside) * scale
     slack = ax[todo] * cx[:, None] + ay[todo] * cy[:, None] - beta[todo]
-    worst = np.where(use[todo], slack, np.inf).min(axis=1, initial=np.inf)
+    worst = _row_min(np.where(use[todo], slack, np.inf))
     done = outside & (worst > 2.0 * (np.sqrt(2.0 * e * (rt + e)) + e))
     rows = todo[done]
     u[rows, 0] = cx[done]
@@ -444,7 +456,7 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
 
 def _solve(qp: BatchQP, tol: float) -> BatchSolution:
     """:func:`solve_batch` without its argument checks (the filter's per-step call)."""
-    n, K = qp.n, qp.K
+    K = qp.K
     t, r, A, b, mask = qp.target, qp.speed_limit, qp.A, qp.b, qp.mask
     tnorm = np.hypot(t[:, 0], t[:, 1])
     finite_r = np.isfinite(r)
@@ -457,7 +469,7 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
     blocked: BoolArray | None = None  # None: no robot is (the usual case, in fewer calls)
     use = mask
     if degenerate.any():
-        blocked = np.any(degenerate & (b > 0.0), axis=1)
+        blocked = _row_any(degenerate & (b > 0.0))
         use = mask & ~degenerate  # implies norm > 0
     inv_norm = np.divide(1.0, norm, out=np.zeros_like(norm), where=use)
     ax = A[..., 0] * inv_norm
@@ -470,11 +482,9 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
         ok0 &= ~blocked
     slack0 = ax * t[:, :1] + ay * t[:, 1:] - beta
     if K:
-        ok0 &= (slack0 >= -slack_tol[:, None]).all(axis=1)
+        ok0 &= _row_all(slack0 >= -slack_tol[:, None])
     everyone = bool(ok0.all())
-    u = t.copy() if everyone else np.full((n, 2), np.nan)
-    if not everyone:
-        u[ok0] = t[ok0]
+    u = t.copy() if everyone else np.where(ok0[:, None], t, np.nan)
     feasible = ok0.copy()
 
     todo = np.flatnonzero(~ok0 if blocked is None else ~ok0 & ~blocked)
