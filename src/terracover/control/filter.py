@@ -281,7 +281,12 @@ class SafetyFilter:
             Naming the first such robot at its written position, its barrier value, and only
             the reasons that apply to it (margin, synthesised barrier, robot spacing).
         """
-        terrain = self.rows.smallest(positions)
+        # Each barrier's own evaluation, once: a start on a boundary is judged as it always was
+        # (the fused rows may round h = 0 to -2e-16).
+        terrain = np.full(self.n, np.inf)
+        for idx, barriers in self.groups:
+            for b in barriers:
+                terrain[idx] = np.minimum(terrain[idx], b.value(positions[idx]))
         spacing = (
             self.collisions.per_robot(positions)
             if self.collisions is not None
