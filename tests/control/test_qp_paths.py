@@ -11,8 +11,10 @@ import terracover.control.qp.batch as batch
 from terracover.control.qp import build_batch_qp, solve_batch
 
 
-def random_batch(seed: int, n: int = 400, k: int = 5, near: bool = False):
-    """Rows through random points near the speed circle (``near``: through the scaled target)."""
+def random_batch(seed: int, n: int = 400, k: int = 5, near: bool | str = False):
+    """Rows through random points near the speed circle (``near``: through the scaled target;
+    ``"foot"``: the first row cuts the target off, the others pass through or a hair from its
+    foot point on that row)."""
     rng = np.random.default_rng(seed)
     v = rng.choice([0.2, 1.0, np.inf], size=n)
     target = rng.normal(scale=rng.choice([0.05, 0.5, 3.0], size=(n, 1)), size=(n, 2))
@@ -23,6 +25,13 @@ def random_batch(seed: int, n: int = 400, k: int = 5, near: bool = False):
         on = target / np.linalg.norm(target, axis=1, keepdims=True) * radius[:, None]
         hair = rng.choice([0.0, 1e-12, 1e-9, 1e-6, 1e-4], size=(n, k, 1))
         through = on[:, None, :] + hair * normals
+    if near == "foot":
+        unit = normals[:, 0] / np.linalg.norm(normals[:, 0], axis=1, keepdims=True)
+        depth = rng.choice([1e-11, 1e-8, 1e-3, 0.1], size=(n, 1))
+        foot = target + depth * unit  # the target violates row 0 by depth
+        through[:, 0] = foot
+        hair = rng.choice([0.0, 1e-12, 1e-9, 1e-6, 1e-4, 0.1], size=(n, k - 1, 1))
+        through[:, 1:] = foot[:, None, :] + hair * normals[:, 1:]
     b = np.einsum("nkd,nkd->nk", normals, through)
     mask = rng.random((n, k)) < 0.8
     return build_batch_qp(target, normals, b, mask=mask, speed_limit=v)
@@ -31,12 +40,13 @@ def random_batch(seed: int, n: int = 400, k: int = 5, near: bool = False):
 def without_shortcut(qp, monkeypatch: pytest.MonkeyPatch):
     with monkeypatch.context() as m:
         m.setattr(batch, "_on_the_circle", lambda todo, *args: todo)
+        m.setattr(batch, "_on_one_line", lambda todo, *args: todo)
         return solve_batch(qp)
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), near=st.booleans())
-def test_the_circle_shortcut_changes_nothing(seed: int, near: bool) -> None:
+@given(seed=st.integers(0, 2**32 - 1), near=st.sampled_from([False, True, "foot"]))
+def test_the_shortcuts_change_nothing(seed: int, near: bool | str) -> None:
     qp = random_batch(seed, near=near)
     fast = solve_batch(qp)
     with pytest.MonkeyPatch.context() as mp:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -373,20 +373,21 @@ def _solve_enumerated(
     return u, found
 
 
-def _on_the_circle(
-    todo: IntArray,
-    t: FloatArray,
-    tnorm: FloatArray,
-    ax: FloatArray,
-    ay: FloatArray,
-    beta: FloatArray,
-    use: BoolArray,
-    r: FloatArray,
-    s: FloatArray,
-    tol: float,
-    u: FloatArray,
-    feasible: BoolArray,
-) -> IntArray:
+class _Unit(NamedTuple):
+    """A batch with unit-normal rows, as the shortcuts and the enumeration see it."""
+
+    t: FloatArray
+    tnorm: FloatArray
+    ax: FloatArray
+    ay: FloatArray
+    beta: FloatArray
+    use: BoolArray
+    r: FloatArray
+    s: FloatArray
+    tol: float
+
+
+def _on_the_circle(todo: IntArray, q: _Unit, u: FloatArray, feasible: BoolArray) -> IntArray:
     """Solve the robots of ``todo`` that only the speed limit holds back; return the others.
 
     When ``u_hat`` lies outside the disc, ``c = u_hat r / |u_hat|`` minimises the distance over
@@ -400,8 +401,9 @@ def _on_the_circle(
     enumeration computes it. Most robots a coverage controller sends to the filter are such:
     far from their centroid, away from any edge.
     """
-    rt, st, tn = r[todo], s[todo], tnorm[todo]
-    e = 2.0 * tol * st
+    t, ax, ay, beta, use = q.t, q.ax, q.ay, q.beta, q.use
+    rt, st, tn = q.r[todo], q.s[todo], q.tnorm[todo]
+    e = 2.0 * q.tol * st
     outside = tn > rt + e  # False for an infinite radius
     scale = np.where(outside, rt, 0.0)  # no inf * 0
     cx = np.divide(t[todo, 0], tn, out=np.zeros_like(tn), where=outside) * scale
@@ -413,6 +415,43 @@ def _on_the_circle(
     u[rows, 0] = cx[done]
     u[rows, 1] = cy[done]
     feasible[rows] = True
+    return todo[~done]
+
+
+def _on_one_line(todo: IntArray, q: _Unit, u: FloatArray, feasible: BoolArray) -> IntArray:
+    """Solve the robots of ``todo`` held back by one row alone; return the others.
+
+    ``c``, the projection of ``u_hat`` onto the line of its most violated row ``j``, is the
+    closest point of that half-plane, so it is the optimum if it meets everything else. It is
+    also the enumeration's answer, bit for bit, when ``u_hat`` violates row ``j`` by more than
+    ``e = 2 tol s`` (so ``u_hat`` itself is no candidate) and ``c`` lies farther than ``2 w``
+    from every other row's line, from the speed circle and from the origin, with ``w = sqrt(2 e
+    (R + e)) + e`` and ``R`` the distance of ``u_hat`` from the line: a candidate the enumeration
+    could prefer lies in the cap of the ball around ``u_hat`` through ``c`` beyond the line moved
+    by ``e``, within ``w`` of ``c``; every candidate but ``c`` lies on another row's line, on
+    the circle, or is the origin (from unused rows). ``c`` is computed as the enumeration
+    computes it. These are the robots a coverage controller pushes against a terrain edge.
+    """
+    m = len(todo)
+    tx, ty = q.t[todo, 0], q.t[todo, 1]
+    axt, ayt, bt, used = q.ax[todo], q.ay[todo], q.beta[todo], q.use[todo]
+    gap = bt - (axt * tx[:, None] + ayt * ty[:, None])  # > 0: violated, as in the enumeration
+    j = np.argmax(np.where(used, gap, -np.inf), axis=1)
+    rows = np.arange(m)
+    d = gap[rows, j]
+    cx = tx + d * axt[rows, j]
+    cy = ty + d * ayt[rows, j]
+    e = 2.0 * q.tol * q.s[todo]
+    w2 = 2.0 * (np.sqrt(2.0 * e * (np.abs(d) + e)) + e)
+    slack = axt * cx[:, None] + ayt * cy[:, None] - bt
+    slack[rows, j] = np.inf
+    worst = _row_min(np.where(used, slack, np.inf))
+    cn = np.hypot(cx, cy)
+    done = (d > e) & (worst > w2) & (cn > w2) & (cn < q.r[todo] - w2)
+    solved = todo[done]
+    u[solved, 0] = cx[done]
+    u[solved, 1] = cy[done]
+    feasible[solved] = True
     return todo[~done]
 
 
@@ -488,8 +527,11 @@ def _solve(qp: BatchQP, tol: float) -> BatchSolution:
     feasible = ok0.copy()
 
     todo = np.flatnonzero(~ok0 if blocked is None else ~ok0 & ~blocked)
+    unit = _Unit(t, tnorm, ax, ay, beta, use, r, s, tol)
     if todo.size:
-        todo = _on_the_circle(todo, t, tnorm, ax, ay, beta, use, r, s, tol, u, feasible)
+        todo = _on_the_circle(todo, unit, u, feasible)
+    if todo.size and K:
+        todo = _on_one_line(todo, unit, u, feasible)
     n_cand = 2 + 3 * K + K * (K - 1) // 2
     chunk = max(1, _CHUNK_ELEMENTS // max(1, n_cand * K))
     for start in range(0, todo.size, chunk):  # chunks of robots, not robots
