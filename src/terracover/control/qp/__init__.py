@@ -32,7 +32,9 @@ exact up to rounding: no iterations, and no tolerance but the feasibility margin
 candidate that exists only by accident (for example from a parallel pair) is harmless as long as
 the feasibility test is exact, so the enumeration need not be careful about which candidates are
 "meaningful". Robots whose ``u_hat`` is already admissible -- most of them, in coverage control
--- take a fast path.
+-- take a fast path; so do robots that only the speed limit, or only one row, holds back, when
+the scaled ``u_hat`` or its projection onto that row clears everything else by a margin that
+makes it the enumeration's answer bit for bit (``batch._on_the_circle``, ``batch._on_one_line``).
 
 Tolerances
 ----------
