@@ -282,7 +282,7 @@ class SafetyFilter:
             the reasons that apply to it (margin, synthesised barrier, robot spacing).
         """
         # Each barrier's own evaluation, once: a start on a boundary is judged as it always was
-        # (the fused rows may round h = 0 to -2e-16).
+        # (the fused rows may round h = 0 to a few -1e-16).
         terrain = np.full(self.n, np.inf)
         for idx, barriers in self.groups:
             for b in barriers:

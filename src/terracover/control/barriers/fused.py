@@ -25,7 +25,7 @@ The coefficients are read off the barrier at the origin (value, gradient and the
 Hessian) and checked against its own evaluation at sample points of the arena; a barrier that
 disagrees by more than ``1e-9`` relative is treated as not quadratic. The values differ from the
 expression tree's by rounding only (a different order of the same sums: measured, at most
-``2e-16`` for experiment 2's inequalities over the arena); walls are exact.
+``4.4e-16`` for experiment 2's inequalities on a 401 x 251 grid of its arena); walls are exact.
 """
 
 from __future__ import annotations
