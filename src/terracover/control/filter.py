@@ -32,9 +32,12 @@ from terracover.control.alpha import Alpha, Cubic
 from terracover.control.barriers.base import Barrier
 from terracover.control.barriers.collision import CollisionBarrier
 from terracover.control.barriers.distance import SynthesisReport, domain_barrier
+from terracover.control.barriers.fused import FusedRows
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
-from terracover.control.qp import QP, BatchQP, build_batch_qp, build_qp, solve_batch, solve_qp
+from terracover.control.qp import QP, BatchQP, build_qp, solve_qp
+from terracover.control.qp._checks import _row_any
+from terracover.control.qp.batch import _solve as _solve_batch
 from terracover.errors import ArgumentError, PlacementError, SafetyFilterError
 from terracover.settings import setting, validate
 from terracover.world.world import World
@@ -44,6 +47,8 @@ __all__ = ["FilterConfig", "FilterOutput", "Predict", "SafetyFilter"]
 Predict = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 _BISECTION_STEPS = 40
+#: The batched QPs' relative feasibility tolerance (:func:`terracover.control.qp.solve_batch`).
+_QP_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -208,6 +213,14 @@ class SafetyFilter:
             self.groups.append((np.flatnonzero(self.access == d), barriers))
         self.width = max((len(b) for _, b in self.groups), default=0)
         self.exact = all(b.exact_curvature for _, bs in self.groups for b in bs)
+        a = world.arena
+        probe = np.array(
+            [[x, y] for x in (a.xmin, 0.5 * (a.xmin + a.xmax), a.xmax) for y in (a.ymin, a.ymax)]
+        )
+        #: Every robot's barrier rows in one evaluation (:mod:`terracover.control.barriers.fused`).
+        self.rows = FusedRows(
+            self.groups, self.n, self.width, config.alpha, self.dt, config.speed_limit, probe
+        )
         self.collisions = (
             CollisionBarrier(config.safety_distance, config.alpha, self.dt, config.speed_limit)
             if config.collisions
@@ -268,6 +281,8 @@ class SafetyFilter:
             Naming the first such robot at its written position, its barrier value, and only
             the reasons that apply to it (margin, synthesised barrier, robot spacing).
         """
+        # Each barrier's own evaluation, once: a start on a boundary is judged as it always was
+        # (the fused rows may round h = 0 to a few -1e-16).
         terrain = np.full(self.n, np.inf)
         for idx, barriers in self.groups:
             for b in barriers:
@@ -310,10 +325,7 @@ class SafetyFilter:
 
     def barrier_values(self, positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each robot's smallest barrier value, collisions included (``inf``: no barrier)."""
-        h = np.full(self.n, np.inf)
-        for idx, barriers in self.groups:
-            for b in barriers:
-                h[idx] = np.minimum(h[idx], b.value(positions[idx]))
+        h = self.rows.smallest(self._points(positions, "positions"))
         if self.collisions is not None:
             h = np.minimum(h, self.collisions.per_robot(positions))
         return h
@@ -322,18 +334,21 @@ class SafetyFilter:
         self, positions: NDArray[np.float64], nominal: NDArray[np.float64]
     ) -> tuple[BatchQP, NDArray[np.float64]]:
         """The batch QP of this step and each robot's smallest barrier value."""
-        n, k = self.n, self.width
-        A = np.zeros((n, k, 2))
-        b = np.zeros((n, k))
-        mask = np.zeros((n, k), dtype=bool)
-        h = np.full(n, np.inf)
-        v = np.full(n, self.config.speed_limit)
-        for idx, barriers in self.groups:
-            for j, barrier in enumerate(barriers):
-                hj, aj, bj = barrier.rows(positions[idx], self.config.alpha, self.dt, v[idx])
-                A[idx, j], b[idx, j], mask[idx, j] = aj, bj, True
-                h[idx] = np.minimum(h[idx], hj)
-        return build_batch_qp(nominal, A, b, mask=mask, speed_limit=v), h
+        h, A, b = self.rows.rows(self._points(positions, "positions"))
+        target = np.array(self._points(nominal, "nominal"))
+        return BatchQP._trusted(target, A, b, self.rows.mask, self.rows.speed_limit), h
+
+    def _points(self, value: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+        """``value`` as a float ``(n, 2)`` array (one row per robot), or an ArgumentError."""
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(f"{name} must be an (n, 2) array of numbers: {exc}") from None
+        if arr.shape != (self.n, 2):
+            raise ArgumentError(
+                f"{name} must have shape ({self.n}, 2), one row per robot; got {arr.shape}"
+            )
+        return arr
 
     def __call__(
         self,
@@ -368,17 +383,11 @@ class SafetyFilter:
         corrected = np.zeros(self.n, dtype=bool)
         if predict is not None or not self.exact:
             u, corrected = self._backtrack(positions, u, h, predict)
-        scale = 1.0 + np.linalg.norm(nominal, axis=1)
-        intervened = np.linalg.norm(u - nominal, axis=1) > 1e-12 * scale
+        scale = 1.0 + _row_norms(nominal)
+        intervened = _row_norms(u - nominal) > 1e-12 * scale
+        moved = intervened & ~fallback
         return FilterOutput(
-            u,
-            nominal,
-            h,
-            intervened,
-            fallback,
-            corrected,
-            intervened & speed & ~fallback,
-            intervened & barrier & ~fallback,
+            u, nominal, h, intervened, fallback, corrected, moved & speed, moved & barrier
         )
 
     def _infeasible(
@@ -401,6 +410,15 @@ class SafetyFilter:
         Returns ``u``, the held robots, and from the active set at the solution the robots
         whose speed limit and whose barrier rows are active.
         """
+        if not len(pairs):  # every robot alone: the batch as built, no copies
+            sol = _solve_batch(qp, _QP_TOL)
+            u = np.array(sol.u)
+            fallback = ~sol.feasible
+            if not sol.feasible.all():
+                bad = np.flatnonzero(fallback)
+                self._infeasible(qp, bad, positions)
+                u[bad] = 0.0  # hold: u = 0 keeps every h unchanged
+            return u, fallback, np.array(sol.speed_active), _row_any(sol.active)
         u = np.zeros((self.n, 2))
         fallback = np.zeros(self.n, dtype=bool)
         speed = np.zeros(self.n, dtype=bool)
@@ -409,7 +427,7 @@ class SafetyFilter:
         alone = np.flatnonzero(cluster < 0)
         if len(alone):
             # With no cluster every robot is alone: solve the batch as built, no copy.
-            sol = solve_batch(qp if len(alone) == self.n else qp.subset(alone))
+            sol = _solve_batch(qp if len(alone) == self.n else qp.subset(alone), _QP_TOL)
             u[alone] = sol.u
             speed[alone] = sol.speed_active
             barrier[alone] = sol.active.any(axis=1)
@@ -514,6 +532,13 @@ class SafetyFilter:
         else:
             scale[corrected] = 0.0
         return scale[:, None] * u, corrected
+
+
+def _row_norms(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.linalg.norm(v, axis=1)``, the same sums, without its Python-level dispatch."""
+    x, y = v[:, 0], v[:, 1]
+    out: NDArray[np.float64] = np.sqrt(x * x + y * y)
+    return out
 
 
 def _scale_to(u: NDArray[np.float64], limit: float) -> NDArray[np.float64]:

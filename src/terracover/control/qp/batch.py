@@ -6,9 +6,11 @@ See :mod:`terracover.control.qp` for the method and its tolerances.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from terracover.control.qp._checks import (
     _CHUNK_ELEMENTS,
@@ -23,10 +25,23 @@ from terracover.control.qp._checks import (
     _float_array,
     _format_indices,
     _readonly,
+    _row_all,
+    _row_any,
+    _row_min,
 )
 from terracover.errors import ArgumentError, SafetyFilterError
 
 __all__ = ["BatchQP", "BatchSolution", "build_batch_qp", "solve_batch", "solve_batch_or_raise"]
+
+_FIELDS = ("target", "A", "b", "mask", "speed_limit")
+
+
+@lru_cache(maxsize=64)
+def _pairs(k: int) -> tuple[IntArray, IntArray]:
+    """``np.triu_indices(k, 1)``, read-only, once per ``k``."""
+    i, j = np.triu_indices(k, 1)
+    return _readonly(i), _readonly(j)
+
 
 # ---------------------------------------------------------------------------------------------
 # Batched 2-D problems
@@ -100,14 +115,36 @@ class BatchQP:
                 f"speed_limit must be > 0 (np.inf for none); speed_limit[{bad}] = "
                 f"{speed_limit[bad]}"
             )
-        for name, arr in (
-            ("target", target),
-            ("A", A),
-            ("b", b),
-            ("mask", mask),
-            ("speed_limit", speed_limit),
-        ):
+        self._freeze(target, A, b, mask, speed_limit)
+
+    def _freeze(self, *arrays: NDArray[Any]) -> None:
+        """Store the five arrays, in field order, read-only."""
+        for name, arr in zip(_FIELDS, arrays, strict=True):
             object.__setattr__(self, name, _readonly(arr))
+
+    @classmethod
+    def _trusted(
+        cls,
+        target: FloatArray,
+        A: FloatArray,
+        b: FloatArray,
+        mask: BoolArray,
+        speed_limit: FloatArray,
+    ) -> BatchQP:
+        """A batch of arrays the caller built: float64 (bool ``mask``) of consistent shapes,
+        owned by the batch from now on (frozen in place, not copied), ``speed_limit`` > 0.
+
+        Only finiteness is checked (one sum per array; the located check runs only if a sum is
+        not finite). The safety filter builds a batch every step: this skips the copies and
+        shape checks of the public constructor.
+        """
+        if not np.isfinite(target.sum() + A.sum() + b.sum()):
+            _check_finite(target, "target")
+            _check_finite(A, "A")
+            _check_finite(b, "b")
+        qp = object.__new__(cls)
+        qp._freeze(target, A, b, mask, speed_limit)
+        return qp
 
     @property
     def n(self) -> int:
@@ -281,7 +318,7 @@ def _solve_enumerated(
         ys.append(ty + d * ay)
         # Intersections of each pair of lines (Cramer's rule); parallel pairs become NaN,
         # which fails every feasibility comparison without raising a warning.
-        i, j = np.triu_indices(K, 1)
+        i, j = _pairs(K)
         if i.size:
             a1x, a1y, b1 = ax[:, i], ay[:, i], beta[:, i]
             a2x, a2y, b2 = ax[:, j], ay[:, j], beta[:, j]
@@ -336,6 +373,88 @@ def _solve_enumerated(
     return u, found
 
 
+class _Unit(NamedTuple):
+    """A batch with unit-normal rows, as the shortcuts and the enumeration see it."""
+
+    t: FloatArray
+    tnorm: FloatArray
+    ax: FloatArray
+    ay: FloatArray
+    beta: FloatArray
+    use: BoolArray
+    r: FloatArray
+    s: FloatArray
+    tol: float
+
+
+def _on_the_circle(todo: IntArray, q: _Unit, u: FloatArray, feasible: BoolArray) -> IntArray:
+    """Solve the robots of ``todo`` that only the speed limit holds back; return the others.
+
+    When ``u_hat`` lies outside the disc, ``c = u_hat r / |u_hat|`` minimises the distance over
+    the disc, so it is the optimum if it meets every row. It is also what the enumeration
+    returns, bit for bit, when every used row clears ``c`` by more than ``2 w`` with
+    ``w = sqrt(2 e (r + e)) + e``, ``e = 2 tol s``: a candidate the enumeration could prefer
+    (its objective no larger, itself within the tolerance ``tol s`` of the disc, and computed
+    to within rounding) lies within ``w`` of ``c`` -- the lens between the disc grown by ``e``
+    and the ball around ``u_hat`` through ``c`` has that radius -- and every other candidate
+    lies on a row's line, which passes farther than ``w`` from ``c``. ``c`` is computed as the
+    enumeration computes it. Most robots a coverage controller sends to the filter are such:
+    far from their centroid, away from any edge.
+    """
+    t, ax, ay, beta, use = q.t, q.ax, q.ay, q.beta, q.use
+    rt, st, tn = q.r[todo], q.s[todo], q.tnorm[todo]
+    e = 2.0 * q.tol * st
+    outside = tn > rt + e  # False for an infinite radius
+    scale = np.where(outside, rt, 0.0)  # no inf * 0
+    cx = np.divide(t[todo, 0], tn, out=np.zeros_like(tn), where=outside) * scale
+    cy = np.divide(t[todo, 1], tn, out=np.zeros_like(tn), where=outside) * scale
+    slack = ax[todo] * cx[:, None] + ay[todo] * cy[:, None] - beta[todo]
+    worst = _row_min(np.where(use[todo], slack, np.inf))
+    done = outside & (worst > 2.0 * (np.sqrt(2.0 * e * (rt + e)) + e))
+    rows = todo[done]
+    u[rows, 0] = cx[done]
+    u[rows, 1] = cy[done]
+    feasible[rows] = True
+    return todo[~done]
+
+
+def _on_one_line(todo: IntArray, q: _Unit, u: FloatArray, feasible: BoolArray) -> IntArray:
+    """Solve the robots of ``todo`` held back by one row alone; return the others.
+
+    ``c``, the projection of ``u_hat`` onto the line of its most violated row ``j``, is the
+    closest point of that half-plane, so it is the optimum if it meets everything else. It is
+    also the enumeration's answer, bit for bit, when ``u_hat`` violates row ``j`` by more than
+    ``e = 2 tol s`` (so ``u_hat`` itself is no candidate) and ``c`` lies farther than ``2 w``
+    from every other row's line, from the speed circle and from the origin, with ``w = sqrt(2 e
+    (R + e)) + e`` and ``R`` the distance of ``u_hat`` from the line: a candidate the enumeration
+    could prefer lies in the cap of the ball around ``u_hat`` through ``c`` beyond the line moved
+    by ``e``, within ``w`` of ``c``; every candidate but ``c`` lies on another row's line, on
+    the circle, or is the origin (from unused rows). ``c`` is computed as the enumeration
+    computes it. These are the robots a coverage controller pushes against a terrain edge.
+    """
+    m = len(todo)
+    tx, ty = q.t[todo, 0], q.t[todo, 1]
+    axt, ayt, bt, used = q.ax[todo], q.ay[todo], q.beta[todo], q.use[todo]
+    gap = bt - (axt * tx[:, None] + ayt * ty[:, None])  # > 0: violated, as in the enumeration
+    j = np.argmax(np.where(used, gap, -np.inf), axis=1)
+    rows = np.arange(m)
+    d = gap[rows, j]
+    cx = tx + d * axt[rows, j]
+    cy = ty + d * ayt[rows, j]
+    e = 2.0 * q.tol * q.s[todo]
+    w2 = 2.0 * (np.sqrt(2.0 * e * (np.abs(d) + e)) + e)
+    slack = axt * cx[:, None] + ayt * cy[:, None] - bt
+    slack[rows, j] = np.inf
+    worst = _row_min(np.where(used, slack, np.inf))
+    cn = np.hypot(cx, cy)
+    done = (d > e) & (worst > w2) & (cn > w2) & (cn < q.r[todo] - w2)
+    solved = todo[done]
+    u[solved, 0] = cx[done]
+    u[solved, 1] = cy[done]
+    feasible[solved] = True
+    return todo[~done]
+
+
 def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
     """Solve every problem of ``qp`` exactly by closed-form active-set enumeration.
 
@@ -368,34 +487,51 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
     >>> sol.u.tolist(), sol.active.tolist()
     ([[1.0, 1.0]], [[True, True]])
     """
-    _check_positive(tol, "tol")
+    tol = _check_positive(tol, "tol")
     if not isinstance(qp, BatchQP):
         raise ArgumentError(f"qp must be a BatchQP (see build_batch_qp), got {type(qp).__name__}")
-    n, K = qp.n, qp.K
-    t, r = qp.target, qp.speed_limit
+    return _solve(qp, tol)
+
+
+def _solve(qp: BatchQP, tol: float) -> BatchSolution:
+    """:func:`solve_batch` without its argument checks (the filter's per-step call)."""
+    K = qp.K
+    t, r, A, b, mask = qp.target, qp.speed_limit, qp.A, qp.b, qp.mask
     tnorm = np.hypot(t[:, 0], t[:, 1])
-    s = np.maximum(np.maximum(1.0, tnorm), np.where(np.isfinite(r), r, 0.0))
+    finite_r = np.isfinite(r)
+    s = np.maximum(np.maximum(1.0, tnorm), np.where(finite_r, r, 0.0))
     slack_tol = tol * s
 
-    norm = np.hypot(qp.A[..., 0], qp.A[..., 1])
+    norm = np.hypot(A[..., 0], A[..., 1])
     # A line farther than s / tol from the origin is "at infinity" (covers a = 0 exactly).
-    degenerate = qp.mask & (norm * s[:, None] <= tol * np.abs(qp.b))
-    blocked = np.any(degenerate & (qp.b > 0.0), axis=1)
-    use = qp.mask & ~degenerate  # implies norm > 0
+    degenerate = mask & (norm * s[:, None] <= tol * np.abs(b))
+    blocked: BoolArray | None = None  # None: no robot is (the usual case, in fewer calls)
+    use = mask
+    if degenerate.any():
+        blocked = _row_any(degenerate & (b > 0.0))
+        use = mask & ~degenerate  # implies norm > 0
     inv_norm = np.divide(1.0, norm, out=np.zeros_like(norm), where=use)
-    ax = qp.A[..., 0] * inv_norm
-    ay = qp.A[..., 1] * inv_norm
-    beta = qp.b * inv_norm
+    ax = A[..., 0] * inv_norm
+    ay = A[..., 1] * inv_norm
+    beta = b * inv_norm
 
     # Fast path: u_hat is admissible.
-    ok0 = ~blocked & (tnorm <= r + slack_tol)
+    ok0 = tnorm <= r + slack_tol
+    if blocked is not None:
+        ok0 &= ~blocked
+    slack0 = ax * t[:, :1] + ay * t[:, 1:] - beta
     if K:
-        ok0 &= np.all(ax * t[:, :1] + ay * t[:, 1:] - beta >= -slack_tol[:, None], axis=1)
-    u = np.full((n, 2), np.nan)
-    u[ok0] = t[ok0]
+        ok0 &= _row_all(slack0 >= -slack_tol[:, None])
+    everyone = bool(ok0.all())
+    u = t.copy() if everyone else np.where(ok0[:, None], t, np.nan)
     feasible = ok0.copy()
 
-    todo = np.flatnonzero(~ok0 & ~blocked)
+    todo = np.flatnonzero(~ok0 if blocked is None else ~ok0 & ~blocked)
+    unit = _Unit(t, tnorm, ax, ay, beta, use, r, s, tol)
+    if todo.size:
+        todo = _on_the_circle(todo, unit, u, feasible)
+    if todo.size and K:
+        todo = _on_one_line(todo, unit, u, feasible)
     n_cand = 2 + 3 * K + K * (K - 1) // 2
     chunk = max(1, _CHUNK_ELEMENTS // max(1, n_cand * K))
     for start in range(0, todo.size, chunk):  # chunks of robots, not robots
@@ -405,11 +541,17 @@ def solve_batch(qp: BatchQP, *, tol: float = 1e-10) -> BatchSolution:
         feasible[idx] = ok_c
 
     # NaN rows of infeasible robots compare False here, without warnings.
-    resid = ax * u[:, :1] + ay * u[:, 1:] - beta
-    unorm = np.hypot(u[:, 0], u[:, 1])
+    if everyone:  # u is u_hat: its residuals and norms are known
+        resid, unorm = slack0, tnorm
+    else:
+        resid = ax * u[:, :1] + ay * u[:, 1:] - beta
+        unorm = np.hypot(u[:, 0], u[:, 1])
     utol = tol * np.maximum(s, unorm)
-    active = use & feasible[:, None] & (np.abs(resid) <= utol[:, None])
-    speed_active = feasible & np.isfinite(r) & (unorm >= r - utol)
+    active = use & (np.abs(resid) <= utol[:, None])
+    speed_active = finite_r & (unorm >= r - utol)
+    if not (everyone or feasible.all()):
+        active &= feasible[:, None]
+        speed_active &= feasible
     return BatchSolution(u=u, feasible=feasible, active=active, speed_active=speed_active)
 
 
