@@ -39,6 +39,7 @@ __all__ = [
     "map_figsize",
     "new_figure",
     "raster_edges",
+    "robot_markers",
     "set_title",
     "shown_color",
     "species_colors",
@@ -112,12 +113,15 @@ def _palette(
 # Helpers shared with animate.py
 
 
-def new_figure(figsize: tuple[float, float] = _FIGSIZE_MAP) -> tuple[Figure, Axes]:
-    """A figure on its own Agg canvas (no pyplot, no GUI) with one axes."""
+def new_figure(
+    figsize: tuple[float, float] = _FIGSIZE_MAP, dpi: float | None = None
+) -> tuple[Figure, Axes]:
+    """A figure on its own Agg canvas (no pyplot, no GUI) with one axes; ``dpi`` None is
+    matplotlib's default."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     return fig, fig.add_subplot()
 
@@ -224,8 +228,10 @@ def draw_world(
     a = world.arena
     palette = terrain_colors([t.name for t in world.terrains], colors)
     handles: list[Artist] = []
+    # add_artist, not add_patch: the limits are the arena's (set below), and add_patch would
+    # measure every curve of the outlines for the data limits (the larger part of a figure).
     for t in world.terrains:
-        ax.add_patch(
+        ax.add_artist(
             PathPatch(
                 geometry_path(t.geometry),
                 facecolor=palette[t.name],
@@ -263,7 +269,7 @@ def draw_world(
                 cb.ax.tick_params(labelsize=8)
     # Terrain boundaries as thin dark lines, so that they read on top of the density too.
     for atom in world.atoms:
-        ax.add_patch(
+        ax.add_artist(
             PathPatch(
                 geometry_path(atom.geometry),
                 facecolor="none",
@@ -332,6 +338,42 @@ def draw_robots(
     return out
 
 
+def robot_markers(
+    ax: Axes,
+    positions: NDArray[np.float64],
+    species: Sequence[str],
+    palette: Mapping[str, str],
+    *,
+    size: float = 60.0,
+    zorder: float = 6,
+) -> list[Any]:
+    """The discs of :func:`draw_robots` (filled, white edges), drawn as the markers of one line
+    per species instead of a scatter: the same pixels, cheaper to draw again and again (a
+    scatter measures its marker's Bezier outline at every draw), which the animation does."""
+    from matplotlib.lines import Line2D
+
+    out = []
+    sp = np.asarray(species, dtype=object)
+    for name in dict.fromkeys(species):
+        mine = np.flatnonzero(sp == name)
+        line = Line2D(
+            positions[mine, 0],
+            positions[mine, 1],
+            ls="none",
+            marker="o",
+            markersize=float(np.sqrt(size)),  # a scatter's size is the marker's area, in pt^2
+            markerfacecolor=palette[name],
+            markeredgecolor="white",
+            markeredgewidth=1.0,
+            zorder=zorder,
+            label=name,
+            gid="robots",
+        )
+        ax.add_line(line)
+        out.append(line)
+    return out
+
+
 def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[Artist]:
     """Legend entries of the species present, in order of first appearance."""
     from matplotlib.lines import Line2D
@@ -352,11 +394,12 @@ def species_handles(species: Sequence[str], palette: Mapping[str, str]) -> list[
 
 
 def legend_above(ax: Axes, handles: Sequence[Artist]) -> None:
-    """Legend entries above the axes, out of the way of the robots, and clear of the title.
+    """Legend entries above the axes, out of the way of the robots, and the title above them.
 
     As many columns as fit the axes' width (measured after the figure's layout), so a busy
-    figure (3 terrains, 3 species) gets two rows; :func:`title_pad` then lifts the title above
-    them.
+    figure (3 terrains, 3 species) gets two rows; the title, set before, is lifted above them
+    (:func:`title_pad`). The figure is left laid out: drawn or saved at its own dpi with nothing
+    changed, its layout need not be computed again (:func:`save_figures` saves it so).
     """
     handles = list(handles)
     fig = ax.get_figure(root=True)
@@ -373,23 +416,37 @@ def legend_above(ax: Axes, handles: Sequence[Artist]) -> None:
             columnspacing=1.2,
             borderaxespad=0.3,
         )
-        if fig is None or ncol == 1:
+        if ax.get_title():
+            ax.set_title(ax.get_title(), fontsize=10, pad=title_pad(ax))
+        if fig is None:
             break
-        fig.draw_without_rendering()
-        if legend.get_window_extent().width <= ax.get_window_extent().width:
+        _lay_out(fig, ax)
+        if ncol == 1 or legend.get_window_extent().width <= ax.get_window_extent().width:
             break
         ncol -= 1
-    if ax.get_title():
-        ax.set_title(ax.get_title(), fontsize=10, pad=title_pad(ax))
+
+
+def _lay_out(fig: Figure, ax: Axes) -> None:
+    """Place the axes as drawing ``fig`` would, without drawing it: its layout engine, then
+    the axes' aspect (what a draw does first; the rest of a draw is not needed to measure)."""
+    engine = fig.get_layout_engine()
+    if engine is None:
+        fig.draw_without_rendering()
+        return
+    engine.execute(fig)
+    ax.apply_aspect()
 
 
 def title_pad(ax: Axes) -> float:
-    """The title's distance above the axes (points): clear of a legend placed there."""
+    """The title's distance above the axes (points): clear of a legend placed there.
+
+    The legend hangs from the axes' top edge, so its height above that edge is the same
+    wherever the layout puts the axes: no layout is needed to measure it.
+    """
     legend = ax.get_legend()
     fig = ax.get_figure(root=True)
     if legend is None or fig is None:
         return 6.0
-    fig.draw_without_rendering()
     above = legend.get_window_extent().y1 - ax.get_window_extent().y1  # pixels
     return float(max(above, 0.0) * 72.0 / fig.dpi + 4.0)
 
@@ -481,7 +538,7 @@ def draw_cell_boundaries(
         )
         return
     for cell in partition.cells:
-        ax.add_patch(
+        ax.add_artist(
             PathPatch(
                 geometry_path(cell),
                 facecolor="none",

@@ -11,7 +11,7 @@ numerics never pull it in.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +34,7 @@ from terracover.viz.drawing import (
     geometry_path,
     legend_above,
     map_figsize,
+    new_figure,
     raster_edges,
     set_title,
     species_colors,
@@ -106,9 +107,9 @@ def plot_world(
     """
     fig, ax = target_axes(ax, map_figsize(world, colorbar=density and colorbar))
     handles = draw_world(ax, world, density=density, colorbar=colorbar, colors=colors)
+    set_title(ax, title, "")
     if legend:
         legend_above(ax, handles)
-    set_title(ax, title, "")
     return fig
 
 
@@ -165,8 +166,8 @@ def plot_initial(
     if cells and result is not None:
         draw_cell_boundaries(ax, result.initial)
     draw_robots(ax, p, species, palette, labels=labels)
-    legend_above(ax, [*handles, *species_handles(species, palette)])
     set_title(ax, title, "Initial configuration")
+    legend_above(ax, [*handles, *species_handles(species, palette)])
     return fig
 
 
@@ -246,10 +247,10 @@ def plot_final(
             label="start",
         )
     )
-    legend_above(ax, [*handles, *species_handles(result.species, palette), *extra])
     t = float(result.times[-1])
     state = "converged" if result.converged else "not converged"
     set_title(ax, title, f"Final configuration: {result.steps} iterations, {t:.1f} s ({state})")
+    legend_above(ax, [*handles, *species_handles(result.species, palette), *extra])
     return fig
 
 
@@ -407,7 +408,7 @@ def plot_partition(
     else:
         cells = partition.cells
         for i, cell in enumerate(cells):
-            ax.add_patch(
+            ax.add_artist(
                 PathPatch(
                     geometry_path(cell),
                     facecolor=to_rgba(palette[species[i]], fill_alpha),
@@ -421,7 +422,7 @@ def plot_partition(
         rest = shapely.difference(a.polygon, held)
         hatched = bool(rest.area > 1e-9 * a.area)
         if hatched:
-            ax.add_patch(
+            ax.add_artist(
                 PathPatch(
                     geometry_path(rest),
                     facecolor="none",
@@ -438,20 +439,29 @@ def plot_partition(
         extra.append(
             Patch(facecolor="white", edgecolor="0.1", hatch="////", lw=0.5, label="unowned")
         )
-    legend_above(ax, [*handles, *species_handles(species, palette), *extra])
     default = (
         f"{partition.definition} cells ({partition.backend} backend): "
         f"unowned density mass {partition.unassigned_mass:.3g}"
     )
     set_title(ax, title, default)
+    legend_above(ax, [*handles, *species_handles(species, palette), *extra])
     return fig
 
 
-def save_figures(result: Result, folder: str | Path, *, dpi: float = 150) -> list[Path]:
+def save_figures(
+    result: Result,
+    folder: str | Path,
+    *,
+    dpi: float = 150,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Path]:
     """Write the three panels of the paper's Fig. 6/7 for a run into an existing folder.
 
     Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c); existing ones are
-    replaced.
+    replaced. ``progress``, if given, is called after each with (figures written, 3).
+
+    Each figure is made at ``dpi``, laid out once and drawn once: the layout that placed the
+    legend is the one saved.
 
     Returns
     -------
@@ -466,13 +476,26 @@ def save_figures(result: Result, folder: str | Path, *, dpi: float = 150) -> lis
     out = Path(folder)
     if not out.is_dir():
         raise OutputError(f"{out}: no such folder (save_figures writes into an existing one)")
+    kinds: list[tuple[str, Callable[..., Figure], tuple[float, float], bool]] = [
+        # name, figure, size, laid out by the figure itself (legend_above)
+        ("initial", plot_initial, map_figsize(result.world), True),
+        ("final", plot_final, map_figsize(result.world), True),
+        ("cost", plot_cost, FIGSIZE_COST, False),
+    ]
     paths = []
-    for name, make in (("initial", plot_initial), ("final", plot_final), ("cost", plot_cost)):
-        fig = make(result)
+    for done, (name, make, size, laid_out) in enumerate(kinds):
+        fig, ax = new_figure(size, dpi=dpi)
+        make(result, ax)
+        if laid_out:
+            fig.set_layout_engine("none")  # keep the layout made at this dpi: nothing changed
         path = out / f"{name}.png"
         try:
-            fig.savefig(path, dpi=dpi)
+            # One drawing at the figure's dpi (with its layout, if not laid out yet): savefig
+            # would first draw it once more, unrendered, for the layout.
+            fig.canvas.print_png(path)  # type: ignore[attr-defined]
         except OSError as exc:
             raise OutputError(f"{path}: cannot write the figure: {exc.strerror or exc}") from exc
         paths.append(path)
+        if progress is not None:
+            progress(done + 1, len(kinds))
     return paths
