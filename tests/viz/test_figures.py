@@ -32,6 +32,7 @@ from terracover.viz import (
     save_figures,
     species_colors,
     terrain_colors,
+    video_available,
 )
 
 SRC = Path(__file__).resolve().parents[2] / "src"
@@ -233,7 +234,10 @@ def test_animate_gif(run2: Result, tmp_path: Path, max_frames: int) -> None:
 
 
 def test_animate_errors(run2: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from matplotlib.animation import FFMpegWriter
+    import importlib
+
+    # the module (terracover.viz.animate is the function of the same name)
+    animate_module = importlib.import_module("terracover.viz.animate")
 
     with pytest.raises(OutputError, match=r"\.gif or \.mp4"):
         animate(run2, tmp_path / "run.avi")
@@ -241,10 +245,131 @@ def test_animate_errors(run2: Result, tmp_path: Path, monkeypatch: pytest.Monkey
         animate(run2, tmp_path / "missing" / "run.gif")
     with pytest.raises(ArgumentError, match="max_frames"):
         animate(run2, tmp_path / "run.gif", max_frames=0)
-    monkeypatch.setattr(FFMpegWriter, "isAvailable", classmethod(lambda cls: False))
-    with pytest.raises(OutputError, match="ffmpeg"):
+    monkeypatch.setattr(animate_module, "video_available", lambda: False)
+    with pytest.raises(OutputError, match=r"video extra \(pip install 'terracover\[video\]'"):
         animate(run2, tmp_path / "run.mp4")
     assert list(tmp_path.iterdir()) == []
+
+
+def _frames(path: Path) -> list[np.ndarray]:
+    with Image.open(path) as im:
+        out = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            out.append(np.asarray(im.convert("RGB")).astype(int))
+    return out
+
+
+def _reference_frame(result: Result, k: int, dpi: float, *, moving: bool = True) -> np.ndarray:
+    """Frame ``k`` of the animation drawn the plain way: every artist anew, the trails whole,
+    no blitting (``moving`` False: without the trails and robots)."""
+    from matplotlib.lines import Line2D
+
+    from terracover.viz.drawing import (
+        draw_world,
+        legend_above,
+        map_figsize,
+        new_figure,
+        species_handles,
+    )
+
+    fig, ax = new_figure(map_figsize(result.world))
+    palette = species_colors(result.world.species_names)
+    handles = draw_world(ax, result.world)
+    p = result.positions
+    if moving:
+        for i in range(result.n):
+            color = palette[result.species[i]]
+            ax.add_line(Line2D(p[: k + 1, i, 0], p[: k + 1, i, 1], color=color, lw=1.2, zorder=4))
+        colors = [palette[s] for s in result.species]
+        ax.scatter(*p[k].T, s=60, c=colors, edgecolors="white", linewidths=1.0, zorder=6)
+    ax.set_title(f"t = {result.times[k]:6.2f} s   (iteration {k})", fontsize=10)
+    legend_above(ax, [*handles, *species_handles(result.species, palette)])
+    fig.set_dpi(dpi)
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_animation_frames_are_the_figure_drawn_whole(
+    run2: Result, tmp_path: Path, suffix: str
+) -> None:
+    """Blitting draws the world once and the trails a stretch per frame: a frame must still show
+    what drawing every artist anew shows (the world, the trails whole, the robots, the title)."""
+    if suffix == ".mp4" and not video_available():
+        pytest.skip("the video extra (imageio-ffmpeg) is not installed")
+    out = animate(run2, tmp_path / f"run{suffix}", max_frames=12, dpi=60)
+    frames = _frames(out) if suffix == ".gif" else _video_frames(out)
+    assert len(frames) == 12
+    for k, frame in ((0, frames[0]), (run2.steps, frames[-1])):
+        ref = _reference_frame(run2, k, dpi=60)
+        bare = _reference_frame(run2, k, dpi=60, moving=False)
+        h, w = frame.shape[:2]  # an MP4's frame is cropped to even sides
+        ref, bare = ref[:h, :w], bare[:h, :w]
+        # Beyond a palette's or a codec's rounding, and a pixel's shift (markers and text
+        # land on the pixel grid a little differently when drawn alone).
+        apart = _nearest_difference(frame, ref) > (80 if suffix == ".gif" else 110)
+        assert apart.mean() < 0.005, (k, apart.mean())
+        # What moves (the robots, and the trails so far: the pixels where they change the
+        # figure) is there; at the last frame the trails are the most of it.
+        moving = np.abs(ref - bare).max(axis=2) > 100
+        assert moving.sum() > 200
+        assert apart[moving].mean() < 0.05, (k, apart[moving].mean())
+
+
+def _nearest_difference(frame: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Per pixel of ``ref``, the smallest difference to ``frame`` within one pixel of it."""
+    h, w = ref.shape[:2]
+    padded = np.pad(frame, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    return np.min(
+        [
+            np.abs(padded[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] - ref).max(axis=2)
+            for dy in (-1, 0, 1)
+            for dx in (-1, 0, 1)
+        ],
+        axis=0,
+    )
+
+
+def _video_frames(path: Path) -> list[np.ndarray]:
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = reader.__next__()
+    w, h = meta["size"]
+    return [np.frombuffer(f, np.uint8).reshape(h, w, 3).astype(int) for f in reader]
+
+
+def test_animation_progress_counts_every_frame(run2: Result, tmp_path: Path) -> None:
+    calls: list[tuple[int, int]] = []
+    animate(run2, tmp_path / "run.gif", max_frames=7, dpi=40, progress=lambda *a: calls.append(a))
+    assert calls == [(k, 7) for k in range(1, 8)]
+
+
+def _placed(ax) -> list[tuple[float, ...]]:
+    """Where the axes, its title and its legend are (pixels: x, y, width, height)."""
+    return [tuple(a.get_window_extent().bounds) for a in (ax, ax.title, ax.get_legend())]
+
+
+def test_save_figures_progress_and_its_one_layout(run1: Result, tmp_path: Path) -> None:
+    """save_figures keeps the layout made when the legend was placed: laying the figure out
+    again (what savefig would do) moves nothing by more than a pixel."""
+    from terracover.viz.drawing import map_figsize, new_figure
+
+    calls: list[tuple[int, int]] = []
+    save_figures(run1, tmp_path, progress=lambda *a: calls.append(a))
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    for make in (plot_initial, plot_final):
+        fig, ax = new_figure(map_figsize(run1.world), dpi=150)
+        make(run1, ax)
+        kept = _placed(ax)
+        fig.canvas.draw()  # the layout engine runs again
+        np.testing.assert_allclose(kept, _placed(ax), atol=1.5)
+        (_, y, _, h), title, legend = kept
+        assert title[1] >= legend[1] + legend[3] and legend[1] >= y + h
+        assert title[1] + title[3] <= fig.bbox.y1
+    with Image.open(tmp_path / "final.png") as im:
+        assert im.size == (round(6.4 * 150), round(map_figsize(run1.world)[1] * 150))
 
 
 @pytest.fixture(scope="module")

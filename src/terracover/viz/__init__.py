@@ -7,7 +7,15 @@ never shown.
 
 from __future__ import annotations
 
-from terracover.viz.animate import animate, frame_indices
+from terracover.viz.animate import (
+    ANIMATION_FORMATS,
+    MAX_FRAMES,
+    animate,
+    animation_file,
+    frame_indices,
+    require_video,
+    video_available,
+)
 from terracover.viz.figures import (
     SPECIES_COLORS,
     TERRAIN_COLORS,
@@ -22,16 +30,21 @@ from terracover.viz.figures import (
 )
 
 __all__ = [
+    "ANIMATION_FORMATS",
+    "MAX_FRAMES",
     "SPECIES_COLORS",
     "TERRAIN_COLORS",
     "animate",
+    "animation_file",
     "frame_indices",
     "plot_cost",
     "plot_final",
     "plot_initial",
     "plot_partition",
     "plot_world",
+    "require_video",
     "save_figures",
     "species_colors",
     "terrain_colors",
+    "video_available",
 ]

@@ -1,5 +1,10 @@
 """An animation of a run: the robots of the paper's Fig. 6b/7b moving, frame by frame.
 
+The figure is laid out and drawn once; a frame then only puts back that drawing, adds the trails'
+newest stretch, and draws the robots and the title on it (blitting: matplotlib's cost per frame
+is that of the few artists that move, not of the world under them). GIF frames are quantised by
+Pillow; MP4 frames are piped to the ffmpeg of the ``video`` extra (``imageio-ffmpeg``).
+
 matplotlib is imported inside :func:`animate` only.
 """
 
@@ -7,9 +12,9 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,11 +22,11 @@ from numpy.typing import NDArray
 from terracover.errors import ArgumentError, OutputError
 from terracover.simulate import Result
 from terracover.viz.drawing import (
-    draw_robots,
     draw_world,
     legend_above,
     map_figsize,
     new_figure,
+    robot_markers,
     species_colors,
     species_handles,
     terrain_colors,
@@ -29,16 +34,33 @@ from terracover.viz.drawing import (
 )
 
 if TYPE_CHECKING:
-    from matplotlib.artist import Artist
-    from matplotlib.figure import Figure
+    from matplotlib.text import Text
     from PIL import Image
 
-__all__ = ["animate", "frame_indices"]
+__all__ = [
+    "ANIMATION_FORMATS",
+    "MAX_FRAMES",
+    "VIDEO_EXTRA",
+    "animate",
+    "animation_file",
+    "frame_indices",
+    "require_video",
+    "video_available",
+]
 
 _FORMATS = (".gif", ".mp4")
+#: What the command line's ``--animation-format`` takes: ``auto`` is MP4 where the ``video``
+#: extra is installed, GIF otherwise.
+ANIMATION_FORMATS = ("auto", "gif", "mp4")
+#: Most frames of an animation, by default.
+MAX_FRAMES = 200
+#: What ``pip install`` needs for MP4 (it brings an ffmpeg binary from the package registry).
+VIDEO_EXTRA = "terracover[video]"
+#: Frame progress: called with (frames written, frames in all).
+FrameProgress = Callable[[int, int], None]
 
 
-def frame_indices(samples: int, max_frames: int) -> NDArray[np.intp]:
+def frame_indices(samples: int, max_frames: int = MAX_FRAMES) -> NDArray[np.intp]:
     """Which of ``samples`` time samples to draw: at most ``max_frames``, evenly spread, always
     the first and the last.
 
@@ -70,16 +92,49 @@ def _positive_number(value: object, what: str) -> float:
     return float(value)
 
 
+def video_available() -> bool:
+    """Whether MP4 can be written: the ``video`` extra (``imageio-ffmpeg``) is installed."""
+    import importlib.util
+
+    return importlib.util.find_spec("imageio_ffmpeg") is not None
+
+
+def require_video(what: str = "writing MP4") -> None:
+    """Raise :class:`OutputError` naming the ``video`` extra if it is not installed."""
+    if not video_available():
+        raise OutputError(
+            f"{what} needs the video extra (pip install '{VIDEO_EXTRA}', which brings ffmpeg); "
+            "write a .gif instead (it needs nothing more than matplotlib)"
+        )
+
+
+def animation_file(fmt: str = "auto") -> str:
+    """A run's animation file: ``animation.gif`` or ``animation.mp4``; ``auto`` is MP4 where the
+    ``video`` extra is installed.
+
+    Examples
+    --------
+    >>> animation_file("gif")
+    'animation.gif'
+    """
+    if fmt not in ANIMATION_FORMATS:
+        raise ArgumentError(f"animation format must be one of {', '.join(ANIMATION_FORMATS)}")
+    if fmt == "auto":
+        fmt = "mp4" if video_available() else "gif"
+    return f"animation.{fmt}"
+
+
 def animate(
     result: Result,
     path: str | Path,
     *,
     fps: int = 20,
-    max_frames: int = 200,
+    max_frames: int = MAX_FRAMES,
     dpi: float = 100,
     trail: bool = True,
     density: bool = True,
     robot_colors: Mapping[str, str] | None = None,
+    progress: FrameProgress | None = None,
 ) -> Path:
     """Write an animation of a run, on the world of the paper's Fig. 6a/7a.
 
@@ -91,8 +146,9 @@ def animate(
     ----------
     result : Result
     path : str or Path
-        ``.gif`` (Pillow, always available) or ``.mp4`` (needs ``ffmpeg`` on the ``PATH``). Its
-        folder must exist; an existing file is replaced.
+        ``.gif`` (Pillow, always available) or ``.mp4`` (H.264, needs the ``video`` extra:
+        ``pip install 'terracover[video]'``, which installs ``imageio-ffmpeg`` and its ffmpeg).
+        Its folder must exist; an existing file is replaced.
     fps : int
         Frames per second of the output.
     max_frames : int
@@ -105,6 +161,8 @@ def animate(
         Overlay the density.
     robot_colors : mapping, optional
         Species name to colour, overriding the defaults.
+    progress : callable, optional
+        Called after each frame with (frames drawn, frames in all).
 
     Returns
     -------
@@ -114,12 +172,11 @@ def animate(
     Raises
     ------
     OutputError
-        An unknown file type, ``.mp4`` without ffmpeg, a missing folder, or a failed write.
+        An unknown file type, ``.mp4`` without the ``video`` extra, a missing folder, or a
+        failed write.
     ArgumentError
         ``fps``, ``max_frames`` or ``dpi`` not positive.
     """
-    from matplotlib.animation import FFMpegWriter
-
     out = Path(path)
     suffix = out.suffix.lower()
     if suffix not in _FORMATS:
@@ -131,108 +188,192 @@ def animate(
     max_frames = _positive_int(max_frames, "max_frames")
     if not out.parent.is_dir():
         raise OutputError(f"{out}: folder {out.parent} does not exist")
-    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
-        raise OutputError(
-            f"{out}: writing MP4 needs ffmpeg on the PATH, which was not found; "
-            "write a .gif instead (it needs nothing more than matplotlib)"
-        )
+    if suffix == ".mp4":
+        require_video(f"{out}: writing MP4")
+    frames = frame_indices(len(result.positions), max_frames)
+    if len(frames) == 0:
+        raise OutputError(f"{out}: a run with no samples has nothing to animate")
 
-    world = result.world
-    positions = result.positions
-    frames = frame_indices(len(positions), max_frames)
-    palette = species_colors(world.species_names, robot_colors)
-
-    fig, ax = new_figure(map_figsize(world))
-    handles = draw_world(ax, world, density=density)
-    trails = []
-    if trail:
-        for i in range(result.n):
-            (line,) = ax.plot([], [], color=palette[result.species[i]], lw=1.2, zorder=4)
-            trails.append(line)
-    robots = draw_robots(ax, positions[0], result.species, palette)
-    # draw_robots makes one scatter per species, in order of first appearance.
-    sp = np.asarray(result.species, dtype=object)
-    rows = [np.flatnonzero(sp == s) for s in dict.fromkeys(result.species)]
-    legend_above(ax, [*handles, *species_handles(result.species, palette)])
-    title = ax.set_title(f"t = {0.0:6.2f} s   (iteration 0)", fontsize=10, pad=title_pad(ax))
-    moving = [*trails, *robots, title]
-    for art in moving:
-        art.set_animated(True)  # left out of the background, drawn per frame
-    # Lay the figure out once: frames then only redraw, and nothing shifts between them.
-    fig.set_dpi(dpi)
-    fig.canvas.draw()
-    fig.set_layout_engine("none")
-
-    def update(k: int) -> None:
-        p = positions[k]
-        for coll, mine in zip(robots, rows, strict=True):
-            coll.set_offsets(p[mine])
-        for i, line in enumerate(trails):
-            line.set_data(positions[: k + 1, i, 0], positions[: k + 1, i, 1])
-        # The time changes in every frame, so no two frames are identical (a GIF writer merges
-        # identical ones, and the number of frames is part of the contract).
-        title.set_text(f"t = {result.times[k]:6.2f} s   (iteration {k})")
-
+    scene = _Scene(result, dpi=dpi, trail=trail, density=density, robot_colors=robot_colors)
     # Written beside the target and renamed at the end: no half-written file under its name.
     partial = out.with_name(f".{out.stem}.partial{out.suffix}")
     try:
+        images = scene.frames(frames, progress)
         if suffix == ".gif":
-            ground = terrain_colors([t.name for t in world.terrains]).values()
-            _write_gif(fig, moving, update, frames, partial, fps, [*palette.values(), *ground])
+            _write_gif(images, partial, fps, scene.exact_colors)
         else:
-            writer = FFMpegWriter(fps=fps)
-            with writer.saving(fig, str(partial), dpi):
-                for k in frames:
-                    update(int(k))
-                    writer.grab_frame()
+            _write_mp4(images, partial, fps, scene.size)
         os.replace(partial, out)
-    except OSError as exc:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             partial.unlink()
-        raise OutputError(f"{out}: cannot write the animation: {exc.strerror or exc}") from exc
+        if isinstance(exc, OSError):
+            raise OutputError(f"{out}: cannot write the animation: {exc.strerror or exc}") from exc
+        raise
     return out
 
 
-def _write_gif(
-    fig: Figure,
-    moving: Sequence[Artist],
-    update: Callable[[int], None],
-    frames: NDArray[np.intp],
-    path: Path,
-    fps: int,
-    colors: Sequence[str],
-) -> None:
-    """Blit the moving artists on the drawn background, frame by frame, into a GIF.
+class _Scene:
+    """The figure of an animation, drawn once, and its frames drawn on that drawing.
 
-    This does what matplotlib's PillowWriter does (Pillow's GIF encoder, which matplotlib
-    depends on) without re-rendering the whole figure per frame: about 5x faster.
+    The background (everything that does not move, and the trails so far) is a copy of the
+    canvas; a frame restores it, draws the trails' stretch since the last frame and copies the
+    result as the next background, then draws the robots and the title over it.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    def __init__(
+        self,
+        result: Result,
+        *,
+        dpi: float,
+        trail: bool,
+        density: bool,
+        robot_colors: Mapping[str, str] | None,
+    ) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.collections import LineCollection
+
+        self.result = result
+        world = result.world
+        palette = species_colors(world.species_names, robot_colors)
+        fig, ax = new_figure(map_figsize(world))
+        handles = draw_world(ax, world, density=density)
+        self.trails: LineCollection | None = None
+        if trail:
+            # One collection for every robot's newest stretch; round caps and joins, so that the
+            # stretches drawn frame after frame join into one line per robot.
+            self.trails = LineCollection(
+                [],
+                colors=[palette[s] for s in result.species],
+                linewidths=1.2,
+                capstyle="round",
+                joinstyle="round",
+                zorder=4,
+                gid="trail",
+            )
+            ax.add_collection(self.trails, autolim=False)
+        self.robots = robot_markers(ax, result.positions[0], result.species, palette)
+        # One line of markers per species, in order of first appearance.
+        sp = np.asarray(result.species, dtype=object)
+        self.rows = [np.flatnonzero(sp == s) for s in dict.fromkeys(result.species)]
+        legend_above(ax, [*handles, *species_handles(result.species, palette)])
+        self.title = ax.set_title(self._title(0), fontsize=10, pad=title_pad(ax))
+        for art in [*self.robots, self.title, *([self.trails] if self.trails else [])]:
+            art.set_animated(True)  # left out of the background, drawn per frame
+        # Lay the figure out once: frames then only redraw, and nothing shifts between them.
+        fig.set_dpi(dpi)
+        fig.canvas.draw()
+        fig.set_layout_engine("none")
+        canvas = fig.canvas
+        if not isinstance(canvas, FigureCanvasAgg):  # pragma: no cover - new_figure's canvas
+            raise OutputError("animations need an Agg canvas")
+        self.fig, self.canvas = fig, canvas
+        self.size: tuple[int, int] = canvas.get_width_height()
+        self.background = canvas.copy_from_bbox(fig.bbox)
+        self.text = _TitleText.of(self.title, self.size[1])
+        ground = terrain_colors([t.name for t in world.terrains]).values()
+        #: Colours the GIF's palette keeps exactly (the robots' few pixels are not averaged).
+        self.exact_colors = ["black", "white", *palette.values(), *ground]
+
+    def _title(self, k: int) -> str:
+        # The time changes in every frame, so no two frames are identical (a GIF writer merges
+        # identical ones, and the number of frames is part of the contract).
+        return f"t = {self.result.times[k]:6.2f} s   (iteration {k})"
+
+    def frames(
+        self, indices: NDArray[np.intp], progress: FrameProgress | None = None
+    ) -> Iterator[Image.Image]:
+        """The frames at the samples ``indices`` (increasing), as RGB images."""
+        from PIL import Image
+
+        positions = self.result.positions
+        last = 0
+        for done, k in enumerate(int(i) for i in indices):
+            self.canvas.restore_region(self.background)
+            if self.trails is not None and k > last:
+                self.trails.set_segments(list(positions[last : k + 1].transpose(1, 0, 2)))
+                self.fig.draw_artist(self.trails)
+                self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+            last = k
+            for line, mine in zip(self.robots, self.rows, strict=True):
+                line.set_data(positions[k, mine, 0], positions[k, mine, 1])
+                self.fig.draw_artist(line)
+            text = self._title(k)
+            if self.text is None:
+                self.title.set_text(text)
+                self.fig.draw_artist(self.title)
+            rgba = Image.frombuffer("RGBA", self.size, self.canvas.buffer_rgba(), "raw")
+            image = rgba.convert("RGB")
+            if self.text is not None:
+                self.text.draw(image, text)
+            yield image
+            if progress is not None:
+                progress(done + 1, len(indices))
+
+
+class _TitleText:
+    """The title of a frame drawn by Pillow, in matplotlib's font, size, colour and place.
+
+    matplotlib renders text glyph by glyph in Python: a title costs about 3 ms, more than the
+    rest of a blitted frame; FreeType through Pillow draws the same text in the same font in
+    a few tens of microseconds.
+    """
+
+    def __init__(self, font: Any, xy: tuple[float, float], fill: tuple[int, ...]) -> None:
+        self.font, self.xy, self.fill = font, xy, fill
+
+    @classmethod
+    def of(cls, title: Text, height: int) -> _TitleText | None:
+        """Pillow's drawing of ``title`` (laid out, on a canvas ``height`` pixels high), or
+        None where Pillow cannot draw it as matplotlib does (its font is not a file FreeType
+        reads, or Pillow was built without FreeType)."""
+        from matplotlib import rcParams
+        from matplotlib.colors import to_rgba
+        from matplotlib.font_manager import findfont
+
+        fig = title.get_figure(root=True)
+        plain = not (title.get_usetex() or rcParams["text.usetex"]) and title.get_rotation() == 0
+        placed = (title.get_horizontalalignment(), title.get_verticalalignment())
+        if fig is None or not plain or placed != ("center", "baseline"):
+            return None
+        try:
+            from PIL import ImageFont
+
+            props = title.get_fontproperties()
+            font = ImageFont.truetype(findfont(props), props.get_size_in_points() * fig.dpi / 72)
+        except (ImportError, OSError, ValueError):  # pragma: no cover - Pillow without FreeType
+            return None
+        # matplotlib's y grows upwards, Pillow's downwards; the anchor "ms" is the middle of
+        # the baseline, where matplotlib puts a title (ha center, va baseline).
+        x, y = title.get_transform().transform(title.get_unitless_position())
+        rgba = to_rgba(title.get_color(), title.get_alpha())
+        fill = tuple(round(255 * c) for c in rgba[:3])
+        return cls(font, (float(x), float(height - y)), fill)
+
+    def draw(self, image: Image.Image, text: str) -> None:
+        from PIL import ImageDraw
+
+        ImageDraw.Draw(image).text(self.xy, text, font=self.font, fill=self.fill, anchor="ms")
+
+
+def _write_gif(
+    images: Iterator[Image.Image], path: Path, fps: int, colors: Sequence[str]
+) -> None:
+    """The frames into a GIF with Pillow, on one palette for the whole run."""
     from PIL import Image
 
-    canvas = fig.canvas
-    if not isinstance(canvas, FigureCanvasAgg):
-        raise OutputError("animations need an Agg canvas")
-    background = canvas.copy_from_bbox(fig.bbox)
-    keep = ["black", "white", *colors]
-    images = []
-    palette: Image.Image | None = None
-    for k in frames:
-        update(int(k))
-        canvas.restore_region(background)
-        for art in moving:
-            fig.draw_artist(art)
-        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
-        # One palette for the whole run: no flicker between frames, and quantizing is cheap.
-        if palette is None:
-            palette = _palette(rgb, keep)
-        images.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
-    if not images:
-        raise OutputError(f"{path}: a run with no samples has nothing to animate")
-    images[0].save(
+    first = next(images)
+    # One palette for the whole run: no flicker between frames, and quantizing is cheap.
+    palette = _palette(first, colors)
+
+    def quantized(image: Image.Image) -> Image.Image:
+        return image.quantize(palette=palette, dither=Image.Dither.NONE)
+
+    # Pillow takes the frames as they come (a generator): each is drawn when the writer asks.
+    quantized(first).save(
         path,
         save_all=True,
-        append_images=images[1:],
+        append_images=(quantized(image) for image in images),
         duration=round(1000 / fps),
         loop=0,
         disposal=1,
@@ -250,3 +391,30 @@ def _palette(image: Image.Image, keep: Sequence[str]) -> Image.Image:
     out = Image.new("P", (1, 1))
     out.putpalette(fitted[: 3 * (256 - len(exact) // 3)] + exact)
     return out
+
+
+def _write_mp4(
+    images: Iterator[Image.Image], path: Path, fps: int, size: tuple[int, int]
+) -> None:
+    """The frames into an H.264 MP4 (yuv420p, which every player reads), through the ffmpeg of
+    ``imageio-ffmpeg``. The frames are cropped to even sides, which yuv420p needs."""
+    import imageio_ffmpeg
+
+    width, height = size[0] // 2 * 2, size[1] // 2 * 2
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (width, height),
+        fps=fps,
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+    )
+    writer.send(None)
+    try:
+        for image in images:
+            if image.size != (width, height):
+                image = image.crop((0, 0, width, height))
+            writer.send(image.tobytes())
+    finally:
+        writer.close()  # waits for ffmpeg; on an interrupt, kills it
+    if not path.is_file() or path.stat().st_size == 0:
+        raise OutputError(f"{path}: ffmpeg wrote no video")
