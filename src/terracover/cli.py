@@ -40,43 +40,72 @@ def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 class _Bars:
-    """Progress bars on stderr, one per run (none when quiet or stderr is not a terminal).
+    """Progress bars on stderr (none when quiet or stderr is not a terminal): one per piece of
+    work, a run's simulation (steps), its data files and page, its figures, its animation's
+    frames.
 
-    A run's bar appears with its first step; until then a line says the run is being set up
-    (building the world and barriers can take seconds). A run that converges early has its bar
-    completed at the step it stopped ("converged"), and every bar is closed before anything
-    else is printed, so no summary line lands inside a bar.
+    A simulation's bar appears with its first step; until then a line says the run is being set
+    up (building the world and barriers can take seconds). Other bars appear at once. A bar is
+    closed when its work is done: a run that converges early has its bar completed at the step
+    it stopped ("converged"). Several bars may be open at once (``reproduce``'s runs in worker
+    processes), each on its own line, the finished ones above; :meth:`finish` closes them all
+    before anything else is printed, so no summary line lands inside a bar.
     """
 
     def __init__(self, quiet: bool) -> None:
         self.enabled = not quiet and sys.stderr.isatty()
         self._open: list[Any] = []
 
-    def __call__(self, label: str, total: int) -> Callable[[int, int], None] | None:
-        self.finish()
+    def __call__(
+        self, label: str, total: int, unit: str = "step"
+    ) -> Callable[[int, int], None] | None:
         if not self.enabled:
             return None
-        print(f"{label}: setting up (world, partition, safety filter)...", file=sys.stderr)
+        from tqdm import tqdm
+
+        if unit == "step":
+            tqdm.write(f"{label}: setting up (world, partition, safety filter)...", file=sys.stderr)
         bar: list[Any] = []
 
-        def update(step: int, _total: int) -> None:
-            if not bar:
-                from tqdm import tqdm
+        def start() -> Any:
+            made = tqdm(total=total, desc=label, unit=unit, file=sys.stderr, dynamic_ncols=True)
+            made.converged = unit == "step"  # what an early end means: a run that converged
+            bar.append(made)
+            self._open.append(made)
+            return made
 
-                bar.append(tqdm(total=total, desc=label, unit="step", file=sys.stderr))
-                self._open.append(bar[0])
-            bar[0].update(step - bar[0].n)
+        if unit != "step":
+            start()
+
+        def update(done: int, new_total: int) -> None:
+            b = bar[0] if bar else start()
+            if b.disable:  # closed already
+                return
+            if new_total < b.total:  # the work ended early
+                self._shorten(b, new_total)
+            b.update(done - b.n)
+            if b.n >= b.total:
+                self._close(b)
 
         return update
 
+    @staticmethod
+    def _shorten(bar: Any, total: int) -> None:
+        bar.total = total
+        if bar.converged:
+            bar.set_postfix_str("converged", refresh=False)
+
+    def _close(self, bar: Any) -> None:
+        bar.close()
+        if bar in self._open:
+            self._open.remove(bar)
+
     def finish(self) -> None:
         """Complete and close the open bars (an early stop is a converged run)."""
-        for bar in self._open:
+        for bar in list(self._open):
             if bar.n < bar.total:
-                bar.total = bar.n
-                bar.set_postfix_str("converged", refresh=False)
-            bar.close()
-        self._open.clear()
+                self._shorten(bar, bar.n)
+            self._close(bar)
 
 
 def cmd_cells(args: argparse.Namespace) -> int:
@@ -107,13 +136,23 @@ def cmd_cells(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_animation_format(args: argparse.Namespace) -> None:
+    """Refuse MP4 without the video extra before spending minutes on the runs."""
+    if args.animation_format == "mp4":
+        from terracover.viz import require_video
+
+        require_video("--animation-format mp4")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from terracover.io.output import check_target, staged_folder
-    from terracover.jobs import write_run
+    from terracover.jobs import write_figures, write_run
     from terracover.simulate import simulate
 
     out = Path(args.out)
     check_target(out, args.force)  # refuse before spending minutes on the run
+    if args.animation:
+        _check_animation_format(args)
     scenario = _scenario(args)
     steps = args.steps if args.steps is not None else scenario.simulation.steps
     bars = _Bars(args.quiet)
@@ -132,11 +171,23 @@ def cmd_run(args: argparse.Namespace) -> int:
             result,
             stage,
             scenario.name,
-            figures=not args.no_figures,
-            animation=args.animation,
+            figures=False,  # drawn below, with progress
+            animation=False,
             html=args.html,
             source=source,
         )
+        try:
+            write_figures(
+                result,
+                stage,
+                figures=not args.no_figures,
+                animation=args.animation,
+                animation_format=args.animation_format,
+                progress=bars,
+                label=scenario.name,
+            )
+        finally:
+            bars.finish()
     if not args.quiet:
         print(
             f"{scenario.name}: {summary.steps} steps, "
@@ -153,6 +204,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_target(out, args.force)
+    if not args.no_animation:
+        _check_animation_format(args)
     bars = _Bars(args.quiet)
     try:
         reproduce(
@@ -163,6 +216,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             animation=not args.no_animation,
             html=not args.no_html,
             progress=bars,
+            jobs=args.jobs,
+            animation_format=args.animation_format,
         )
     finally:
         bars.finish()
@@ -226,6 +281,17 @@ TEAM_HELP = (
 )
 
 
+def _count(text: str) -> int:
+    """An argument that must be a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return value
+
+
 class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Epilogs as written; help texts wrapped between words, never inside ``paper-exp2``."""
 
@@ -265,6 +331,16 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("scenario", help=f"scenario file (YAML) or built-in name: {builtins}")
         if team:
             p.add_argument("--team", metavar="CSV", help=TEAM_HELP)
+
+    def animation_format_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--animation-format",
+            choices=("auto", "gif", "mp4"),
+            default="auto",
+            help="animation.gif, or animation.mp4 (H.264; needs the video extra: pip install "
+            "'terracover[video]'); auto (the default): mp4 where the video extra is installed, "
+            "else gif",
+        )
 
     def partition_args(p: argparse.ArgumentParser, default: str | None) -> None:
         scenario_default = "the scenario's simulation.{}"
@@ -307,7 +383,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps", type=int, help="most steps (default: the scenario's simulation.steps)"
     )
     p.add_argument("--no-figures", action="store_true", help="write data files only")
-    p.add_argument("--animation", action="store_true", help="also write animation.gif")
+    p.add_argument(
+        "--animation",
+        action="store_true",
+        help="also write the run's animation (animation.gif or .mp4, see --animation-format)",
+    )
+    animation_format_arg(p)
     p.add_argument("--html", action="store_true", help="also write view.html, the run's page")
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
@@ -317,7 +398,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (must be new or empty)")
     p.add_argument("--steps", type=int, help="most steps per run (default: the scenarios')")
     p.add_argument("--no-figures", action="store_true", help="write data files only")
-    p.add_argument("--no-animation", action="store_true", help="skip the GIF animations")
+    p.add_argument("--no-animation", action="store_true", help="skip the animations")
+    animation_format_arg(p)
+    p.add_argument(
+        "--jobs",
+        type=_count,
+        metavar="N",
+        help="runs at once, each in its own process (default: one per core; 1: one after "
+        "the other, in this process)",
+    )
     p.add_argument("--no-html", action="store_true", help="skip the runs' pages and index.html")
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import time
-from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,21 +14,25 @@ from terracover.io.results import summary_data, write_results
 from terracover.metrics import RunSummary
 from terracover.scenario.load import load_scenario
 from terracover.simulate import Result, simulate
+from terracover.workers import Progress, no_progress, run_in_processes
 
 if TYPE_CHECKING:
     from terracover.scenario.model import Scenario
 
-__all__ = ["BARRIER_SCENARIOS", "PAPER_SCENARIOS", "reproduce", "write_run"]
+__all__ = [
+    "BARRIER_SCENARIOS",
+    "PAPER_SCENARIOS",
+    "Progress",
+    "default_jobs",
+    "reproduce",
+    "write_figures",
+    "write_run",
+]
 
 PAPER_SCENARIOS = ("paper-exp1", "paper-exp2")
 #: Run by :func:`reproduce` after the paper's: worlds where the terrain barriers bind (in the
 #: paper's experiments they never do), driven by the default ``capable`` cells only.
 BARRIER_SCENARIOS = ("paper-exp2-water",)
-Progress = Callable[[str, int], Callable[[int, int], None] | None]
-
-
-def _no_progress(label: str, total: int) -> None:
-    return None
 
 
 def write_run(
@@ -63,6 +68,94 @@ def write_run(
     return summary
 
 
+def write_figures(
+    result: Result,
+    folder: Path,
+    *,
+    figures: bool = True,
+    animation: bool = False,
+    animation_format: str = "auto",
+    progress: Progress = no_progress,
+    label: str = "",
+) -> list[Path]:
+    """A run's figures (``initial.png``, ``final.png``, ``cost.png``) and animation, into an
+    existing folder, each with its progress (``progress(f"{label}: figures", 3, "figure")``,
+    then the animation's frames).
+
+    ``animation_format`` is ``gif``, ``mp4`` (the ``video`` extra) or ``auto``: MP4 where the
+    extra is installed, GIF otherwise (:func:`terracover.viz.animation_file`). Returns the files
+    written.
+    """
+    paths: list[Path] = []
+    prefix = f"{label}: " if label else ""
+    if figures:
+        from terracover.viz import save_figures
+
+        paths += save_figures(result, folder, progress=progress(f"{prefix}figures", 3, "figure"))
+    if animation:
+        from terracover.viz import animate, animation_file, frame_indices
+
+        frames = len(frame_indices(len(result.times)))
+        update = progress(f"{prefix}animation", frames, "frame")
+        paths.append(animate(result, folder / animation_file(animation_format), progress=update))
+    return paths
+
+
+def default_jobs() -> int:
+    """Processes :func:`reproduce` runs at once by default: one per core it may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One run of :func:`reproduce`: what a worker process needs to make its folder."""
+
+    name: str
+    definition: str
+    steps: int | None
+    folder: str
+    figures: bool
+    animation: bool
+    animation_format: str
+    html: bool
+
+
+def _reproduce_run(run: _Run, progress: Progress) -> dict[str, Any]:
+    """Simulate one run of :func:`reproduce` and write its folder; its row of the report."""
+    scenario = load_scenario(run.name)
+    overrides = {} if run.steps is None else {"steps": run.steps}
+    label = f"{run.name} {run.definition}"
+    update = progress(label, run.steps if run.steps is not None else scenario.simulation.steps)
+    start = time.perf_counter()
+    result = simulate(scenario, progress=update, partition=run.definition, **overrides)
+    wall = time.perf_counter() - start
+    if update is not None:
+        update(result.steps, result.steps)  # a converged run's bar ends where it stopped
+    folder = Path(run.folder)
+    source = scenario.with_settings({"partition": run.definition, **overrides})
+    page = progress(f"{label}: data" + (", page" if run.html else ""), 1, "part")
+    write_run(
+        result, folder, run.name, figures=False, animation=False, html=run.html, source=source
+    )
+    if page is not None:
+        page(1, 1)
+    write_figures(
+        result,
+        folder,
+        figures=run.figures,
+        animation=run.animation,
+        animation_format=run.animation_format,
+        progress=progress,
+        label=label,
+    )
+    data = summary_data(result, run.name)
+    data["wall_time_s"] = round(wall, 3)
+    return data
+
+
 def reproduce(
     out: Path,
     *,
@@ -71,7 +164,9 @@ def reproduce(
     figures: bool = True,
     animation: bool = True,
     html: bool = True,
-    progress: Progress = _no_progress,
+    progress: Progress = no_progress,
+    jobs: int | None = None,
+    animation_format: str = "auto",
 ) -> Path:
     """Both paper experiments under both cell definitions, side by side in ``report.md``.
 
@@ -80,39 +175,29 @@ def reproduce(
     ``out/<experiment>/<definition>/`` with each run's data and figures, ``out/report.md`` and
     ``out/report.json``, and with ``html`` each run's ``view.html`` and ``out/index.html``
     linking them and the report. Everything appears at once, when all runs are done.
+
+    The runs go on in ``jobs`` worker processes at once (default :func:`default_jobs`; 1: one
+    after the other, in this process), each writing its own folder; the report is the same
+    either way. An error or Ctrl-C ends every worker before the staged folder is removed.
+    ``animation_format`` is as for :func:`write_figures`.
     """
-    rows = []
     runs = [(name, d) for name in PAPER_SCENARIOS for d in ("capable", "paper")]
     runs += [(name, "capable") for name in BARRIER_SCENARIOS]
     with staged_folder(out, force=force) as stage:
+        tasks = []
         for name, definition in runs:
-            scenario = load_scenario(name)
-            total = steps if steps is not None else scenario.simulation.steps
-            start = time.perf_counter()
-            result = simulate(
-                scenario,
-                progress=progress(f"{name} {definition}", total),
-                partition=definition,
-                **({} if steps is None else {"steps": steps}),
-            )
-            wall = time.perf_counter() - start
             folder = stage / name / definition
             folder.mkdir(parents=True)
-            source = scenario.with_settings(
-                {"partition": definition, **({} if steps is None else {"steps": steps})}
+            tasks.append(
+                _Run(
+                    name, definition, steps, str(folder), figures, animation, animation_format, html
+                )
             )
-            write_run(
-                result,
-                folder,
-                name,
-                figures=figures,
-                animation=animation,
-                html=html,
-                source=source,
-            )
-            data = summary_data(result, name)
-            data["wall_time_s"] = round(wall, 3)
-            rows.append(data)
+        workers = default_jobs() if jobs is None else jobs
+        if workers > 1:
+            rows = run_in_processes(_reproduce_run, tasks, workers=workers, progress=progress)
+        else:
+            rows = [_reproduce_run(task, progress) for task in tasks]
         (stage / "report.json").write_text(json.dumps(rows, indent=2) + "\n")
         (stage / "report.md").write_text(report_markdown(rows, figures))
         if html:
