@@ -97,6 +97,41 @@ def test_ctrl_c_in_the_parent_ends_every_worker_before_it_goes_on():
     assert _no_children()
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_a_terminals_ctrl_c_is_the_parents_alone(method):
+    """Ctrl-C reaches the whole process group; at any moment, starting workers included, it
+    interrupts the parent, which ends the workers. A forked worker (the default on Linux)
+    never prints a KeyboardInterrupt of its own."""
+    script = (
+        "import sys; sys.path.insert(0, 'tests'); from test_workers import sleep\n"
+        "from terracover.workers import run_in_processes\n"
+        "if __name__ == '__main__':\n"
+        "    print('up', flush=True)\n"
+        "    try:\n"
+        f"        run_in_processes(sleep, [1, 2, 3], workers=2, start_method={method!r})\n"
+        "    except KeyboardInterrupt:\n"
+        "        print('interrupted', flush=True)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    for delay in (0.0, 0.05, 0.2, 0.6):
+        proc = subprocess.Popen(
+            [sys.executable, "-c", script],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            cwd=ROOT,
+            start_new_session=True,
+        )
+        assert proc.stdout is not None and proc.stdout.readline() == "up\n"
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        assert (proc.returncode, out) == (0, "interrupted\n"), (delay, err)
+        if method == "fork":  # a spawned interpreter can be interrupted while it starts
+            assert err == "", (delay, err)
+
+
 # ----------------------------------------------------------------------------------------------
 # reproduce in worker processes
 

@@ -136,7 +136,7 @@ def _reproduce_run(run: _Run, progress: Progress) -> dict[str, Any]:
         update(result.steps, result.steps)  # a converged run's bar ends where it stopped
     folder = Path(run.folder)
     source = scenario.with_settings({"partition": run.definition, **overrides})
-    page = progress(f"{label}: data" + (", page" if run.html else ""), 1, "part")
+    page = progress(f"{label}: data", 1, "run")  # the data files, viewer.json, the page
     write_run(
         result, folder, run.name, figures=False, animation=False, html=run.html, source=source
     )

@@ -9,12 +9,14 @@ the workers' ends together: a worker that dies is noticed at once, never waited 
 Whatever ends the parent's wait early (a job's error, a worker's death, Ctrl-C) terminates every
 worker and waits until they are gone before the exception goes on: a caller that then removes
 the workers' output (a staged folder) finds no worker still writing into it. Workers ignore
-SIGINT (a terminal's Ctrl-C reaches the whole process group; the parent alone decides), and
-start with it blocked, so that one arriving while they start is dropped, not raised in them.
+SIGINT (a terminal's Ctrl-C reaches the whole process group; the parent alone decides); a
+forked one (the default on Linux) from its first instruction on.
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import multiprocessing as mp
 import signal
 import sys
@@ -57,8 +59,8 @@ def run_in_processes(
     """``[job(t, progress) for t in tasks]``, in ``workers`` processes (each takes the next task
     when it is free, in the tasks' order).
 
-    ``job`` and the tasks must be picklable (a module's function and plain values) and so must
-    the results. ``start_method`` is multiprocessing's; by default ``fork`` on Linux when this
+    ``job`` must be a module's function (the workers import it by name), the tasks and results
+    picklable. ``start_method`` is multiprocessing's; by default ``fork`` on Linux when this
     process runs no other thread (nothing to import again; a fork is safe with one thread), and
     ``spawn`` otherwise.
 
@@ -70,6 +72,7 @@ def run_in_processes(
         A worker ended without a result (killed, or a crash of the interpreter).
     """
     ctx: Any = mp.get_context(start_method or _start_method())
+    name = f"{job.__module__}:{job.__qualname__}"  # imported by the worker, SIGINT ignored
     count = max(1, min(workers, len(tasks)))
     procs: list[Any] = []
     conns: list[Connection] = []
@@ -77,8 +80,8 @@ def run_in_processes(
     try:
         for _ in range(count):
             parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(child, job), daemon=True)
-            with _sigint_blocked():  # inherited: the worker starts with SIGINT blocked
+            proc = ctx.Process(target=_worker, args=(child, name), daemon=True)
+            with _sigint_blocked():
                 proc.start()
             child.close()
             procs.append(proc)
@@ -96,6 +99,7 @@ def run_in_processes(
                     continue
                 message = _receive(conns[w])
                 if message is None:  # the worker's end, with nothing more to read
+                    procs[w].join(timeout=5)  # its pipe closes a moment before it is gone
                     raise RuntimeError(
                         f"a worker process ended without finishing its job "
                         f"(exit code {procs[w].exitcode})"
@@ -110,7 +114,8 @@ def run_in_processes(
                 else:
                     relay(kind, rest)
         for conn in conns:
-            conn.send(None)  # no more tasks: the workers return
+            with contextlib.suppress(OSError):  # a worker that died idle has no pipe left
+                conn.send(None)  # no more tasks: the workers return
         for proc in procs:
             proc.join()
     finally:
@@ -136,6 +141,12 @@ def _start_method() -> str:
 
 @contextmanager
 def _sigint_blocked() -> Iterator[None]:
+    """Block SIGINT while a worker starts: a forked worker inherits the mask, and ignores SIGINT
+    before it unblocks it; here, one that arrives meanwhile is raised when the block ends.
+
+    (A spawned interpreter inherits no mask: it ignores SIGINT from its first statement of
+    ours on, and imports the job only then, so the moment a Ctrl-C could still interrupt it
+    is its own start.)"""
     if threading.current_thread() is not threading.main_thread() or not hasattr(
         signal, "pthread_sigmask"
     ):
@@ -203,10 +214,14 @@ class _PipeProgress:
         return update
 
 
-def _worker(conn: Connection, job: Callable[[Any, Progress], Any]) -> None:
+def _worker(conn: Connection, name: str) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    module, qualname = name.split(":")
+    job: Any = importlib.import_module(module)
+    for part in qualname.split("."):
+        job = getattr(job, part)
     while True:
         item = conn.recv()
         if item is None:
