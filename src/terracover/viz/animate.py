@@ -30,7 +30,6 @@ from terracover.viz.drawing import (
     species_colors,
     species_handles,
     terrain_colors,
-    title_pad,
 )
 
 if TYPE_CHECKING:
@@ -236,7 +235,7 @@ class _Scene:
         self.result = result
         world = result.world
         palette = species_colors(world.species_names, robot_colors)
-        fig, ax = new_figure(map_figsize(world))
+        fig, ax = new_figure(map_figsize(world), dpi=dpi)
         handles = draw_world(ax, world, density=density)
         self.trails: LineCollection | None = None
         if trail:
@@ -256,14 +255,15 @@ class _Scene:
         # One line of markers per species, in order of first appearance.
         sp = np.asarray(result.species, dtype=object)
         self.rows = [np.flatnonzero(sp == s) for s in dict.fromkeys(result.species)]
+        # The title before the legend: legend_above lifts it above the legend's rows.
+        self.title = ax.set_title(self._title(0), fontsize=10)
         legend_above(ax, [*handles, *species_handles(result.species, palette)])
-        self.title = ax.set_title(self._title(0), fontsize=10, pad=title_pad(ax))
         for art in [*self.robots, self.title, *([self.trails] if self.trails else [])]:
             art.set_animated(True)  # left out of the background, drawn per frame
-        # Lay the figure out once: frames then only redraw, and nothing shifts between them.
-        fig.set_dpi(dpi)
-        fig.canvas.draw()
+        # legend_above laid the figure out (at its dpi): keep that layout, so that frames only
+        # redraw and nothing shifts between them.
         fig.set_layout_engine("none")
+        fig.canvas.draw()
         canvas = fig.canvas
         if not isinstance(canvas, FigureCanvasAgg):  # pragma: no cover - new_figure's canvas
             raise OutputError("animations need an Agg canvas")
