@@ -407,6 +407,8 @@ def _write_mp4(
         fps=fps,
         macro_block_size=2,
         ffmpeg_log_level="error",
+        # half the encoding time of x264's default preset, and no larger a file for these
+        output_params=["-preset", "veryfast"],
     )
     writer.send(None)
     try:
