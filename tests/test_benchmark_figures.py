@@ -16,9 +16,9 @@ def test_figures_benchmark_runs_on_a_short_run(capsys):
     out = capsys.readouterr().out
     (row,) = rows
     assert row["run"] == "paper-exp2 capable" and row["samples"] == 4
-    kinds = [k for k in figures.KINDS if k in row]
-    assert kinds[:2] == ["figures", "gif"]
+    kinds = [k for k in (*figures.PHASES, *figures.KINDS) if k in row]
+    assert kinds[:5] == ["simulate", "data", "page", "figures", "gif"]
     for kind in kinds:
         wall, cpu = row[kind]
-        assert wall > 0 and cpu > 0
+        assert wall > 0 and cpu >= 0  # CPU time ticks in 10 ms: a tiny phase may read 0
     assert "load average at start" in out and "| total |" in out
