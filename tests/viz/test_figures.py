@@ -251,6 +251,16 @@ def test_animate_errors(run2: Result, tmp_path: Path, monkeypatch: pytest.Monkey
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.skipif(not video_available(), reason="the video extra (imageio-ffmpeg) is absent")
+def test_mp4_without_a_working_ffmpeg_is_an_output_error(
+    run2: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(tmp_path / "no-ffmpeg"))
+    with pytest.raises(OutputError, match=r"run\.mp4: cannot write the animation: ffmpeg did not"):
+        animate(run2, tmp_path / "run.mp4", max_frames=3)
+    assert list(tmp_path.iterdir()) == []
+
+
 def _frames(path: Path) -> list[np.ndarray]:
     with Image.open(path) as im:
         out = []

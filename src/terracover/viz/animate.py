@@ -314,9 +314,9 @@ class _Scene:
 class _TitleText:
     """The title of a frame drawn by Pillow, in matplotlib's font, size, colour and place.
 
-    matplotlib renders text glyph by glyph in Python: a title costs about 3 ms, more than the
-    rest of a blitted frame; FreeType through Pillow draws the same text in the same font in
-    a few tens of microseconds.
+    matplotlib 3.11 renders text glyph by glyph in Python: a title costs about 3 ms, more than
+    the rest of a blitted frame; FreeType through Pillow draws the same text in the same font
+    in a tenth of that.
     """
 
     def __init__(self, font: Any, xy: tuple[float, float], fill: tuple[int, ...]) -> None:
@@ -410,7 +410,10 @@ def _write_mp4(
         # half the encoding time of x264's default preset, and no larger a file for these
         output_params=["-preset", "veryfast"],
     )
-    writer.send(None)
+    try:
+        writer.send(None)  # finds ffmpeg and its H.264 encoder, and starts it
+    except (RuntimeError, OSError) as exc:  # no working ffmpeg (IMAGEIO_FFMPEG_EXE, a platform)
+        raise OSError(f"ffmpeg did not start: {exc}") from exc
     try:
         for image in images:
             if image.size != (width, height):
