@@ -173,6 +173,8 @@ def _repair(
 def _in_order(tri: Triangulation, local: IntArray, sites: FloatArray, guards: FloatArray) -> Rings:
     """The rings of ``tri`` (its sites' order) in the caller's: site ``i`` is ``local[i]``."""
     k = len(local)
+    if bool((local == np.arange(k)).all()):  # the usual case: the order has not changed
+        return tri.rings()
     counts = np.diff(tri.start)[local]
     start = np.zeros(k + 1, dtype=np.intp)
     np.cumsum(counts, out=start[1:])
