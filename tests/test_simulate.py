@@ -60,12 +60,19 @@ def test_capable_cost_never_rises(paper_run):
 def test_both_costs_recorded(paper_run):
     _, result = paper_run
     assert set(result.cost) == {"capable", "paper"}
-    assert result.cost["paper"].shape == result.times.shape
     assert result.cost["capable"].shape == result.times.shape
+    np.testing.assert_array_equal(result.cost_samples["capable"], result.samples)
+    # the other definition every other_every samples, and always at the first and the last
+    every = result.config.other_every
+    want = sorted({*range(0, result.steps + 1, every), result.steps})
+    assert result.cost_samples["paper"].tolist() == want
+    assert result.cost["paper"].shape == result.unassigned["paper"].shape == (len(want),)
+    assert result.robot_cost["paper"].shape == (len(want), result.n)
     # Under the paper's cells some accessible mass is owned by nobody, so its cost is lower.
     assert np.all(result.unassigned["capable"] < 1e-9)
     assert np.all(result.unassigned["paper"] > 0.01)
-    assert np.all(result.cost["paper"] < result.cost["capable"])
+    at = result.cost_samples["paper"]
+    assert np.all(result.cost["paper"] < result.cost["capable"][at])
 
 
 def test_run_is_deterministic():
@@ -123,3 +130,142 @@ def test_random_teams_stay_safe(seed, n_rabbits, n_turtles, definition, gain):
         rises = np.diff(result.cost["capable"])
         quiet = ~result.intervened.any(axis=1)
         assert np.all(rises[quiet] <= 1e-10)
+
+
+@pytest.mark.parametrize(
+    ("settings_", "want"),
+    [
+        ({"simulation.other_every": 7}, [0, 7, 14, 20]),
+        ({"simulation.other_every": 1}, list(range(21))),
+        ({"simulation.record_both": False}, [0, 20]),
+        ({"simulation.record_both": False, "simulation.other_every": 3}, [0, 20]),
+    ],
+)
+def test_the_other_definition_is_recorded_at_the_chosen_samples(settings_, want):
+    """Every other_every samples with record_both, always at the first and the last; each
+    value is the other partition of the robots at that sample."""
+    from terracover.partition import make_partitioner
+
+    sc = load_scenario("paper-exp2").with_settings(settings_)
+    result = simulate(sc, steps=20)
+    assert result.cost_samples["paper"].tolist() == want
+    assert result.cost_times("paper") == pytest.approx(0.033 * np.array(want))
+    paper = make_partitioner(sc.world, "exact", "paper")
+    for row, k in enumerate(want):
+        part = paper(result.positions[k], result.access)
+        assert result.cost["paper"][row] == part.total_cost
+        assert result.unassigned["paper"][row] == part.unassigned_mass
+        np.testing.assert_array_equal(result.robot_cost["paper"][row], part.cost)
+    # the summary always holds both definitions at the first and the last sample
+    summary = summarize(result)
+    for d in ("capable", "paper"):
+        assert summary.initial_cost[d] == result.cost[d][0]
+        assert summary.final_cost[d] == result.cost[d][-1]
+        assert summary.final_unassigned[d] == result.unassigned[d][-1]
+
+
+def test_a_run_that_converges_records_the_other_definition_at_its_last_sample():
+    sc = load_scenario("paper-exp2").with_settings({"simulation.other_every": 100})
+    result = simulate(sc)
+    assert result.converged and result.steps == 241
+    assert result.cost_samples["paper"].tolist() == [0, 100, 200, 241]
+
+
+@pytest.mark.parametrize(
+    ("keys", "record_both", "every"),
+    [("", True, 10), ("  record_both: false\n", False, 10), ("  other_every: 4\n", True, 4)],
+)
+def test_record_both_and_other_every_are_read_from_a_scenario_file(
+    tmp_path, keys, record_both, every
+):
+    """A file with record_both (as scenario files have had it) still loads; other_every too."""
+    from pathlib import Path
+
+    import terracover
+
+    builtin = Path(terracover.__file__).parent / "scenario" / "builtin" / "paper-exp2.yaml"
+    text = builtin.read_text()
+    assert "simulation:\n" in text and "record_both" not in text
+    path = tmp_path / "mine.yaml"
+    path.write_text(text.replace("simulation:\n", "simulation:\n" + keys, 1))
+    sc = load_scenario(str(path))
+    assert (sc.simulation.record_both, sc.simulation.other_every) == (record_both, every)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("simulation:\n", "simulation:\n  other_every: 0\n", 1))
+    with pytest.raises(terracover.ScenarioError, match="other_every"):
+        load_scenario(str(bad))
+
+
+def test_simulate_to_streams_every_sample_and_keeps_within_its_budget():
+    """Recorders see every sample in order, whatever the kept Result holds; a kept Result
+    holds every s-th sample and the last, in step with other_every."""
+    from terracover import Recorder, simulate_to
+
+    class Seen(Recorder):
+        def begin(self, run):
+            self.run, self.samples, self.ended, self.closed = run, [], None, False
+
+        def record(self, sample):
+            self.samples.append((sample.index, sample.last, sorted(sample.cost)))
+
+        def end(self, run):
+            self.ended = run
+
+        def close(self):
+            self.closed = True
+
+    sc = load_scenario("paper-exp2")
+    full = simulate(sc, steps=30)
+    seen = Seen()
+    kept = simulate_to(sc, [seen], steps=30, keep=10 * 8)  # 80 robot-samples of 310
+    assert [k for k, _, _ in seen.samples] == list(range(31))
+    assert [last for _, last, _ in seen.samples] == [False] * 30 + [True]
+    assert [k for k, _, c in seen.samples if c == ["capable", "paper"]] == [0, 10, 20, 30]
+    assert seen.ended.steps == 30 and seen.closed
+    assert kept.samples.tolist() == [0, 5, 10, 15, 20, 25, 30]  # stride 4 rounded to 5
+    assert kept.steps == 30 and not kept.complete and full.complete
+    np.testing.assert_array_equal(kept.positions, full.positions[kept.samples])
+    np.testing.assert_array_equal(kept.u, full.u[kept.samples[:-1]])
+    np.testing.assert_array_equal(kept.h, full.h[kept.samples])
+    np.testing.assert_array_equal(kept.cost["capable"], full.cost["capable"][kept.samples])
+    assert kept.cost_samples["paper"].tolist() == [0, 10, 20, 30]
+    np.testing.assert_array_equal(kept.cost["paper"], full.cost["paper"])
+    # the summary made as the run goes is the one of the whole run
+    from terracover.metrics import SummaryRecorder
+
+    live = SummaryRecorder()
+    simulate_to(sc, [live], steps=30, keep=80)
+    assert _same_summary(live.summary, summarize(full))
+
+
+def _same_summary(a, b):
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y)
+        else:
+            assert x == y, f.name
+    return True
+
+
+def test_a_failing_recorder_stops_the_run_and_every_recorder_is_closed():
+    from terracover import Recorder, simulate_to
+
+    class Boom(Recorder):
+        def record(self, sample):
+            if sample.index == 3:
+                raise RuntimeError("disk full")
+
+    class Closed(Recorder):
+        closed = ended = False
+
+        def end(self, run):
+            self.ended = True
+
+        def close(self):
+            self.closed = True
+
+    closed = Closed()
+    with pytest.raises(RuntimeError, match="disk full"):
+        simulate_to(load_scenario("paper-exp2"), [closed, Boom()], steps=10)
+    assert closed.closed and not closed.ended

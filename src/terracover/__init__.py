@@ -62,9 +62,11 @@ if TYPE_CHECKING:
         load_scenario,
     )
     from terracover.simulate import (
+        Recorder,
         Result,
         SimulationConfig,
         simulate,
+        simulate_to,
         simulate_world,
     )
     from terracover.world.arena import (
@@ -107,9 +109,11 @@ _LAZY = {
     "Scenario": "terracover.scenario",
     "builtin_names": "terracover.scenario",
     "load_scenario": "terracover.scenario",
+    "Recorder": "terracover.simulate",
     "Result": "terracover.simulate",
     "SimulationConfig": "terracover.simulate",
     "simulate": "terracover.simulate",
+    "simulate_to": "terracover.simulate",
     "simulate_world": "terracover.simulate",
     "Arena": "terracover.world.arena",
     "CallableDensity": "terracover.world.density",
@@ -169,6 +173,7 @@ __all__ = [
     "Partition",
     "PartitionError",
     "PlacementError",
+    "Recorder",
     "Result",
     "RobotSpec",
     "SafetyFilter",
@@ -194,5 +199,6 @@ __all__ = [
     "parse_inequality",
     "partition",
     "simulate",
+    "simulate_to",
     "simulate_world",
 ]

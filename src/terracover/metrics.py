@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from numbers import Real
 from typing import Any
 
@@ -13,9 +13,9 @@ import shapely
 from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError
-from terracover.simulate import Result
+from terracover.simulate import Recorder, Result, RunEnd, RunInfo, Sample, replay
 
-__all__ = ["RunSummary", "summarize"]
+__all__ = ["RunSummary", "SummaryRecorder", "summarize"]
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,9 @@ class RunSummary:
     ``interventions`` counts the robot-steps at which the filter changed the input; of those,
     ``speed_limited`` the ones where its speed limit was active and ``barrier_active`` the ones
     where a barrier row was (from the QP's active set; a robot-step can be both).
+    ``initial_cost`` and ``final_cost`` hold every cell definition's cost at the first and the
+    last sample (the other definition is always recorded there), ``initial_unassigned`` and
+    ``final_unassigned`` their unowned density mass.
     """
 
     steps: int
@@ -42,6 +45,8 @@ class RunSummary:
     max_centroid_distance: float
     speed_limited: int = 0
     barrier_active: int = 0
+    initial_cost: dict[str, float] = field(default_factory=dict)
+    initial_unassigned: dict[str, float] = field(default_factory=dict)
 
     def stayed(self, tol: float) -> NDArray[np.bool_]:
         """Whether each robot stayed in its domain and the arena, up to ``tol`` metres."""
@@ -61,6 +66,8 @@ class RunSummary:
             "converged": self.converged,
             "final_cost": self.final_cost,
             "final_unassigned_mass": self.final_unassigned,
+            "initial_cost": self.initial_cost,
+            "initial_unassigned_mass": self.initial_unassigned,
             "max_centroid_distance": self.max_centroid_distance,
             "filter": {
                 "interventions": self.interventions,
@@ -90,8 +97,86 @@ def _finite(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+class SummaryRecorder(Recorder):
+    """Makes a run's :class:`RunSummary` as it goes, one sample at a time (:attr:`summary`).
+
+    What it keeps is per robot (smallest barrier value, largest excursions) and per run
+    (counts, the costs at the first and last sample): flat in the number of steps.
+    """
+
+    def __init__(self) -> None:
+        self.summary: RunSummary | None = None
+
+    def begin(self, run: RunInfo) -> None:
+        n = run.n
+        self._world = run.world
+        self._access = np.asarray(run.access, dtype=np.intp)
+        self._domains = {int(d): np.flatnonzero(self._access == d) for d in np.unique(run.access)}
+        for d in self._domains:
+            shapely.prepare(run.world.domains[d].geometry)
+        self._min_h = np.full(n, np.inf)
+        self._domain = np.zeros(n)
+        self._arena = np.zeros(n)
+        self._counts = dict.fromkeys(
+            ("intervened", "fallback", "corrected", "speed_limited", "barrier_active"), 0
+        )
+        self._first: dict[str, tuple[float, float]] = {}
+        self._last: dict[str, tuple[float, float]] = {}
+        self._samples = 0
+
+    def record(self, sample: Sample) -> None:
+        p = sample.positions
+        self._samples += 1
+        np.minimum(self._min_h, sample.h, out=self._min_h)
+        for d, rows in self._domains.items():
+            geom = self._world.domains[d].geometry
+            inside = shapely.contains_xy(geom, p[rows, 0], p[rows, 1])
+            out = rows[~inside]
+            if len(out):  # inside points are at distance 0: only the others are measured
+                far = shapely.distance(geom, shapely.points(p[out]))
+                self._domain[out] = np.maximum(self._domain[out], far)
+        a = self._world.arena
+        beyond = np.maximum.reduce(
+            [a.xmin - p[:, 0], p[:, 0] - a.xmax, a.ymin - p[:, 1], p[:, 1] - a.ymax]
+        )
+        np.maximum(self._arena, beyond, out=self._arena)
+        for k in self._counts:
+            flags = getattr(sample, k)
+            if flags is not None:
+                self._counts[k] += int(np.count_nonzero(flags))
+        for name, c in sample.cost.items():
+            value = (c, sample.unassigned[name])
+            self._first.setdefault(name, value)
+            self._last[name] = value
+
+    def end(self, run: RunEnd) -> None:
+        final = run.final
+        n = len(self._min_h)
+        gap = np.linalg.norm(final.positions - final.centroid, axis=1) if n else np.zeros(0)
+        self.summary = RunSummary(
+            steps=run.steps,
+            converged=run.converged,
+            final_cost={d: float(c) for d, (c, _) in self._last.items()},
+            final_unassigned={d: float(m) for d, (_, m) in self._last.items()},
+            min_barrier=self._min_h.copy(),
+            domain_excursion=self._domain.copy(),
+            arena_excursion=self._arena.copy(),
+            interventions=self._counts["intervened"],
+            fallbacks=self._counts["fallback"],
+            corrected=self._counts["corrected"],
+            max_centroid_distance=float(gap.max()) if n else 0.0,
+            speed_limited=self._counts["speed_limited"],
+            barrier_active=self._counts["barrier_active"],
+            initial_cost={d: float(c) for d, (c, _) in self._first.items()},
+            initial_unassigned={d: float(m) for d, (_, m) in self._first.items()},
+        )
+
+
 def summarize(result: Result) -> RunSummary:
     """Check every sample of a run against the true geometry and count the filter's work.
+
+    The samples are those ``result`` holds (all of a :func:`~terracover.simulate` result);
+    ``terracover run`` makes the same summary while the run goes (:class:`SummaryRecorder`).
 
     Raises
     ------
@@ -100,39 +185,7 @@ def summarize(result: Result) -> RunSummary:
     """
     if not isinstance(result, Result):
         raise ArgumentError(f"result must be a Result of simulate(), got {type(result).__name__}")
-    world = result.world
-    T1, n, _ = result.positions.shape
-    flat = result.positions.reshape(-1, 2)
-    pts = shapely.points(flat)
-    access = np.tile(result.access, T1)
-    excursion = np.zeros(len(flat))
-    for d in np.unique(result.access):
-        rows = np.flatnonzero(access == d)
-        excursion[rows] = shapely.distance(world.domains[int(d)].geometry, pts[rows])
-    a = world.arena
-    arena_out = np.maximum.reduce(
-        [
-            a.xmin - flat[:, 0],
-            flat[:, 0] - a.xmax,
-            a.ymin - flat[:, 1],
-            flat[:, 1] - a.ymax,
-            np.zeros(len(flat)),
-        ]
-    )
-    final = result.final
-    gap = np.linalg.norm(final.positions - final.centroid, axis=1) if n else np.zeros(0)
-    return RunSummary(
-        steps=result.steps,
-        converged=result.converged,
-        final_cost={d: float(c[-1]) for d, c in result.cost.items()},
-        final_unassigned={d: float(c[-1]) for d, c in result.unassigned.items()},
-        min_barrier=result.h.min(axis=0) if T1 else np.full(n, np.inf),
-        domain_excursion=excursion.reshape(T1, n).max(axis=0),
-        arena_excursion=arena_out.reshape(T1, n).max(axis=0),
-        interventions=int(result.intervened.sum()),
-        fallbacks=int(result.fallback.sum()),
-        corrected=int(result.corrected.sum()),
-        max_centroid_distance=float(gap.max()) if n else 0.0,
-        speed_limited=int(result.speed_limited.sum()),
-        barrier_active=int(result.barrier_active.sum()),
-    )
+    recorder = SummaryRecorder()
+    replay(result, [recorder])
+    assert recorder.summary is not None
+    return recorder.summary

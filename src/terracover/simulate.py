@@ -1,7 +1,15 @@
-"""The closed loop: the Controller, a recorder, one step of the dynamics; pure, no I/O."""
+"""The closed loop: the Controller, recorders, one step of the dynamics; pure, no I/O.
+
+Each sample of a run is handed, as a :class:`Sample`, to the run's recorders
+(:class:`Recorder`): :class:`History` keeps the samples in memory and makes the
+:class:`Result`; others, outside this module, stream them to files as the run goes (see
+:mod:`terracover.io.trajectory`), so that a long run of a large team needs no whole history in
+memory. :func:`replay` feeds a finished :class:`Result` to recorders, as the loop would have.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -23,7 +31,19 @@ from terracover.world.world import World
 if TYPE_CHECKING:
     from terracover.scenario.model import Scenario
 
-__all__ = ["Result", "SimulationConfig", "simulate", "simulate_world"]
+__all__ = [
+    "History",
+    "Recorder",
+    "Result",
+    "RunEnd",
+    "RunInfo",
+    "Sample",
+    "SimulationConfig",
+    "replay",
+    "simulate",
+    "simulate_to",
+    "simulate_world",
+]
 
 
 #: Most steps a run may take, and most raster cells of the grid backend (larger values are
@@ -70,7 +90,19 @@ class SimulationConfig:
     backend: str = setting(
         "exact", "Geometry backend of the partition.", choices=BACKENDS, alias="backend"
     )
-    record_both: bool = setting(True, "Also record the other cell definition's cost.")
+    record_both: bool = setting(
+        True,
+        "Also record the other cell definition's cost, every `other_every` samples; false: only "
+        "at the first and last sample (always recorded, for the summary).",
+    )
+    other_every: int = setting(
+        10,
+        "Samples between recordings of the other cell definition's cost (with `record_both`; "
+        "1: every sample). The first and last samples are always recorded.",
+        unit="samples",
+        minimum=1,
+        maximum=MAX_STEPS,
+    )
     grid_shape: tuple[int, int] = setting(
         DEFAULT_SHAPE,
         f"Raster cells [nx, ny] of the grid backend (at most {MAX_GRID_CELLS} in all).",
@@ -107,20 +139,46 @@ class SimulationConfig:
         """The partition backends' options (each backend takes its own)."""
         return {"shape": self.grid_shape, "max_edge": self.max_edge, "order": self.order}
 
+    def records_other(self, sample: int, last: bool) -> bool:
+        """Whether the other cell definitions' cost is recorded at ``sample``.
+
+        Always at the first and the last sample; between them every ``other_every``-th sample
+        with ``record_both``, none without.
+
+        Examples
+        --------
+        >>> cfg = SimulationConfig(other_every=10)
+        >>> [k for k in range(25) if cfg.records_other(k, last=k == 24)]
+        [0, 10, 20, 24]
+        >>> SimulationConfig(record_both=False).records_other(10, last=False)
+        False
+        """
+        return sample == 0 or last or (self.record_both and sample % self.other_every == 0)
+
 
 @dataclass(frozen=True, eq=False)
 class Result:
     """A run, as arrays over time (``T`` steps run, ``T + 1`` samples).
 
+    A result of :func:`simulate` holds every sample; one kept within a budget (``keep``) holds
+    every ``s``-th sample and the last: ``samples`` says which (the rows of the per-sample
+    arrays), and ``steps`` is the run's own count either way.
+
     Attributes
     ----------
-    times : (T+1,)            positions : (T+1, n, 2) steered points (the robots, or the
-    unicycles' look-ahead points)       poses : (T+1, n, 3) unicycle poses, else None
-    h : (T+1, n) smallest barrier value
-    u, nominal : (T, n, 2)    intervened, fallback, corrected : (T, n) bool
-    speed_limited, barrier_active : (T, n) bool: of the intervened robot-steps, those where the
+    samples : (S,) sample numbers of the rows held (``arange(T + 1)`` for a whole run)
+    times : (S,)              positions : (S, n, 2) steered points (the robots, or the
+    unicycles' look-ahead points)       poses : (S, n, 3) unicycle poses, else None
+    h : (S, n) smallest barrier value
+    u, nominal : (S-1, n, 2)  the commands applied at every sample held but the last
+    intervened, fallback, corrected : (S-1, n) bool
+    speed_limited, barrier_active : (S-1, n) bool: of the intervened robot-steps, those where the
     filter's speed limit, and those where a barrier row, was active at its QP's solution
-    cost, robot_cost, unassigned : dict by cell definition of (T+1,), (T+1, n), (T+1,)
+    cost, robot_cost, unassigned : dict by cell definition of (C,), (C, n), (C,): the values at
+    the samples ``cost_samples[d]`` (C of them): every sample held for the driving definition;
+    for the other, the samples its cost was recorded at (``SimulationConfig.other_every``,
+    always the first and the last)
+    cost_samples : dict by cell definition of (C,) sample numbers (see :meth:`cost_times`)
     initial, final : the driving partition at the first and last sample
     dynamics : SingleIntegrator or Unicycle
     """
@@ -130,6 +188,7 @@ class Result:
     access: NDArray[np.intp]
     config: SimulationConfig
     filter_config: FilterConfig
+    samples: NDArray[np.intp]
     times: NDArray[np.float64]
     positions: NDArray[np.float64]
     u: NDArray[np.float64]
@@ -143,6 +202,7 @@ class Result:
     cost: dict[str, NDArray[np.float64]]
     robot_cost: dict[str, NDArray[np.float64]]
     unassigned: dict[str, NDArray[np.float64]]
+    cost_samples: dict[str, NDArray[np.intp]]
     converged: bool
     initial: Partition
     final: Partition
@@ -155,7 +215,13 @@ class Result:
 
     @property
     def steps(self) -> int:
-        return len(self.u)
+        """Steps run (``T``): the last sample's number."""
+        return int(self.samples[-1])
+
+    @property
+    def complete(self) -> bool:
+        """Whether every sample of the run is held (not only every ``s``-th)."""
+        return len(self.samples) == self.steps + 1
 
     @property
     def definition(self) -> str:
@@ -164,6 +230,217 @@ class Result:
     @property
     def final_cost(self) -> float:
         return float(self.cost[self.config.definition][-1])
+
+    def cost_times(self, definition: str) -> NDArray[np.float64]:
+        """Times (s) of the samples at which ``cost[definition]`` was recorded."""
+        return self.config.dt * self.cost_samples[definition].astype(float)
+
+
+@dataclass(frozen=True, eq=False)
+class RunInfo:
+    """What recorders are told before the first sample (:meth:`Recorder.begin`).
+
+    ``definitions`` are the cell definitions whose cost is recorded, the driving one first;
+    the others' only at the samples ``config.records_other`` says. ``samples`` are the sample
+    numbers that will be recorded when known beforehand (a :func:`replay`); for a live run
+    ``None``: ``0, 1, ...`` up to ``config.steps`` (fewer if the run converges), see
+    :attr:`planned`.
+    """
+
+    world: World
+    species: tuple[str, ...]
+    access: NDArray[np.intp]
+    config: SimulationConfig
+    filter_config: FilterConfig
+    dynamics: SingleIntegrator | Unicycle
+    definitions: tuple[str, ...]
+    samples: NDArray[np.intp] | None = None
+
+    @property
+    def n(self) -> int:
+        return len(self.species)
+
+    @property
+    def unicycle(self) -> bool:
+        return isinstance(self.dynamics, Unicycle)
+
+    @property
+    def planned(self) -> NDArray[np.intp]:
+        """The sample numbers a recorder should plan for (the most there can be)."""
+        if self.samples is not None:
+            return self.samples
+        return np.arange(self.config.steps + 1, dtype=np.intp)
+
+
+@dataclass(frozen=True, eq=False)
+class Sample:
+    """One sample of a run, as recorders receive it (:meth:`Recorder.record`).
+
+    The arrays are the loop's own and are not changed afterwards: a recorder may keep them
+    (as :class:`History` does) or copy what it needs. ``u``, ``nominal`` and the filter's
+    flags are ``None`` at the last sample (its command is not applied). ``cost``,
+    ``robot_cost`` and ``unassigned`` hold the definitions recorded at this sample (the
+    driving one always). ``partition`` is the driving partition: always in a live run; in a
+    :func:`replay` only at the first and the last sample.
+    """
+
+    index: int
+    time: float
+    positions: NDArray[np.float64]
+    poses: NDArray[np.float64] | None
+    h: NDArray[np.float64]
+    u: NDArray[np.float64] | None
+    nominal: NDArray[np.float64] | None
+    intervened: NDArray[np.bool_] | None
+    fallback: NDArray[np.bool_] | None
+    corrected: NDArray[np.bool_] | None
+    speed_limited: NDArray[np.bool_] | None
+    barrier_active: NDArray[np.bool_] | None
+    cost: dict[str, float]
+    robot_cost: dict[str, NDArray[np.float64]]
+    unassigned: dict[str, float]
+    partition: Partition | None
+    last: bool
+
+
+@dataclass(frozen=True, eq=False)
+class RunEnd:
+    """What recorders are told after the last sample (:meth:`Recorder.end`)."""
+
+    steps: int
+    converged: bool
+    initial: Partition
+    final: Partition
+
+
+class Recorder:
+    """Where the loop's samples go: :meth:`begin`, :meth:`record` per sample, :meth:`end`.
+
+    Subclasses override what they need. :meth:`close` is called last in every case, also when
+    the run fails or is interrupted (after ``end`` only if it succeeded): release files there.
+    """
+
+    def begin(self, run: RunInfo) -> None:
+        """Before the first sample."""
+
+    def record(self, sample: Sample) -> None:
+        """One sample, in order."""
+
+    def end(self, run: RunEnd) -> None:
+        """After the last sample of a run that succeeded."""
+
+    def close(self) -> None:
+        """Last of all, whether the run succeeded or not."""
+
+
+def _keep_stride(samples: int, n: int, keep: int | None, config: SimulationConfig) -> int:
+    """The stride of :class:`History`: within ``keep`` robot-samples, in step with the other
+    definition's recordings (a multiple of ``other_every``, or one of its divisors)."""
+    if keep is None:
+        return 1
+    stride = max(1, math.ceil(samples * max(n, 1) / keep))
+    every = config.other_every
+    if stride == 1 or not config.record_both:
+        return stride
+    if stride >= every:
+        return math.ceil(stride / every) * every
+    return min(d for d in range(stride, every + 1) if every % d == 0)
+
+
+class History(Recorder):
+    """Keeps the samples in memory and makes the run's :class:`Result` (:meth:`result`).
+
+    ``keep`` bounds what is kept, in robot-samples (samples times robots): every ``s``-th
+    sample and the last are kept, ``s`` the smallest stride that fits ``keep`` for the most
+    steps the run may take (rounded to keep in step with ``other_every``). ``None`` keeps
+    every sample.
+    """
+
+    def __init__(self, keep: int | None = None) -> None:
+        if keep is not None and (isinstance(keep, bool) or not isinstance(keep, int) or keep < 1):
+            raise ArgumentError(f"keep must be a positive number of robot-samples, got {keep!r}")
+        self.keep = keep
+        self._result: Result | None = None
+
+    def begin(self, run: RunInfo) -> None:
+        self._run = run
+        self._stride = _keep_stride(len(run.planned), run.n, self.keep, run.config)
+        self._rows: dict[str, list[Any]] = {
+            k: []
+            for k in (
+                "samples", "positions", "poses", "h", "u", "nominal", "intervened", "fallback",
+                "corrected", "speed_limited", "barrier_active",
+            )
+        }  # fmt: skip
+        self._cost: dict[str, list[Any]] = {d: [] for d in run.definitions}
+        self._robot_cost: dict[str, list[Any]] = {d: [] for d in run.definitions}
+        self._unassigned: dict[str, list[Any]] = {d: [] for d in run.definitions}
+        self._cost_samples: dict[str, list[int]] = {d: [] for d in run.definitions}
+
+    def record(self, sample: Sample) -> None:
+        if not (sample.last or sample.index % self._stride == 0):
+            return
+        rows = self._rows
+        rows["samples"].append(sample.index)
+        rows["positions"].append(sample.positions)
+        rows["h"].append(sample.h)
+        if sample.poses is not None:
+            rows["poses"].append(sample.poses)
+        if not sample.last:
+            for k in (
+                "u", "nominal", "intervened", "fallback", "corrected", "speed_limited",
+                "barrier_active",
+            ):  # fmt: skip
+                rows[k].append(getattr(sample, k))
+        for d, c in sample.cost.items():
+            self._cost[d].append(c)
+            self._robot_cost[d].append(sample.robot_cost[d])
+            self._unassigned[d].append(sample.unassigned[d])
+            self._cost_samples[d].append(sample.index)
+
+    def end(self, run: RunEnd) -> None:
+        info, rows, n = self._run, self._rows, self._run.n
+
+        def stack(key: str, shape: tuple[int, ...], dtype: Any = float) -> NDArray[Any]:
+            return np.array(rows[key], dtype=dtype) if rows[key] else np.zeros((0, *shape), dtype)
+
+        samples = np.array(rows["samples"], dtype=np.intp)
+        self._result = Result(
+            world=info.world,
+            species=info.species,
+            access=info.access,
+            config=info.config,
+            filter_config=info.filter_config,
+            samples=samples,
+            times=info.config.dt * samples.astype(float),
+            positions=stack("positions", (n, 2)),
+            u=stack("u", (n, 2)),
+            nominal=stack("nominal", (n, 2)),
+            h=stack("h", (n,)),
+            intervened=stack("intervened", (n,), bool),
+            fallback=stack("fallback", (n,), bool),
+            corrected=stack("corrected", (n,), bool),
+            speed_limited=stack("speed_limited", (n,), bool),
+            barrier_active=stack("barrier_active", (n,), bool),
+            cost={d: np.array(v, dtype=float) for d, v in self._cost.items()},
+            robot_cost={
+                d: np.array(v, dtype=float) if v else np.zeros((0, n))
+                for d, v in self._robot_cost.items()
+            },
+            unassigned={d: np.array(v, dtype=float) for d, v in self._unassigned.items()},
+            cost_samples={d: np.array(v, dtype=np.intp) for d, v in self._cost_samples.items()},
+            converged=run.converged,
+            initial=run.initial,
+            final=run.final,
+            dynamics=info.dynamics,
+            poses=stack("poses", (n, 3)) if info.unicycle else None,
+        )
+
+    def result(self) -> Result:
+        """The run's :class:`Result` (after the run ended)."""
+        if self._result is None:
+            raise ArgumentError("History.result: the run has not ended")
+        return self._result
 
 
 def simulate(
@@ -178,7 +455,8 @@ def simulate(
     ``partition="paper"``, ``**{"filter.speed_limit": 0.1}``; see
     :meth:`Scenario.with_settings <terracover.scenario.Scenario.with_settings>`). The team's
     start poses, gains, headings, filter, dynamics and partition are the scenario's.
-    ``progress(step, steps)`` is called after each step.
+    ``progress(step, steps)`` is called after each step. The :class:`Result` holds every
+    sample; to stream the samples elsewhere as the run goes, see :func:`simulate_to`.
 
     Raises
     ------
@@ -193,6 +471,38 @@ def simulate(
     >>> tc.simulate(tc.load_scenario("paper-exp2"), steps=5).steps
     5
     """
+    return simulate_to(scenario, (), progress=progress, **overrides)
+
+
+def simulate_to(
+    scenario: Scenario,
+    recorders: Sequence[Recorder],
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    keep: int | None = None,
+    **overrides: Any,
+) -> Result:
+    """:func:`simulate`, handing every sample to each of ``recorders`` as the run goes.
+
+    ``recorders`` are :class:`Recorder` objects, e.g.
+    :class:`terracover.io.trajectory.TrajectoryWriter`. The returned :class:`Result` holds
+    every sample, or with ``keep`` (robot-samples) every ``s``-th within that budget (see
+    :class:`History`): ``terracover run`` streams its files through recorders and keeps only
+    what its figures need.
+
+    Examples
+    --------
+    >>> import terracover as tc
+    >>> class Count(tc.Recorder):
+    ...     samples = 0
+    ...     def record(self, sample):
+    ...         self.samples += 1
+    >>> count = Count()
+    >>> tc.simulate_to(tc.load_scenario("paper-exp2"), [count], steps=5, keep=20).samples
+    array([0, 2, 4, 5])
+    >>> count.samples
+    6
+    """
     from terracover.scenario.model import Scenario
 
     if not isinstance(scenario, Scenario):
@@ -206,7 +516,7 @@ def simulate(
         ctrl = Controller(sc)
     except PlacementError as exc:  # e.g. a start inside a unicycle's margin
         raise sc.robot_error(exc) from None
-    return _run(ctrl, sc.simulation, progress)
+    return _run(ctrl, sc.simulation, progress, recorders, keep)
 
 
 def simulate_world(
@@ -220,6 +530,8 @@ def simulate_world(
     dynamics: SingleIntegrator | Unicycle | None = None,
     headings: ArrayLike | None = None,
     progress: Callable[[int, int], None] | None = None,
+    recorders: Sequence[Recorder] = (),
+    keep: int | None = None,
 ) -> Result:
     """Run the safe coverage controller (paper, eq. 4) of a team in a world, from ``positions``.
 
@@ -236,7 +548,7 @@ def simulate_world(
     and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
     the filter keeps them at least ``lookahead + body_radius`` inside their domains and the
     walls (the larger of that and ``filter_config.margin``), so the whole body stays on its
-    terrain.
+    terrain. ``recorders`` and ``keep`` are those of :func:`simulate`.
     """
     config = config if config is not None else SimulationConfig()
     dynamics = dynamics if dynamics is not None else SingleIntegrator()
@@ -260,91 +572,159 @@ def simulate_world(
         backend=config.backend,
         partition_options=config.partition_options(),
     )
-    return _run(ctrl, config, progress)
+    return _run(ctrl, config, progress, recorders, keep)
 
 
 def _run(
-    ctrl: Controller, config: SimulationConfig, progress: Callable[[int, int], None] | None
+    ctrl: Controller,
+    config: SimulationConfig,
+    progress: Callable[[int, int], None] | None,
+    recorders: Sequence[Recorder] = (),
+    keep: int | None = None,
 ) -> Result:
     """The loop: the controller's command, the record, one step of the dynamics."""
-    world, species, dynamics = ctrl.world, ctrl.species, ctrl.dynamics
+    for r in recorders:
+        if not isinstance(r, Recorder):
+            raise ArgumentError(f"recorders must be Recorder objects, got {type(r).__name__}")
+    world, dynamics = ctrl.world, ctrl.dynamics
     unicycle = isinstance(dynamics, Unicycle)
     state = ctrl.start
-    others = [d for d in DEFINITIONS if d != config.definition] if config.record_both else []
+    others = [d for d in DEFINITIONS if d != config.definition]
     watch = {
         d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
     }
-
-    traj: list[NDArray[np.float64]] = []
-    hs: list[NDArray[np.float64]] = []
-    us: list[NDArray[np.float64]] = []
-    nominals: list[NDArray[np.float64]] = []
-    poses: list[NDArray[np.float64]] = []
-    flags: dict[str, list[NDArray[np.bool_]]] = {
-        k: [] for k in ("intervened", "fallback", "corrected", "speed_limited", "barrier_active")
-    }
-    cost: dict[str, list[float]] = {d: [] for d in [config.definition, *others]}
-    robot_cost: dict[str, list[NDArray[np.float64]]] = {d: [] for d in cost}
-    unassigned: dict[str, list[float]] = {d: [] for d in cost}
-    initial: Partition | None = None
-    for step in range(config.steps + 1):
-        cmd = ctrl.step(state)
-        p, part = cmd.positions, cmd.partition
-        initial = initial if initial is not None else part
-        traj.append(p)
-        hs.append(cmd.h)
-        if unicycle:
-            poses.append(state)
-        for d, pt in [
-            (config.definition, part),
-            *((d, w(p, ctrl.access)) for d, w in watch.items()),
-        ]:
-            cost[d].append(pt.total_cost)
-            robot_cost[d].append(pt.cost)
-            unassigned[d].append(pt.unassigned_mass)
-        converged = len(p) == 0 or bool(
-            np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
-        )
-        if converged or step == config.steps:
-            break  # the last sample: its command is not applied
-        us.append(cmd.velocity)
-        nominals.append(cmd.nominal)
-        flags["intervened"].append(cmd.intervened)
-        flags["fallback"].append(cmd.fallback)
-        flags["corrected"].append(cmd.corrected)
-        flags["speed_limited"].append(cmd.speed_limited)
-        flags["barrier_active"].append(cmd.barrier_active)
-        state = dynamics.step(state, cmd.velocity, config.dt)
-        if progress is not None:
-            progress(step + 1, config.steps)
-    n = len(p)
-
-    def stack(rows: list[NDArray[np.float64]], shape: tuple[int, ...]) -> NDArray[np.float64]:
-        return np.array(rows) if rows else np.zeros((0, *shape))
-
-    steps_run = len(us)
-    return Result(
+    history = History(keep)
+    sinks: list[Recorder] = [history, *recorders]
+    info = RunInfo(
         world=world,
-        species=species,
+        species=ctrl.species,
         access=ctrl.access,
         config=config,
         filter_config=ctrl.filter_config,
-        times=config.dt * np.arange(steps_run + 1, dtype=float),
-        positions=np.array(traj),
-        u=stack(us, (n, 2)),
-        nominal=stack(nominals, (n, 2)),
-        h=np.array(hs),
-        intervened=stack(flags["intervened"], (n,)).astype(bool),  # type: ignore[arg-type]
-        fallback=stack(flags["fallback"], (n,)).astype(bool),  # type: ignore[arg-type]
-        corrected=stack(flags["corrected"], (n,)).astype(bool),  # type: ignore[arg-type]
-        speed_limited=stack(flags["speed_limited"], (n,)).astype(bool),  # type: ignore[arg-type]
-        barrier_active=stack(flags["barrier_active"], (n,)).astype(bool),  # type: ignore[arg-type]
-        cost={d: np.array(v) for d, v in cost.items()},
-        robot_cost={d: np.array(v) for d, v in robot_cost.items()},
-        unassigned={d: np.array(v) for d, v in unassigned.items()},
-        converged=converged,
-        initial=initial if initial is not None else part,
-        final=part,
         dynamics=dynamics,
-        poses=np.array(poses) if unicycle else None,
+        definitions=(config.definition, *others),
     )
+    try:
+        for r in sinks:
+            r.begin(info)
+        initial: Partition | None = None
+        for step in range(config.steps + 1):
+            cmd = ctrl.step(state)
+            p, part = cmd.positions, cmd.partition
+            initial = initial if initial is not None else part
+            converged = len(p) == 0 or bool(
+                np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
+            )
+            last = converged or step == config.steps  # the last sample: its command is not applied
+            parts = [(config.definition, part)]
+            if config.records_other(step, last):
+                parts += [(d, w(p, ctrl.access)) for d, w in watch.items()]
+            sample = Sample(
+                index=step,
+                time=config.dt * step,
+                positions=p,
+                poses=state if unicycle else None,
+                h=cmd.h,
+                u=None if last else cmd.velocity,
+                nominal=None if last else cmd.nominal,
+                intervened=None if last else cmd.intervened,
+                fallback=None if last else cmd.fallback,
+                corrected=None if last else cmd.corrected,
+                speed_limited=None if last else cmd.speed_limited,
+                barrier_active=None if last else cmd.barrier_active,
+                cost={d: pt.total_cost for d, pt in parts},
+                robot_cost={d: pt.cost for d, pt in parts},
+                unassigned={d: pt.unassigned_mass for d, pt in parts},
+                partition=part,
+                last=last,
+            )
+            for r in sinks:
+                r.record(sample)
+            if last:
+                break
+            state = dynamics.step(state, cmd.velocity, config.dt)
+            if progress is not None:
+                progress(step + 1, config.steps)
+        end = RunEnd(
+            steps=step,
+            converged=converged,
+            initial=initial if initial is not None else part,
+            final=part,
+        )
+        for r in sinks:
+            r.end(end)
+    finally:
+        for r in sinks:
+            r.close()
+    return history.result()
+
+
+def replay(result: Result, recorders: Sequence[Recorder]) -> None:
+    """Hand a finished run's samples to ``recorders``, as the loop did while it ran.
+
+    The samples are the rows ``result`` holds (every sample of a :func:`simulate` result);
+    the driving partition is given at the first and the last sample only (``Sample.partition``
+    is ``None`` between them). So a file written from a :class:`Result` is the one streamed
+    during the run.
+
+    Raises
+    ------
+    ArgumentError
+        ``result`` not a Result, or a recorder not a :class:`Recorder`.
+    """
+    if not isinstance(result, Result):
+        raise ArgumentError(f"result must be a Result of simulate(), got {type(result).__name__}")
+    for r in recorders:
+        if not isinstance(r, Recorder):
+            raise ArgumentError(f"recorders must be Recorder objects, got {type(r).__name__}")
+    definitions = (result.definition, *(d for d in result.cost if d != result.definition))
+    info = RunInfo(
+        world=result.world,
+        species=result.species,
+        access=result.access,
+        config=result.config,
+        filter_config=result.filter_config,
+        dynamics=result.dynamics,
+        definitions=definitions,
+        samples=result.samples,
+    )
+    rows = {d: {int(k): j for j, k in enumerate(result.cost_samples[d])} for d in definitions}
+    try:
+        for r in recorders:
+            r.begin(info)
+        count = len(result.samples)
+        for j, k in enumerate(result.samples.tolist()):
+            last = j == count - 1
+            at = {d: rows[d][k] for d in definitions if k in rows[d]}
+            sample = Sample(
+                index=k,
+                time=float(result.times[j]),
+                positions=result.positions[j],
+                poses=None if result.poses is None else result.poses[j],
+                h=result.h[j],
+                u=None if last else result.u[j],
+                nominal=None if last else result.nominal[j],
+                intervened=None if last else result.intervened[j],
+                fallback=None if last else result.fallback[j],
+                corrected=None if last else result.corrected[j],
+                speed_limited=None if last else result.speed_limited[j],
+                barrier_active=None if last else result.barrier_active[j],
+                cost={d: float(result.cost[d][i]) for d, i in at.items()},
+                robot_cost={d: result.robot_cost[d][i] for d, i in at.items()},
+                unassigned={d: float(result.unassigned[d][i]) for d, i in at.items()},
+                partition=result.final if last else result.initial if j == 0 else None,
+                last=last,
+            )
+            for r in recorders:
+                r.record(sample)
+        end = RunEnd(
+            steps=result.steps,
+            converged=result.converged,
+            initial=result.initial,
+            final=result.final,
+        )
+        for r in recorders:
+            r.end(end)
+    finally:
+        for r in recorders:
+            r.close()

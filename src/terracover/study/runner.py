@@ -156,6 +156,9 @@ def _trajectory(result: Result) -> bytes:
         arrays["poses"] = result.poses
     for d, c in result.cost.items():
         arrays[f"cost_{d}"] = c
+        # the samples of cost_{d}: every one for the driving definition, those recorded
+        # (simulation.other_every; always the first and last) for the other
+        arrays[f"cost_samples_{d}"] = result.cost_samples[d]
     np.savez_compressed(buf, **arrays)
     return buf.getvalue()
 

@@ -278,7 +278,7 @@ class _Scene:
     def _title(self, k: int) -> str:
         # The time changes in every frame, so no two frames are identical (a GIF writer merges
         # identical ones, and the number of frames is part of the contract).
-        return f"t = {self.result.times[k]:6.2f} s   (iteration {k})"
+        return f"t = {self.result.times[k]:6.2f} s   (iteration {self.result.samples[k]})"
 
     def frames(
         self, indices: NDArray[np.intp], progress: FrameProgress | None = None

@@ -288,7 +288,7 @@ def plot_cost(
         h = result.cost[d]
         driving = d == result.definition
         ax.plot(
-            np.arange(len(h)),
+            result.cost_samples[d],  # the other definition: the samples it was recorded at
             h,
             ls="-" if driving else "--",
             lw=1.8 if driving else 1.4,
@@ -303,7 +303,7 @@ def plot_cost(
         # Plain numbers: a cost axis spans about a decade, where 6x10^-1 labels only crowd.
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
-    ax.set_xlim(0, max(len(result.times) - 1, 1))
+    ax.set_xlim(0, max(result.steps, 1))
     ax.set_xlabel("iteration", fontsize=9)
     ax.set_ylabel(r"cost $\mathcal{H}$", fontsize=9)
     ax.tick_params(which="both", labelsize=8)
