@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from terracover.cli import main
@@ -78,18 +79,53 @@ def test_run_writes_every_file(tmp_path, capsys):
         "initial.png",
         "scenario.yaml",
         "summary.json",
-        "trajectory.csv",
+        "trajectory.parquet",
         "viewer.json",
     ]
-    header = (out_dir / "trajectory.csv").read_text().splitlines()[0]
-    assert header == "step,t,robot,species,x,y,ux,uy,ux_nominal,uy_nominal,h"
-    rows = (out_dir / "trajectory.csv").read_text().splitlines()[1:]
-    assert len(rows) == 16 * 10
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out_dir / "trajectory.parquet")
+    assert table.column_names[:11] == [
+        "step", "t", "robot", "species", "x", "y", "ux", "uy", "ux_nominal", "uy_nominal", "h",
+    ]  # fmt: skip
+    assert table.num_rows == 16 * 10
     assert (out_dir / "cost.csv").read_text().startswith("step,t,cost,")
     summary = json.loads((out_dir / "summary.json").read_text())
     assert summary["steps"] == 15 and summary["all_stayed_in_domain"] is True
     assert len(summary["robots"]) == 10
     assert {"interventions", "fallbacks"} <= set(summary["filter"])
+    # both cell definitions at the first and the last sample, whatever other_every records
+    for key in ("initial_cost", "final_cost", "initial_unassigned_mass", "final_unassigned_mass"):
+        assert set(summary[key]) == {"capable", "paper"}
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet", "none"])
+def test_run_writes_the_trajectory_format_asked_for(tmp_path, capsys, fmt):
+    from terracover import load_scenario, simulate
+    from terracover.io import read_trajectory
+
+    out_dir = tmp_path / "run"
+    args = ["run", "paper-exp2", "--out", str(out_dir), "--steps", "12", "--quiet"]
+    code, _, err = run_cli([*args, "--no-figures", "--trajectory", fmt], capsys)
+    assert code == 0, err
+    files = sorted(p.name for p in out_dir.glob("trajectory.*"))
+    assert files == ([] if fmt == "none" else [f"trajectory.{fmt}"])
+    assert (out_dir / "summary.json").is_file() and (out_dir / "cost.csv").is_file()
+    if fmt == "csv":  # the columns of earlier versions' trajectory.csv come first, in order
+        header = (out_dir / "trajectory.csv").read_text().splitlines()[0]
+        assert header.startswith("step,t,robot,species,x,y,ux,uy,ux_nominal,uy_nominal,h,")
+    if fmt != "none":
+        back = read_trajectory(out_dir / f"trajectory.{fmt}")
+        want = simulate(load_scenario("paper-exp2"), steps=12)
+        np.testing.assert_array_equal(back["positions"], want.positions)
+        np.testing.assert_array_equal(back["u"], want.u)
+
+
+def test_run_help_names_the_trajectory_formats(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "--trajectory {parquet,csv,none}" in out and "parquet (trajectory.parquet" in out
 
 
 def test_run_refuses_a_non_empty_folder_and_keeps_it(tmp_path, capsys):
@@ -122,19 +158,48 @@ def test_run_refuses_a_non_empty_folder_and_keeps_it(tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == ["keep"]  # no stray staging folders
 
 
-def test_failed_run_leaves_nothing(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize(
+    ("fault", "exit_code"), [(KeyboardInterrupt, 130), (OSError(28, "No space left"), 2)]
+)
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_a_run_failing_while_it_streams_leaves_nothing(
+    tmp_path, capsys, monkeypatch, fault, exit_code, fmt
+):
+    """Ctrl-C or a full disk in the middle of the run, after chunks of the trajectory and lines
+    of cost.csv were written into the stage: no output folder, no stray stage, old untouched."""
     import terracover.jobs as jobs
+    from terracover.io.results import ResultsWriter
 
-    def boom(*args, **kwargs):
-        raise KeyboardInterrupt
+    seen = []
 
-    monkeypatch.setattr(jobs, "write_results", boom)
+    class Failing(ResultsWriter):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **{**kwargs, "chunk_rows": 20})  # a chunk every 2 samples
+
+        def record(self, sample):
+            super().record(sample)
+            if sample.index == 5:
+                seen.extend(p.name for p in self.folder.iterdir())
+                if isinstance(fault, OSError):
+                    from terracover.io.results import _write_error
+
+                    raise _write_error(self.folder / "cost.csv", fault)
+                raise fault
+
+    monkeypatch.setattr(jobs, "ResultsWriter", Failing)
     out_dir = tmp_path / "new"
-    code, _, err = run_cli(
-        ["run", "paper-exp1", "--out", str(out_dir), "--steps", "2", "--quiet"], capsys
-    )
-    assert code == 130 and "interrupted" in err
+    args = ["run", "paper-exp2", "--out", str(out_dir), "--steps", "20", "--quiet"]
+    code, _, err = run_cli([*args, "--trajectory", fmt], capsys)
+    assert code == exit_code, err
+    assert sorted(seen) == ["cost.csv", f"trajectory.{fmt}"]  # half-written, in the stage
     assert list(tmp_path.iterdir()) == []
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "precious.txt").write_text("mine")
+    code, _, err = run_cli([*args, "--trajectory", fmt, "--out", str(keep), "--force"], capsys)
+    assert code == exit_code, err
+    assert [p.name for p in tmp_path.iterdir()] == ["keep"]
+    assert [p.name for p in keep.iterdir()] == ["precious.txt"]
 
 
 def test_bad_scenario_gives_one_line_and_exit_2(tmp_path, capsys):

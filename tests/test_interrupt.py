@@ -36,15 +36,14 @@ def test_an_interrupt_a_library_swallows_still_stops_the_job(tmp_path, capsys, m
     """The flag is sticky: the run goes on, but nothing replaces the old folder, and exit 130."""
     import terracover.jobs as jobs
 
-    real = jobs.write_results
+    class Swallowing(jobs.ResultsWriter):
+        def end(self, run):
+            # what a broad `except BaseException` in a library does
+            with contextlib.suppress(KeyboardInterrupt):
+                os.kill(os.getpid(), signal.SIGINT)
+            return super().end(run)
 
-    def swallowing(*args, **kwargs):
-        # what a broad `except BaseException` in a library does
-        with contextlib.suppress(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(jobs, "write_results", swallowing)
+    monkeypatch.setattr(jobs, "ResultsWriter", Swallowing)
     out = old_folder(tmp_path)
     code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
     assert code == 130
@@ -143,12 +142,18 @@ def test_interrupt_at_a_named_moment(tmp_path, capsys, monkeypatch, moment):
         os.kill(os.getpid(), signal.SIGINT)
         raise AssertionError("the SIGINT did not interrupt")
 
+    class Interrupted(jobs.ResultsWriter):
+        def record(self, sample):  # in the middle of the run, while the data files stream
+            super().record(sample)
+            if sample.index == 1:
+                interrupted()
+
     if moment == "figures":
         import terracover.viz
 
         monkeypatch.setattr(terracover.viz, "save_figures", interrupted)
     else:
-        monkeypatch.setattr(jobs, "write_results", interrupted)
+        monkeypatch.setattr(jobs, "ResultsWriter", Interrupted)
     out = old_folder(tmp_path)
     code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
     assert code == 130, capsys.readouterr().err

@@ -146,37 +146,35 @@ def _check_animation_format(args: argparse.Namespace) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from terracover.io.output import check_target, staged_folder
-    from terracover.jobs import write_figures, write_run
-    from terracover.simulate import simulate
+    from terracover.jobs import stream_run, write_figures
+    from terracover.simulate import Recorder
 
     out = Path(args.out)
     check_target(out, args.force)  # refuse before spending minutes on the run
     if args.animation:
         _check_animation_format(args)
     scenario = _scenario(args)
-    steps = args.steps if args.steps is not None else scenario.simulation.steps
-    bars = _Bars(args.quiet)
     overrides = {"steps": args.steps, "partition": args.partition, "backend": args.backend}
-    try:
-        result = simulate(
-            scenario,
-            progress=bars(scenario.name, steps),
-            **{name: value for name, value in overrides.items() if value is not None},
-        )
-    finally:
-        bars.finish()
-    source = scenario.with_settings({k: v for k, v in overrides.items() if v is not None})
+    scenario = scenario.with_settings({k: v for k, v in overrides.items() if v is not None})
+    bars = _Bars(args.quiet)
+
+    class _Done(Recorder):  # the bar is complete once the last sample is recorded
+        def end(self, run: object) -> None:
+            bars.finish()
+
+    # The files are written into the staged folder while the run goes: an error or Ctrl-C at
+    # any moment drops the stage, and the folder appears only once everything is written.
     with staged_folder(out, force=args.force) as stage:
-        summary = write_run(
-            result,
-            stage,
-            scenario.name,
-            figures=False,  # drawn below, with progress
-            animation=False,
-            html=args.html,
-            source=source,
-        )
         try:
+            result, summary = stream_run(
+                scenario,
+                stage,
+                progress=bars(scenario.name, scenario.simulation.steps),
+                recorders=[_Done()],
+                viewer=not args.no_viewer,
+                html=args.html,
+                trajectory=args.trajectory,
+            )
             write_figures(
                 result,
                 stage,
@@ -260,6 +258,7 @@ EXAMPLES = """\
 examples:
   terracover check paper-exp2                 validate a scenario, summarise its world
   terracover run paper-exp2 --out runs/exp2   simulate; data and figures into runs/exp2
+  terracover run paper-exp2 --out runs/csv --trajectory csv    the trajectory as CSV
   terracover run my.yaml --team team.csv --out runs/mine --animation
   terracover cells paper-exp2 --partition paper
   terracover reproduce --out results          the paper's two experiments, report.md
@@ -274,6 +273,9 @@ empty: 0); any column order, one robot a row. See docs/scenarios.md.
 exit codes: 0 done; 2 bad input (one line on stderr); 3 numerical failure; 4 study runs lost;
 130 interrupted (nothing half-written); 1 internal error (rerun with --debug).
 """
+
+#: ``run --trajectory``: as terracover.io.results.TRAJECTORY_FORMATS (not imported for --help).
+TRAJECTORY_CHOICES = ("parquet", "csv", "none")
 
 TEAM_HELP = (
     "team CSV replacing the scenario's team: header species,x,y, optional gain (1/s) and "
@@ -374,13 +376,30 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="simulate a scenario and write data and figures",
         epilog="examples: terracover run paper-exp2 --out runs/exp2; "
-        "terracover run my.yaml --team team.csv --steps 500 --out runs/mine --force",
+        "terracover run my.yaml --team team.csv --steps 500 --out runs/mine --force\n\n"
+        + textwrap.fill(
+            "The files are written into a staged folder as the run goes and appear at --out "
+            "when all are complete: trajectory, cost.csv, summary.json, viewer.json, "
+            "scenario.yaml, figures. The other cell definition's cost is recorded every "
+            "simulation.other_every samples (10) and always at the first and last. See "
+            "docs/outputs.md.",
+            width=96,
+            break_on_hyphens=False,
+        ),
     )
     scenario_args(p)
     partition_args(p, None)
     p.add_argument("--out", required=True, help="output folder (must be new or empty)")
     p.add_argument(
         "--steps", type=int, help="most steps (default: the scenario's simulation.steps)"
+    )
+    p.add_argument(
+        "--trajectory",
+        choices=TRAJECTORY_CHOICES,
+        default="parquet",
+        help="format of the trajectory, written in chunks as the run goes: parquet "
+        "(trajectory.parquet, the default), csv (trajectory.csv, the same columns as text) or "
+        "none (no trajectory file)",
     )
     p.add_argument("--no-figures", action="store_true", help="write data files only")
     p.add_argument(
@@ -390,6 +409,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     animation_format_arg(p)
     p.add_argument("--html", action="store_true", help="also write view.html, the run's page")
+    p.add_argument(
+        "--no-viewer", action="store_true", help="no viewer.json (the data of the run's page)"
+    )
     p.add_argument("--force", action="store_true", help="replace a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     p.set_defaults(func=cmd_run)

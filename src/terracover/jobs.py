@@ -5,15 +5,17 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from terracover.io.output import staged_folder
-from terracover.io.results import summary_data, write_results
+from terracover.io.results import ResultsWriter, summary_data, write_results
+from terracover.io.trajectory import DEFAULT_FORMAT
 from terracover.metrics import RunSummary
 from terracover.scenario.load import load_scenario
-from terracover.simulate import Result, simulate
+from terracover.simulate import Recorder, Result, simulate, simulate_to
 from terracover.workers import Progress, no_progress, run_in_processes
 
 if TYPE_CHECKING:
@@ -21,10 +23,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BARRIER_SCENARIOS",
+    "KEEP",
     "PAPER_SCENARIOS",
     "Progress",
     "default_jobs",
     "reproduce",
+    "stream_run",
     "write_figures",
     "write_run",
 ]
@@ -33,6 +37,10 @@ PAPER_SCENARIOS = ("paper-exp1", "paper-exp2")
 #: Run by :func:`reproduce` after the paper's: worlds where the terrain barriers bind (in the
 #: paper's experiments they never do), driven by the default ``capable`` cells only.
 BARRIER_SCENARIOS = ("paper-exp2-water",)
+#: Most robot-samples :func:`stream_run` keeps in memory, for the figures and the animation:
+#: beyond it every ``s``-th sample (see :class:`terracover.simulate.History`); the data files
+#: and the viewer's data are written from every sample as the run goes.
+KEEP = 1_000_000
 
 
 def write_run(
@@ -45,14 +53,16 @@ def write_run(
     viewer: bool = True,
     html: bool = False,
     source: Scenario | None = None,
+    trajectory: str = DEFAULT_FORMAT,
 ) -> RunSummary:
     """Data files, and optionally figures and a GIF, of one run into an existing folder.
 
     ``viewer`` writes the viewer page's data (``viewer.json``, what ``terracover view`` reads),
     ``html`` the page itself (``view.html``); ``source``, the scenario as run, is written as
-    ``scenario.yaml``.
+    ``scenario.yaml``. ``trajectory`` is the trajectory's format (``parquet``, ``csv`` or
+    ``none``; see :mod:`terracover.io.trajectory`).
     """
-    summary = write_results(result, folder, scenario)
+    summary = write_results(result, folder, scenario, trajectory=trajectory)
     if viewer or html or source is not None:
         from terracover.viewer import write_viewer_files
 
@@ -66,6 +76,54 @@ def write_run(
 
         animate(result, folder / "animation.gif")
     return summary
+
+
+def stream_run(
+    scenario: Scenario,
+    folder: Path,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    viewer: bool = True,
+    html: bool = False,
+    trajectory: str = DEFAULT_FORMAT,
+    keep: int = KEEP,
+    recorders: Sequence[Recorder] = (),
+) -> tuple[Result, RunSummary]:
+    """Run ``scenario`` and write its data files into an existing (staged) folder as it goes.
+
+    What ``terracover run`` does before its figures (:func:`write_figures`): the data files
+    (:class:`~terracover.io.results.ResultsWriter`) and the viewer's data
+    (:class:`~terracover.viewer.data.PageRecorder`) are made from every sample while the run
+    goes, and only ``keep`` robot-samples are held in memory (every sample of a run that fits),
+    for the figures and the animation; then ``viewer.json`` (and with ``html`` ``view.html``)
+    and ``scenario.yaml``, the scenario as run. Returns what is kept of the run and its summary
+    (from every sample). ``recorders`` are more recorders of the run (after the files' own).
+    A run that fails or is interrupted leaves its files incomplete: ``folder`` must be a staged
+    one (:func:`terracover.io.output.staged_folder`).
+    """
+    name = scenario.name
+    writer = ResultsWriter(folder, name, trajectory=trajectory)
+    sinks: list[Recorder] = [writer]
+    page = None
+    if viewer or html:
+        from terracover.viewer.data import PageRecorder
+
+        page = PageRecorder(name)
+        sinks.append(page)
+    result = simulate_to(scenario, [*sinks, *recorders], progress=progress, keep=keep)
+    assert writer.summary is not None
+    from terracover.viewer import write_viewer_files
+
+    write_viewer_files(
+        result,
+        folder,
+        name,
+        viewer=viewer,
+        html=html,
+        source=scenario,
+        data=None if page is None else page.data,
+    )
+    return result, writer.summary
 
 
 def write_figures(
@@ -226,7 +284,8 @@ def report_markdown(rows: list[dict[str, Any]], figures: bool) -> str:
         "# terracover: the paper's two experiments",
         "",
         "Each experiment is run with the robots driven by each cell definition (`capable`, the",
-        "default, and `paper`, the paper's literal V_i); both costs are recorded at every sample.",
+        "default, and `paper`, the paper's literal V_i); both costs are recorded at the first and",
+        "the last sample, the other definition's every `simulation.other_every` samples between.",
         "Uncovered mass is the density mass of the robots' accessible domains that no cell holds.",
         "",
         "| experiment | driven by | steps | converged | final H (capable) | final H (paper) "

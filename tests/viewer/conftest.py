@@ -31,6 +31,8 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "--html",
             "--no-figures",
             "--quiet",
+            "--trajectory",
+            "csv",  # read below as a reader of trajectory.csv would
         ]
     )
     assert code == 0

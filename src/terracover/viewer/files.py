@@ -30,11 +30,14 @@ def write_viewer_files(
     viewer: bool = True,
     html: bool = False,
     source: Scenario | None = None,
+    data: dict[str, Any] | None = None,
 ) -> dict[str, Any] | None:
     """Write ``viewer.json`` (and with ``html`` ``view.html``) of a run into ``folder``.
 
-    ``source``, the scenario as run, is written as ``scenario.yaml``. Returns the page data
-    (``None`` with neither ``viewer`` nor ``html``).
+    ``source``, the scenario as run, is written as ``scenario.yaml``. ``data`` is the page
+    data if already made (by a :class:`~terracover.viewer.data.PageRecorder` during the run),
+    else it is made from ``result``. Returns the page data (``None`` with neither ``viewer``
+    nor ``html``).
 
     Raises
     ------
@@ -48,7 +51,8 @@ def write_viewer_files(
         _write(folder / SCENARIO_FILE, dump_scenario(source))
     if not (viewer or html):
         return None
-    data = page_data(result, scenario)
+    if data is None:
+        data = page_data(result, scenario)
     _write(folder / DATA_FILE, json.dumps(data, separators=(",", ":")) + "\n")
     if html:
         _write(folder / PAGE_FILE, render_page(data))

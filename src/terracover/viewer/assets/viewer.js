@@ -320,7 +320,9 @@
       axes: [{ label: "t (s)" }, {}],
       series: [{ label: "t", value: function (u, v) { return v == null ? "" : v.toFixed(3); } }].concat(
         names.map(function (nm, i) {
-          return { label: nm, stroke: colors[i], width: 1.5,
+          // spanGaps: the other cell definition's cost is recorded at some frames only (null
+          // at the others); its line joins the samples it has.
+          return { label: nm, stroke: colors[i], width: 1.5, spanGaps: true,
             value: function (u, v) { return v == null ? "" : v.toPrecision(5); } };
         })),
     };
