@@ -10,7 +10,15 @@
   ``--long`` and ``--short`` steps with ``--no-figures --quiet``; the time per step is the
   difference of the two wall times over the difference of the steps (so the start-up and the
   world's construction cancel), and the peak RSS is the longer run's (``wait4``);
-* ``terracover reproduce`` (with its figures and GIFs) as one process: wall time and peak RSS.
+* ``terracover reproduce`` (with its figures and GIFs) as one process: wall time and peak RSS;
+* peak memory of ``terracover run`` with ``--memory-robots`` (10,000) for each of
+  ``--memory-steps`` (200 and 1,000), ``--no-figures --quiet``: the peak RSS of each process
+  (``wait4``), to show it flat in the number of steps;
+* the writing share of a run: ``terracover run`` of ``--writing-robots`` (1,000) for
+  ``--writing-steps`` (200), ``--no-figures --quiet``, in a child process whose writers are
+  timed (the data files streamed during the run, the page's data kept during it, and what is
+  written at the end: ``viewer.json``, ``scenario.yaml``), against the command's wall time, for
+  the Parquet trajectory (the default) and for ``--trajectory csv``.
 
 Every process-level measurement is repeated ``--rounds`` times and the median is given.
 
@@ -20,6 +28,8 @@ Run from the repository root: ``PYTHONPATH=src python -m benchmarks.user``.
 from __future__ import annotations
 
 import argparse
+import functools
+import json
 import os
 import statistics
 import subprocess
@@ -106,6 +116,129 @@ def run_per_step(robots: int, short: int, long: int, rounds: int, seed: int = 0)
     }
 
 
+def _team_csv(folder: Path, robots: int, seed: int = 0) -> Path:
+    base = load_scenario(SCENARIO)
+    species, start = random_team(base.world, robots, np.random.default_rng(seed))
+    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    csv = folder / f"team-{robots}.csv"
+    csv.write_text(team_to_csv(team), encoding="utf-8")
+    return csv
+
+
+def run_memory(robots: int, steps: list[int], rounds: int) -> list[dict[str, Any]]:
+    """Peak RSS (MB) and wall time (s) of ``terracover run`` of ``robots`` for each of ``steps``."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = _team_csv(Path(tmp), robots)
+        for n_steps in steps:
+            walls, rss = [], []
+            for r in range(rounds):
+                out = Path(tmp) / f"mem-{n_steps}-{r}"
+                cmd = [sys.executable, "-m", "terracover.cli", "run", SCENARIO, "--team", str(csv)]
+                cmd += ["--steps", str(n_steps), "--out", str(out), "--no-figures", "--quiet"]
+                wall, peak = _timed(cmd)
+                walls.append(wall)
+                rss.append(peak)
+            rows.append(
+                {
+                    "robots": robots,
+                    "steps": n_steps,
+                    "peak_rss_mb": statistics.median(rss),
+                    "rss_range_mb": (min(rss), max(rss)),
+                    "wall_s": statistics.median(walls),
+                }
+            )
+    return rows
+
+
+#: Which timers a writing share adds up (the rest is the simulation, start-up and imports).
+WRITING = ("data files", "page data", "end files")
+
+
+def time_writing(argv: list[str]) -> dict[str, float]:
+    """Run ``terracover`` with ``argv`` in this process, timing its writers (seconds).
+
+    ``data files`` is the :class:`~terracover.io.results.ResultsWriter` (trajectory, cost.csv,
+    summary.json) during and at the end of the run, ``page data`` the
+    :class:`~terracover.viewer.data.PageRecorder` (its frames and cells), ``end files`` what
+    is written after the loop (``viewer.json``, ``scenario.yaml``, figures if any), ``simulate``
+    the loop with its recorders, ``command`` the whole command.
+    """
+    start = time.perf_counter()
+    import terracover.jobs as jobs
+    from terracover.cli import main
+    from terracover.io.results import ResultsWriter
+    from terracover.viewer.data import PageRecorder
+
+    spent: dict[str, float] = dict.fromkeys((*WRITING, "simulate"), 0.0)
+
+    def timed(owner: Any, name: str, key: str) -> None:
+        real = getattr(owner, name)
+
+        @functools.wraps(real)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            t = time.perf_counter()
+            try:
+                return real(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - t
+
+        setattr(owner, name, wrapper)
+
+    for method in ("begin", "record", "end", "close"):
+        timed(ResultsWriter, method, "data files")
+        timed(PageRecorder, method, "page data")
+    timed(jobs, "_write_views", "end files")
+    timed(jobs, "simulate_to", "simulate")
+    code = main(argv)
+    if code != 0:
+        raise RuntimeError(f"terracover {' '.join(argv)} exited {code}")
+    spent["command"] = time.perf_counter() - start
+    return spent
+
+
+def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
+    """The writing share of ``terracover run`` (``--no-figures``), Parquet and CSV trajectory."""
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root / "src"), str(root)])}
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = _team_csv(Path(tmp), robots)
+        for fmt in ("parquet", "csv"):
+            measured = []
+            for r in range(rounds):
+                argv = ["run", SCENARIO, "--team", str(csv), "--steps", str(steps)]
+                argv += ["--out", str(Path(tmp) / f"w-{fmt}-{r}"), "--no-figures", "--quiet"]
+                argv += ["--trajectory", fmt]
+                code = (
+                    "import json, sys; from benchmarks.user import time_writing; "
+                    "print(json.dumps(time_writing(sys.argv[1:])))"
+                )
+                proc = subprocess.run(
+                    [sys.executable, "-c", code, *argv],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=False,
+                )
+                if proc.returncode != 0:
+                    raise RuntimeError(f"writing share ({fmt}) failed: {proc.stderr.strip()}")
+                measured.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+            share = [sum(m[k] for k in WRITING) / m["command"] for m in measured]
+            mid = sorted(range(rounds), key=lambda i: share[i])[rounds // 2]
+            rows.append(
+                {
+                    "robots": robots,
+                    "steps": steps,
+                    "format": fmt,
+                    "share": share[mid],
+                    "share_range": (min(share), max(share)),
+                    **{k: measured[mid][k] for k in (*WRITING, "simulate", "command")},
+                }
+            )
+    return rows
+
+
 def reproduce_wall(rounds: int) -> dict[str, Any]:
     """Wall time (s) and peak RSS (MB) of ``terracover reproduce`` with figures and GIFs."""
     walls, rss = [], []
@@ -131,12 +264,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--short", type=int, default=10)
     ap.add_argument("--long", type=int, default=70)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--memory-robots", type=int, default=10000)
+    ap.add_argument("--memory-steps", type=int, nargs="+", default=[200, 1000])
+    ap.add_argument("--writing-robots", type=int, default=1000)
+    ap.add_argument("--writing-steps", type=int, default=200)
     ap.add_argument("--no-run", action="store_true", help="skip the terracover run timing")
     ap.add_argument("--no-reproduce", action="store_true", help="skip the reproduce timing")
+    ap.add_argument("--no-memory", action="store_true", help="skip the peak memory of run")
+    ap.add_argument("--no-writing", action="store_true", help="skip the writing share of run")
     args = ap.parse_args(argv)
     load = os.getloadavg()[0]
     print(f"terracover, what a user sees ({SCENARIO}); load average at start {load:.2f}")
-    out: dict[str, Any] = {"load": load, "controller": [], "run": None, "reproduce": None}
+    out: dict[str, Any] = {
+        "load": load,
+        "controller": [],
+        "run": None,
+        "reproduce": None,
+        "memory": None,
+        "writing": None,
+    }
     print("| Controller.step, n | median (ms) wall (CPU) | p90 (ms) |\n|---|---|---|")
     for n in args.sizes:
         row = controller_step(n, args.repeats, args.warmup)
@@ -159,6 +305,32 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"terracover reproduce: {rep['wall_s']:.1f} s wall (runs: {runs}), "
             f"peak RSS {rep['peak_rss_mb']:.0f} MB"
         )
+    if not args.no_memory:
+        rows = run_memory(args.memory_robots, args.memory_steps, args.rounds)
+        out["memory"] = rows
+        print("| terracover run, robots | steps | peak RSS (MB) (range) | wall (s) |")
+        print("|---|---|---|---|")
+        for m in rows:
+            lo, hi = m["rss_range_mb"]
+            print(
+                f"| {m['robots']:,} | {m['steps']:,} | {m['peak_rss_mb']:.0f} ({lo:.0f}-{hi:.0f}) "
+                f"| {m['wall_s']:.1f} |"
+            )
+    if not args.no_writing:
+        rows = writing_share(args.writing_robots, args.writing_steps, args.rounds)
+        out["writing"] = rows
+        print(
+            "| terracover run, robots x steps | trajectory | writing share (range) | data files (s) "
+            "| page data (s) | viewer.json + scenario.yaml (s) | simulate (s) | command (s) |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+        for w in rows:
+            lo, hi = w["share_range"]
+            print(
+                f"| {w['robots']:,} x {w['steps']:,} | {w['format']} | {100 * w['share']:.1f}% "
+                f"({100 * lo:.1f}-{100 * hi:.1f}) | {w['data files']:.2f} | {w['page data']:.2f} "
+                f"| {w['end files']:.2f} | {w['simulate']:.2f} | {w['command']:.2f} |"
+            )
     return out
 
 
