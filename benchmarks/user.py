@@ -11,9 +11,9 @@
   difference of the two wall times over the difference of the steps (so the start-up and the
   world's construction cancel), and the peak RSS is the longer run's (``wait4``);
 * ``terracover reproduce`` (with its figures and GIFs) as one process: wall time and peak RSS;
-* peak memory of ``terracover run`` with ``--memory-robots`` (10,000) for each of
+* peak memory of ``terracover run`` with each of ``--memory-robots`` (10,000) for each of
   ``--memory-steps`` (200 and 1,000), ``--no-figures --quiet``: the peak RSS of each process
-  (``wait4``), to show it flat in the number of steps;
+  (``wait4``; median of ``--memory-rounds``, default 1), to show it flat in the number of steps;
 * the writing share of a run: ``terracover run`` of ``--writing-robots`` (1,000) for
   ``--writing-steps`` (200), ``--no-figures --quiet``, in a child process whose writers are
   timed (the data files streamed during the run, the page's data kept during it, and what is
@@ -264,8 +264,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--short", type=int, default=10)
     ap.add_argument("--long", type=int, default=70)
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--memory-robots", type=int, default=10000)
+    ap.add_argument("--memory-robots", type=int, nargs="+", default=[10000])
     ap.add_argument("--memory-steps", type=int, nargs="+", default=[200, 1000])
+    ap.add_argument("--memory-rounds", type=int, default=1)
     ap.add_argument("--writing-robots", type=int, default=1000)
     ap.add_argument("--writing-steps", type=int, default=200)
     ap.add_argument("--no-run", action="store_true", help="skip the terracover run timing")
@@ -306,7 +307,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"peak RSS {rep['peak_rss_mb']:.0f} MB"
         )
     if not args.no_memory:
-        rows = run_memory(args.memory_robots, args.memory_steps, args.rounds)
+        rows = [
+            row
+            for robots in args.memory_robots
+            for row in run_memory(robots, args.memory_steps, args.memory_rounds)
+        ]
         out["memory"] = rows
         print("| terracover run, robots | steps | peak RSS (MB) (range) | wall (s) |")
         print("|---|---|---|---|")
@@ -320,8 +325,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         rows = writing_share(args.writing_robots, args.writing_steps, args.rounds)
         out["writing"] = rows
         print(
-            "| terracover run, robots x steps | trajectory | writing share (range) | data files (s) "
-            "| page data (s) | viewer.json + scenario.yaml (s) | simulate (s) | command (s) |"
+            "| terracover run, robots x steps | trajectory | writing share (range) "
+            "| data files (s) | page data (s) | viewer.json + scenario.yaml (s) | simulate (s) "
+            "| command (s) |"
         )
         print("|---|---|---|---|---|---|---|---|")
         for w in rows:

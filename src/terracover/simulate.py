@@ -61,7 +61,9 @@ class SimulationConfig:
     The ``simulation`` section of a scenario; each field declares its setting once (see
     :mod:`terracover.settings`). ``grid_shape`` is the raster of the ``grid`` backend;
     ``max_edge`` and ``order`` the boundary quadrature of the ``exact`` backend (see
-    ``polygon_moments``).
+    ``polygon_moments``). ``record_both`` and ``other_every`` say at which samples the other
+    cell definition's cost is recorded (:meth:`records_other`): by default every 10th, and
+    always the first and the last.
 
     Examples
     --------
@@ -498,7 +500,7 @@ def simulate_to(
     ...     def record(self, sample):
     ...         self.samples += 1
     >>> count = Count()
-    >>> tc.simulate_to(tc.load_scenario("paper-exp2"), [count], steps=5, keep=20).samples
+    >>> tc.simulate_to(tc.load_scenario("paper-exp2"), [count], steps=5, keep=30).samples
     array([0, 2, 4, 5])
     >>> count.samples
     6

@@ -167,6 +167,11 @@ def test_base_starts_of_unicycles_keep_their_headings_and_match_a_run(tmp_path):
         np.testing.assert_array_equal(z["poses"][0, :, 2], base.headings)
         np.testing.assert_array_equal(z["poses"], expected.poses)
         np.testing.assert_array_equal(z["positions"], expected.positions)
+        # each definition's cost with the samples it was recorded at
+        for d in ("capable", "paper"):
+            np.testing.assert_array_equal(z[f"cost_{d}"], expected.cost[d])
+            np.testing.assert_array_equal(z[f"cost_samples_{d}"], expected.cost_samples[d])
+        assert z["cost_samples_paper"].tolist() == [0, 10, 20, 25]
 
 
 def test_a_folder_of_something_else_is_refused(tiny, tmp_path):
