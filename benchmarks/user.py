@@ -162,26 +162,29 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     summary.json) during and at the end of the run, ``page data`` the
     :class:`~terracover.viewer.data.PageRecorder` (its frames and cells), ``end files`` what
     is written after the loop (``viewer.json``, ``scenario.yaml``, figures if any), ``simulate``
-    the loop with its recorders, ``command`` the whole command.
+    the loop with its recorders, ``command`` the whole command; each also as CPU time of the
+    process (``cpu <name>``), which other jobs on the machine disturb less.
     """
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     import terracover.jobs as jobs
     from terracover.cli import main
     from terracover.io.results import ResultsWriter
     from terracover.viewer.data import PageRecorder
 
-    spent: dict[str, float] = dict.fromkeys((*WRITING, "simulate"), 0.0)
+    keys = (*WRITING, "simulate")
+    spent: dict[str, float] = dict.fromkeys((*keys, *(f"cpu {k}" for k in keys)), 0.0)
 
     def timed(owner: Any, name: str, key: str) -> None:
         real = getattr(owner, name)
 
         @functools.wraps(real)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 return real(*args, **kwargs)
             finally:
                 spent[key] += time.perf_counter() - t
+                spent[f"cpu {key}"] += time.process_time() - c
 
         setattr(owner, name, wrapper)
 
@@ -194,6 +197,7 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     if code != 0:
         raise RuntimeError(f"terracover {' '.join(argv)} exited {code}")
     spent["command"] = time.perf_counter() - start
+    spent["cpu command"] = time.process_time() - start_cpu
     return spent
 
 
@@ -225,6 +229,7 @@ def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
                     raise RuntimeError(f"writing share ({fmt}) failed: {proc.stderr.strip()}")
                 measured.append(json.loads(proc.stdout.strip().splitlines()[-1]))
             share = [sum(m[k] for k in WRITING) / m["command"] for m in measured]
+            cpu = [sum(m[f"cpu {k}"] for k in WRITING) / m["cpu command"] for m in measured]
             mid = sorted(range(rounds), key=lambda i: share[i])[rounds // 2]
             rows.append(
                 {
@@ -233,7 +238,8 @@ def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
                     "format": fmt,
                     "share": share[mid],
                     "share_range": (min(share), max(share)),
-                    **{k: measured[mid][k] for k in (*WRITING, "simulate", "command")},
+                    "cpu_share": statistics.median(cpu),
+                    **measured[mid],
                 }
             )
     return rows
@@ -325,17 +331,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         rows = writing_share(args.writing_robots, args.writing_steps, args.rounds)
         out["writing"] = rows
         print(
-            "| terracover run, robots x steps | trajectory | writing share (range) "
-            "| data files (s) | page data (s) | viewer.json + scenario.yaml (s) | simulate (s) "
-            "| command (s) |"
+            "| terracover run, robots x steps | trajectory | writing share, wall (range) "
+            "| CPU | data files (s) | page data (s) | viewer.json + scenario.yaml (s) "
+            "| simulate (s) | command (s) |"
         )
-        print("|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|")
         for w in rows:
             lo, hi = w["share_range"]
             print(
                 f"| {w['robots']:,} x {w['steps']:,} | {w['format']} | {100 * w['share']:.1f}% "
-                f"({100 * lo:.1f}-{100 * hi:.1f}) | {w['data files']:.2f} | {w['page data']:.2f} "
-                f"| {w['end files']:.2f} | {w['simulate']:.2f} | {w['command']:.2f} |"
+                f"({100 * lo:.1f}-{100 * hi:.1f}) | {100 * w['cpu_share']:.1f}% "
+                f"| {w['data files']:.2f} | {w['page data']:.2f} | {w['end files']:.2f} "
+                f"| {w['simulate']:.2f} | {w['command']:.2f} |"
             )
     return out
 

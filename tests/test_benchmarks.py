@@ -107,4 +107,4 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [m["steps"] for m in out["memory"]] == [2, 4]
     assert all(m["peak_rss_mb"] > 0 for m in out["memory"])
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"]
-    assert all(0 < w["share"] < 1 for w in out["writing"])
+    assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])

@@ -85,8 +85,9 @@ from terracover.export.numpy_code import (
 from terracover.expr import Add, Call, Const, Inequality, Pow, Var
 from terracover.io.maps import load_label_image, raster_terrains, read_vector_map, rgb_to_labels
 from terracover.io.output import check_target, staged_folder, write_text_atomic
-from terracover.io.results import summary_data, write_results
+from terracover.io.results import ResultsWriter, summary_data, write_results
 from terracover.io.team import read_team_csv, team_to_csv
+from terracover.io.trajectory import TrajectoryWriter, read_trajectory
 from terracover.metrics import RunSummary, summarize
 from terracover.scenario import Scenario
 from terracover.world.arena import as_points
@@ -425,6 +426,17 @@ CASES: list[tuple[str, Callable[[Ctx], object], type[TerracoverError]]] = [
     ("staged-folder-number", lambda c: staged_folder(3).__enter__(), ArgumentError),  # type: ignore[arg-type]
     ("write-results-text", lambda c: write_results("r", c.tmp, "s"), ArgumentError),  # type: ignore[arg-type]
     ("summary-data-text", lambda c: summary_data("r", "s"), ArgumentError),  # type: ignore[arg-type]
+    ("trajectory-format", lambda c: TrajectoryWriter(c.tmp / "t.xlsx"), ArgumentError),
+    ("trajectory-chunk", lambda c: TrajectoryWriter(c.tmp / "t.csv", chunk_rows=0), ArgumentError),
+    ("trajectory-read", lambda c: read_trajectory(c.tmp / "missing.parquet"), OutputError),
+    ("results-writer-format", lambda c: ResultsWriter(c.tmp, "s", trajectory="x"), ArgumentError),
+    (
+        "simulate-to-recorder",
+        lambda c: terracover.simulate_to(c.scenario, ["t.csv"], steps=1),  # type: ignore[list-item]
+        ArgumentError,
+    ),
+    ("simulate-to-keep", lambda c: terracover.simulate_to(c.scenario, [], keep=0), ArgumentError),
+    ("simulation-other-every", lambda c: SimulationConfig(other_every=0), TerracoverError),
     # --- export/*
     ("emit-text", lambda c: emit_expression("x"), ArgumentError),  # type: ignore[arg-type]
     ("emit-infinite", lambda c: emit_expression(Const(math.inf)), ArgumentError),

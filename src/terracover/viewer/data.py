@@ -14,7 +14,8 @@ run's length, the data is thinned, and says how it was:
   too: the other cell definition's cost only where it was recorded
   (``simulation.other_every``; ``null`` at the other frames, and the chart joins its points).
 - *Cells.* The driving partition's cells at every ``cells_every``-th kept frame (and the
-  last): at most :data:`CELL_FRAMES` frames, within :data:`CELL_BYTES` of coordinates (the
+  last), ``cells_every`` spreading the frames from the first to the last: at most
+  :data:`CELL_FRAMES` frames, within :data:`CELL_BYTES` of coordinates (the
   size of one frame's cells is measured on the first) and within :data:`CELL_ROBOTS` cells in
   all (but always the first and last frame's). While the run goes they are the partition the
   controller computed; from a finished Result they are recomputed. Polygons are simplified to
@@ -242,7 +243,8 @@ class PageRecorder(Recorder):
             frames = len(self._plan)
             count = min(self.cell_frames, self.cell_bytes // size, frames)
             count = max(2, min(count, self.cell_robots // max(n, 1)))
-            every = max(1, math.ceil(frames / count))
+            # count frames from the first to the last planned one (the last is always added)
+            every = max(1, math.ceil((frames - 1) / (count - 1)))
             self._every = every
             self._cell_plan = set(range(0, frames, every))
             self._cells.append((0, first))
