@@ -14,11 +14,13 @@
 * peak memory of ``terracover run`` with each of ``--memory-robots`` (10,000) for each of
   ``--memory-steps`` (200 and 1,000), ``--no-figures --quiet``: the peak RSS of each process
   (``wait4``; median of ``--memory-rounds``, default 1), to show it flat in the number of steps;
-* the writing share of a run: ``terracover run`` of ``--writing-robots`` (1,000) for
-  ``--writing-steps`` (200), ``--no-figures --quiet``, in a child process whose writers are
-  timed (the data files streamed during the run, the page's data kept during it, and what is
-  written at the end: ``viewer.json``, ``scenario.yaml``), against the command's wall time, for
-  the Parquet trajectory (the default) and for ``--trajectory csv``.
+* the writing share of a run: ``terracover run`` of ``--writing-robots`` (1,000) for each of
+  ``--writing-steps`` (200 and 1,000), ``--no-figures --quiet``, in a child process whose
+  writers are timed (the data files streamed during the run, the page's data kept during it,
+  and what is written at the end: ``viewer.json``, ``scenario.yaml``), against the command's
+  wall time (from ``terracover.cli.main``, after the imports) and against the whole process's,
+  for the Parquet trajectory (the default) and for ``--trajectory csv``; and per sample, the
+  writers' time against the rest of the step (what the writing adds to every step).
 
 Every process-level measurement is repeated ``--rounds`` times and the median is given.
 
@@ -162,7 +164,10 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     summary.json) during and at the end of the run, ``page data`` the
     :class:`~terracover.viewer.data.PageRecorder` (its frames and cells), ``end files`` what
     is written after the loop (``viewer.json``, ``scenario.yaml``, figures if any), ``simulate``
-    the loop with its recorders, ``command`` the whole command; each also as CPU time of the
+    the loop with its recorders, ``record`` the writers' time per sample (``samples`` of them),
+    of which ``page cells`` is the page's cells (a few frames, whatever the length: so the part
+    that grows with the steps is ``record - page cells``), ``command`` the whole command; each
+    also as CPU time of the
     process (``cpu <name>``), which other jobs on the machine disturb less.
     """
     start, start_cpu = time.perf_counter(), time.process_time()
@@ -171,8 +176,9 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     from terracover.io.results import ResultsWriter
     from terracover.viewer.data import PageRecorder
 
-    keys = (*WRITING, "simulate")
+    keys = (*WRITING, "simulate", "record", "page cells")
     spent: dict[str, float] = dict.fromkeys((*keys, *(f"cpu {k}" for k in keys)), 0.0)
+    spent["samples"] = 0
 
     def timed(owner: Any, name: str, key: str) -> None:
         real = getattr(owner, name)
@@ -183,14 +189,20 @@ def time_writing(argv: list[str]) -> dict[str, float]:
             try:
                 return real(*args, **kwargs)
             finally:
-                spent[key] += time.perf_counter() - t
-                spent[f"cpu {key}"] += time.process_time() - c
+                wall, cpu = time.perf_counter() - t, time.process_time() - c
+                spent[key] += wall
+                spent[f"cpu {key}"] += cpu
+                if name == "record":  # the part of the writing that grows with the steps
+                    spent["record"] += wall
+                    spent["cpu record"] += cpu
+                    spent["samples"] += owner is ResultsWriter
 
         setattr(owner, name, wrapper)
 
     for method in ("begin", "record", "end", "close"):
         timed(ResultsWriter, method, "data files")
         timed(PageRecorder, method, "page data")
+    timed(PageRecorder, "_cells_of", "page cells")  # within page data's record(): fixed
     timed(jobs, "_write_views", "end files")
     timed(jobs, "simulate_to", "simulate")
     code = main(argv)
@@ -218,6 +230,7 @@ def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
                     "import json, sys; from benchmarks.user import time_writing; "
                     "print(json.dumps(time_writing(sys.argv[1:])))"
                 )
+                t = time.perf_counter()
                 proc = subprocess.run(
                     [sys.executable, "-c", code, *argv],
                     env=env,
@@ -225,11 +238,14 @@ def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
                     text=True,
                     check=False,
                 )
+                process = time.perf_counter() - t
                 if proc.returncode != 0:
                     raise RuntimeError(f"writing share ({fmt}) failed: {proc.stderr.strip()}")
                 measured.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+                measured[-1]["process"] = process
             share = [sum(m[k] for k in WRITING) / m["command"] for m in measured]
             cpu = [sum(m[f"cpu {k}"] for k in WRITING) / m["cpu command"] for m in measured]
+            whole = [sum(m[k] for k in WRITING) / m["process"] for m in measured]
             mid = sorted(range(rounds), key=lambda i: share[i])[rounds // 2]
             rows.append(
                 {
@@ -239,6 +255,14 @@ def writing_share(robots: int, steps: int, rounds: int) -> list[dict[str, Any]]:
                     "share": share[mid],
                     "share_range": (min(share), max(share)),
                     "cpu_share": statistics.median(cpu),
+                    "process_share": statistics.median(whole),
+                    # per sample: the writers' record() against the rest of the loop's step
+                    "per_sample_ms": 1e3
+                    * (measured[mid]["record"] - measured[mid]["page cells"])
+                    / measured[mid]["samples"],
+                    "step_ms": 1e3
+                    * (measured[mid]["simulate"] - measured[mid]["record"])
+                    / measured[mid]["samples"],
                     **measured[mid],
                 }
             )
@@ -274,7 +298,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--memory-steps", type=int, nargs="+", default=[200, 1000])
     ap.add_argument("--memory-rounds", type=int, default=1)
     ap.add_argument("--writing-robots", type=int, default=1000)
-    ap.add_argument("--writing-steps", type=int, default=200)
+    ap.add_argument("--writing-steps", type=int, nargs="+", default=[200, 1000])
     ap.add_argument("--no-run", action="store_true", help="skip the terracover run timing")
     ap.add_argument("--no-reproduce", action="store_true", help="skip the reproduce timing")
     ap.add_argument("--no-memory", action="store_true", help="skip the peak memory of run")
@@ -328,21 +352,28 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"| {m['wall_s']:.1f} |"
             )
     if not args.no_writing:
-        rows = writing_share(args.writing_robots, args.writing_steps, args.rounds)
+        rows = [
+            row
+            for steps in args.writing_steps
+            for row in writing_share(args.writing_robots, steps, args.rounds)
+        ]
         out["writing"] = rows
         print(
-            "| terracover run, robots x steps | trajectory | writing share, wall (range) "
-            "| CPU | data files (s) | page data (s) | viewer.json + scenario.yaml (s) "
-            "| simulate (s) | command (s) |"
+            "| terracover run, robots x steps | trajectory | writing share of the command, wall "
+            "(range) | CPU | of the process | per sample: writing / rest of the step (ms) "
+            "| data files (s) | page data (s) | viewer.json + scenario.yaml (s) | simulate (s) "
+            "| command (s) | process (s) |"
         )
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for w in rows:
             lo, hi = w["share_range"]
             print(
                 f"| {w['robots']:,} x {w['steps']:,} | {w['format']} | {100 * w['share']:.1f}% "
                 f"({100 * lo:.1f}-{100 * hi:.1f}) | {100 * w['cpu_share']:.1f}% "
+                f"| {100 * w['process_share']:.1f}% "
+                f"| {w['per_sample_ms']:.2f} / {w['step_ms']:.2f} "
                 f"| {w['data files']:.2f} | {w['page data']:.2f} | {w['end files']:.2f} "
-                f"| {w['simulate']:.2f} | {w['command']:.2f} |"
+                f"| {w['simulate']:.2f} | {w['command']:.2f} | {w['process']:.2f} |"
             )
     return out
 

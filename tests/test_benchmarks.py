@@ -97,7 +97,7 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     from benchmarks import user
 
     args = "--sizes 10 --repeats 2 --warmup 1 --run-robots 6 --short 1 --long 3 --rounds 1"
-    args += " --memory-robots 6 --memory-steps 2 4 --writing-robots 6 --writing-steps 3"
+    args += " --memory-robots 6 --memory-steps 2 4 --writing-robots 6 --writing-steps 3 4"
     out = user.main([*args.split(), "--no-reproduce"])
     text = capsys.readouterr().out
     assert "Controller.step" in text and "terracover run, 6 robots" in text
@@ -106,5 +106,6 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert out["run"]["peak_rss_mb"] > 0 and out["reproduce"] is None
     assert [m["steps"] for m in out["memory"]] == [2, 4]
     assert all(m["peak_rss_mb"] > 0 for m in out["memory"])
-    assert [w["format"] for w in out["writing"]] == ["parquet", "csv"]
+    assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
+    assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
