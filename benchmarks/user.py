@@ -163,7 +163,7 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     ``data files`` is the :class:`~terracover.io.results.ResultsWriter` (trajectory, cost.csv,
     summary.json) during and at the end of the run, ``page data`` the
     :class:`~terracover.viewer.data.PageRecorder` (its frames and cells), ``end files`` what
-    is written after the loop (``viewer.json``, ``scenario.yaml``, figures if any), ``simulate``
+    is written after the loop (``viewer.json``, ``scenario.yaml``), ``simulate``
     the loop with its recorders, ``record`` the writers' time per sample (``samples`` of them),
     of which ``page cells`` is the page's cells (a few frames, whatever the length: so the part
     that grows with the steps is ``record - page cells``), ``command`` the whole command; each
@@ -172,6 +172,7 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     """
     start, start_cpu = time.perf_counter(), time.process_time()
     import terracover.jobs as jobs
+    import terracover.viewer as viewer
     from terracover.cli import main
     from terracover.io.results import ResultsWriter
     from terracover.viewer.data import PageRecorder
@@ -203,7 +204,7 @@ def time_writing(argv: list[str]) -> dict[str, float]:
         timed(ResultsWriter, method, "data files")
         timed(PageRecorder, method, "page data")
     timed(PageRecorder, "_cells_of", "page cells")  # within page data's record(): fixed
-    timed(jobs, "_write_views", "end files")
+    timed(viewer, "write_viewer_files", "end files")  # viewer.json, view.html, scenario.yaml
     timed(jobs, "simulate_to", "simulate")
     code = main(argv)
     if code != 0:
