@@ -356,9 +356,7 @@ class _TitleText:
         ImageDraw.Draw(image).text(self.xy, text, font=self.font, fill=self.fill, anchor="ms")
 
 
-def _write_gif(
-    images: Iterator[Image.Image], path: Path, fps: int, colors: Sequence[str]
-) -> None:
+def _write_gif(images: Iterator[Image.Image], path: Path, fps: int, colors: Sequence[str]) -> None:
     """The frames into a GIF with Pillow, on one palette for the whole run."""
     from PIL import Image
 
@@ -393,9 +391,7 @@ def _palette(image: Image.Image, keep: Sequence[str]) -> Image.Image:
     return out
 
 
-def _write_mp4(
-    images: Iterator[Image.Image], path: Path, fps: int, size: tuple[int, int]
-) -> None:
+def _write_mp4(images: Iterator[Image.Image], path: Path, fps: int, size: tuple[int, int]) -> None:
     """The frames into an H.264 MP4 (yuv420p, which every player reads), through the ffmpeg of
     ``imageio-ffmpeg``. The frames are cropped to even sides, which yuv420p needs."""
     import imageio_ffmpeg
