@@ -106,8 +106,8 @@ def test_a_terminals_ctrl_c_is_the_parents_alone(method):
         "import sys; sys.path.insert(0, 'tests'); from test_workers import sleep\n"
         "from terracover.workers import run_in_processes\n"
         "if __name__ == '__main__':\n"
-        "    print('up', flush=True)\n"
-        "    try:\n"
+        "    try:\n"  # before 'up': the signal may come the moment 'up' is written
+        "        print('up', flush=True)\n"
         f"        run_in_processes(sleep, [1, 2, 3], workers=2, start_method={method!r})\n"
         "    except KeyboardInterrupt:\n"
         "        print('interrupted', flush=True)\n"
