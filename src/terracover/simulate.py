@@ -258,6 +258,21 @@ class RunInfo:
     definitions: tuple[str, ...]
     samples: NDArray[np.intp] | None = None
 
+    @classmethod
+    def of(cls, result: Result) -> RunInfo:
+        """What a finished run's recorders were told: its team, settings and samples."""
+        definitions = (result.definition, *(d for d in result.cost if d != result.definition))
+        return cls(
+            world=result.world,
+            species=result.species,
+            access=result.access,
+            config=result.config,
+            filter_config=result.filter_config,
+            dynamics=result.dynamics,
+            definitions=definitions,
+            samples=result.samples,
+        )
+
     @property
     def n(self) -> int:
         return len(self.species)
@@ -679,25 +694,15 @@ def replay(result: Result, recorders: Sequence[Recorder]) -> None:
     for r in recorders:
         if not isinstance(r, Recorder):
             raise ArgumentError(f"recorders must be Recorder objects, got {type(r).__name__}")
-    definitions = (result.definition, *(d for d in result.cost if d != result.definition))
-    info = RunInfo(
-        world=result.world,
-        species=result.species,
-        access=result.access,
-        config=result.config,
-        filter_config=result.filter_config,
-        dynamics=result.dynamics,
-        definitions=definitions,
-        samples=result.samples,
-    )
-    rows = {d: {int(k): j for j, k in enumerate(result.cost_samples[d])} for d in definitions}
+    info = RunInfo.of(result)
+    rows = {d: {int(k): j for j, k in enumerate(result.cost_samples[d])} for d in info.definitions}
     try:
         for r in recorders:
             r.begin(info)
         count = len(result.samples)
         for j, k in enumerate(result.samples.tolist()):
             last = j == count - 1
-            at = {d: rows[d][k] for d in definitions if k in rows[d]}
+            at = {d: rows[d][k] for d in info.definitions if k in rows[d]}
             sample = Sample(
                 index=k,
                 time=float(result.times[j]),

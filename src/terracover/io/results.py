@@ -197,16 +197,7 @@ def summary_data(
     if summary is not None and not isinstance(summary, RunSummary):
         raise ArgumentError(f"summary must be a RunSummary, got {type(summary).__name__}")
     summary = summary if summary is not None else summarize(result)
-    info = RunInfo(
-        world=result.world,
-        species=result.species,
-        access=result.access,
-        config=result.config,
-        filter_config=result.filter_config,
-        dynamics=result.dynamics,
-        definitions=tuple(result.cost),
-    )
-    return _summary_data(info, scenario, summary)
+    return _summary_data(RunInfo.of(result), scenario, summary)
 
 
 def write_results(
