@@ -66,7 +66,7 @@ def test_clipped_rings_integrate_to_the_intersection(seed: int) -> None:
     normal = np.concatenate([c[1] for c in cells])
     offset = np.concatenate([c[2] for c in cells])
     for box in (None, boxes[cell]):
-        clipped, crid = clip_rings(coords, rid, lo[cell], counts[cell], normal, offset, box)
+        clipped, crid, _ = clip_rings(coords, rid, lo[cell], counts[cell], normal, offset, box)
         area, mx = signed_area_and_moment(clipped, crid, cell, len(cells))
         want = shapely.intersection(geom, np.array([c[0] for c in cells]))
         np.testing.assert_allclose(area, shapely.area(want), atol=1e-12)
@@ -81,7 +81,7 @@ def test_a_ring_around_the_cell_keeps_it_whole_and_a_far_ring_vanishes() -> None
     offset = np.array([-0.4, 0.6, 0.6, -0.4])  # the cell [0.4, 0.6]^2
     rings = np.vstack([square, square + 5.0])
     rid = np.repeat([0, 1], 4)
-    clipped, crid = clip_rings(rings, rid, np.zeros(2, np.intp), np.full(2, 4), normal, offset)
+    clipped, crid, _ = clip_rings(rings, rid, np.zeros(2, np.intp), np.full(2, 4), normal, offset)
     area, _ = signed_area_and_moment(clipped, crid, np.arange(2), 2)
     np.testing.assert_allclose(area, [0.04, 0.0], atol=1e-15)
     assert set(crid.tolist()) == {0}

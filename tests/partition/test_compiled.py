@@ -57,7 +57,7 @@ def test_near_equals_the_level_walk(seed, n, boxes):
     query = np.column_stack([lo, lo + rng.uniform(0.01, 0.8, (boxes, 2))])
     got = compiled.near(tree._flat, tree._ring_level, tree.ring, tree.coords, query)
     with numpy_only():
-        want = tree.near(query)
+        want = tree.near_vertices(query)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
 
@@ -83,6 +83,10 @@ def test_clip_equals_the_pass_by_pass_clip(seed, rings):
     # The numpy path returns rings grouped by their number of planes: compare ring by ring.
     for r in range(rings):
         np.testing.assert_array_equal(got[0][got[1] == r], want[0][want[1] == r])
+        np.testing.assert_array_equal(got[2][got[1] == r], want[2][want[1] == r])
+    # A tag names the input vertex an output vertex is; crossing points have none.
+    kept = got[2] >= 0
+    np.testing.assert_array_equal(got[0][kept], coords[got[2][kept]])
 
 
 @pytest.mark.parametrize(

@@ -71,7 +71,8 @@ def clip_rings(
     normal: FloatArray,
     offset: FloatArray,
     box: FloatArray | None = None,
-) -> tuple[FloatArray, IntArray]:
+    tag: IntArray | None = None,
+) -> tuple[FloatArray, IntArray, IntArray]:
     """Clip rings by convex regions ``normal . q <= offset``.
 
     Parameters
@@ -86,21 +87,25 @@ def clip_rings(
     box
         Optional ``(R, 4)``: a box ``xmin, ymin, xmax, ymax`` holding each ring's region;
         vertices far outside it are dropped first (:func:`drop_far_vertices`).
+    tag
+        Optional ``(n,)`` integers, one per vertex (default: its index).
 
     Returns
     -------
-    coords, rid
-        The clipped rings (rings clipped away have no vertices left), each contiguous.
+    coords, rid, tag
+        The clipped rings (rings clipped away have no vertices left), each contiguous, and the
+        tag of the vertex each output vertex was kept from (``-1``: a crossing point).
     """
     if len(rid) == 0:
-        return np.empty((0, 2)), np.empty(0, dtype=np.intp)
+        return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    tag = np.arange(len(rid), dtype=np.intp) if tag is None else np.asarray(tag, dtype=np.intp)
     if compiled.ENABLED and (len(rid) < 2 or bool((rid[1:] >= rid[:-1]).all())):
         # Rings numbered in order: the compiled loop takes them one by one.
         first = np.searchsorted(rid, np.arange(len(plane_n) + 1))
-        return compiled.clip_rings(coords, first, plane_lo, plane_n, normal, offset, box)
+        return compiled.clip_rings(coords, first, plane_lo, plane_n, normal, offset, box, tag)
     if box is not None:
         keep = drop_far_vertices(coords, rid, box)
-        coords, rid = coords[keep], rid[keep]
+        coords, rid, tag = coords[keep], rid[keep], tag[keep]
     # Rings renumbered by falling number of half-planes: those still to clip at pass p are then
     # the rings 0 .. active(p) - 1, the vertices a prefix; the others are set aside.
     order = np.argsort(-plane_n, kind="stable")
@@ -108,17 +113,17 @@ def clip_rings(
     rank[order] = np.arange(len(order))
     rid = rank[rid]
     by_ring = np.argsort(rid, kind="stable")
-    rid = rid[by_ring]
+    rid, tag = rid[by_ring], tag[by_ring]
     x, y = coords[by_ring, 0], coords[by_ring, 1]
     need, base = plane_n[order], plane_lo[order]
     nx, ny = normal[:, 0], normal[:, 1]
-    done: list[tuple[FloatArray, FloatArray, IntArray]] = []
+    done: list[tuple[FloatArray, FloatArray, IntArray, IntArray]] = []
     for p in range(int(need[0]) if len(need) else 0):
         active = int(np.searchsorted(-need, -p, side="left"))  # rings with need > p
         end = int(np.searchsorted(rid, active, side="left"))
         if end < len(rid):
-            done.append((x[end:], y[end:], rid[end:]))
-            x, y, rid = x[:end], y[:end], rid[:end]
+            done.append((x[end:], y[end:], rid[end:], tag[end:]))
+            x, y, rid, tag = x[:end], y[:end], rid[:end], tag[:end]
         plane = base[rid] + p
         s = offset[plane] - nx[plane] * x - ny[plane] * y
         inside = s >= 0.0
@@ -135,10 +140,10 @@ def clip_rings(
         t = s[ci] / (s[ci] - sn[ci])
         cx = x[ci] + t * (x[nxt[ci]] - x[ci])
         cy = y[ci] + t * (y[nxt[ci]] - y[ci])
-        x, y, rid = x[src], y[src], rid[src]
-        x[slot], y[slot] = cx, cy
-    done.append((x, y, rid))
+        x, y, rid, tag = x[src], y[src], rid[src], tag[src]
+        x[slot], y[slot], tag[slot] = cx, cy, -1
+    done.append((x, y, rid, tag))
     out = np.column_stack(
         [np.concatenate([d[0] for d in done]), np.concatenate([d[1] for d in done])]
     )
-    return out, order[np.concatenate([d[2] for d in done])]
+    return out, order[np.concatenate([d[2] for d in done])], np.concatenate([d[3] for d in done])

@@ -78,6 +78,71 @@ _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
 
 
 @_jit
+def _component_sums(
+    out: FloatArray,
+    col: int,
+    x0: float,
+    y0: float,
+    dx: float,
+    dy: float,
+    n: int,
+    f: float,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+    c: int,
+    sign: float,
+) -> None:  # pragma: no cover - compiled
+    """Add component ``c``'s ``factor * sum_sub sum_q wu_q F`` of one edge to ``out[:, col]``,
+    on the branch ``sign`` of the x-primitive."""
+    w, mux, muy, sy, beta, s = (
+        comp[c, 0],
+        comp[c, 1],
+        comp[c, 2],
+        comp[c, 3],
+        comp[c, 4],
+        comp[c, 5],
+    )
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for sub in range(n):
+        for q in range(len(u)):
+            t = (sub + u[q]) / n
+            x = x0 + t * dx
+            y = y0 + t * dy
+            uy = (y - muy) / sy
+            ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
+            m = mux + beta * (y - muy)
+            tt = (x - m) / s
+            pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
+            cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
+            p0 = ny * cdf
+            p1 = ny * (m * cdf - s * pdf)
+            p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+            wq = wu[q]
+            a0 += wq * p0
+            a1 += wq * p1
+            a2 += wq * y * p0
+            a3 += wq * p3
+            a4 += wq * y * p1
+            a5 += wq * y * y * p0
+    g = w * f
+    out[0, col] += g * a0
+    out[1, col] += g * a1
+    out[2, col] += g * a2
+    out[3, col] += g * a3
+    out[4, col] += g * a4
+    out[5, col] += g * a5
+
+
+@_jit
+def _branch(comp: FloatArray, c: int, ax: float, ay: float) -> float:  # pragma: no cover
+    """The branch of component ``c``'s x-primitive for a ring anchored at ``(ax, ay)``: the
+    one whose value at the anchor is small (see ``Gaussian.x_primitives``)."""
+    m = comp[c, 1] + comp[c, 4] * (ay - comp[c, 2])
+    return -1.0 if (ax - m) / comp[c, 5] > 0.0 else 1.0
+
+
+@_jit
 def _edge_sums(
     out: FloatArray,
     r: int,
@@ -95,45 +160,7 @@ def _edge_sums(
 ) -> None:  # pragma: no cover - compiled
     """Add one edge's ``factor * sum_sub sum_q wu_q F`` to row ``r`` of ``out``."""
     for c in range(comp.shape[0]):
-        w, mux, muy, sy, beta, s = (
-            comp[c, 0],
-            comp[c, 1],
-            comp[c, 2],
-            comp[c, 3],
-            comp[c, 4],
-            comp[c, 5],
-        )
-        # The branch of the primitive follows the anchor (see Gaussian.x_primitives).
-        sign = -1.0 if (ax - (mux + beta * (ay - muy))) / s > 0.0 else 1.0
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for sub in range(n):
-            for q in range(len(u)):
-                t = (sub + u[q]) / n
-                x = x0 + t * dx
-                y = y0 + t * dy
-                uy = (y - muy) / sy
-                ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
-                m = mux + beta * (y - muy)
-                tt = (x - m) / s
-                pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
-                cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
-                p0 = ny * cdf
-                p1 = ny * (m * cdf - s * pdf)
-                p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
-                wq = wu[q]
-                a0 += wq * p0
-                a1 += wq * p1
-                a2 += wq * y * p0
-                a3 += wq * p3
-                a4 += wq * y * p1
-                a5 += wq * y * y * p0
-        g = w * f
-        out[0, r] += g * a0
-        out[1, r] += g * a1
-        out[2, r] += g * a2
-        out[3, r] += g * a3
-        out[4, r] += g * a4
-        out[5, r] += g * a5
+        _component_sums(out, r, x0, y0, dx, dy, n, f, u, wu, comp, c, _branch(comp, c, ax, ay))
 
 
 @_jit
@@ -175,6 +202,9 @@ def gaussian_ring_sums(
     u: FloatArray,
     wu: FloatArray,
     comp: FloatArray,
+    tag: IntArray,
+    succ: IntArray,
+    table: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -182,11 +212,21 @@ def gaussian_ring_sums(
     vertex) and adds to row ``ring_owner[r]``; each edge is cut into sub-edges of at most
     ``max_edge``. What :func:`terracover.partition.quadrature.oriented_ring_moments` lays out
     in numpy before its edge sums.
+
+    Static edges are summed once: a vertex's ``tag`` names the static vertex it is (``-1``:
+    none), ``succ`` each static vertex's successor on its ring. An edge from static vertex ``e``
+    to ``succ[e]`` is a whole static edge, whose sums per component ``c`` and branch ``b`` (0:
+    the ``+`` branch) are column ``(e * C + c) * 2 + b`` of ``table`` (``(6, E * C * 2)``),
+    computed the first time they are needed (NaN until then) and kept. With ``succ`` empty
+    every edge is summed.
     """
     out = np.zeros((6, k))
+    n_comp = comp.shape[0]
+    cache = len(succ) > 0
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
         ax, ay = coords[lo, 0], coords[lo, 1]
+        own = ring_owner[r]
         for i in range(lo, hi):
             j = i + 1 if i + 1 < hi else lo
             dx = coords[j, 0] - coords[i, 0]
@@ -195,7 +235,19 @@ def gaussian_ring_sums(
                 continue
             n = max(math.ceil(math.hypot(dx, dy) / max_edge), 1)
             x0, y0 = coords[i, 0], coords[i, 1]
-            _edge_sums(out, ring_owner[r], x0, y0, dx, dy, ax, ay, n, dy / n, u, wu, comp)
+            e = tag[i] if cache else -1
+            if e < 0 or tag[j] < 0 or succ[e] != tag[j]:
+                _edge_sums(out, own, x0, y0, dx, dy, ax, ay, n, dy / n, u, wu, comp)
+                continue
+            for c in range(n_comp):
+                sign = _branch(comp, c, ax, ay)
+                col = (e * n_comp + c) * 2 + (0 if sign > 0.0 else 1)
+                if table[0, col] != table[0, col]:
+                    for row in range(6):
+                        table[row, col] = 0.0
+                    _component_sums(table, col, x0, y0, dx, dy, n, dy / n, u, wu, comp, c, sign)
+                for row in range(6):
+                    out[row, own] += table[row, col]
     return out
 
 
@@ -203,27 +255,31 @@ def gaussian_ring_sums(
 def _clip_rings(
     x: FloatArray,
     y: FloatArray,
+    tag: IntArray,
     first: IntArray,
     plane_lo: IntArray,
     plane_n: IntArray,
     normal: FloatArray,
     offset: FloatArray,
     box: FloatArray,
-) -> tuple[FloatArray, FloatArray, IntArray]:  # pragma: no cover - compiled
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:  # pragma: no cover - compiled
     n_rings = len(first) - 1
     side = np.zeros(16, dtype=np.int8)
     cap = 2 * len(x) + 16
     ox = np.empty(cap)
     oy = np.empty(cap)
     orid = np.empty(cap, dtype=np.intp)
+    otag = np.empty(cap, dtype=np.intp)
     size = 0
     bx = np.empty(16)
     by = np.empty(16)
+    bt = np.empty(16, dtype=np.intp)
     for r in range(n_rings):
         m = first[r + 1] - first[r]
         if len(bx) < 2 * m + 4:
             bx = np.empty(2 * m + 4)
             by = np.empty(2 * m + 4)
+            bt = np.empty(2 * m + 4, dtype=np.intp)
         if len(box):
             # drop_far_vertices: a vertex beyond the same side of the box as both neighbours.
             if len(side) < m:
@@ -238,12 +294,14 @@ def _clip_rings(
                 if s0 == 0 or side[i - 1 if i > 0 else m - 1] != s0 or side[(i + 1) % m] != s0:
                     bx[kept] = x[first[r] + i]
                     by[kept] = y[first[r] + i]
+                    bt[kept] = tag[first[r] + i]
                     kept += 1
             m = kept
         else:
             for i in range(m):
                 bx[i] = x[first[r] + i]
                 by[i] = y[first[r] + i]
+                bt[i] = tag[first[r] + i]
         for p in range(plane_lo[r], plane_lo[r] + plane_n[r]):
             if m == 0:
                 break
@@ -252,6 +310,7 @@ def _clip_rings(
             # unless an edge crosses, so work on a copy of the ring.
             cx = bx[:m].copy()
             cy = by[:m].copy()
+            ct = bt[:m].copy()
             need = 0
             for i in range(m):
                 if off - nx * cx[i] - ny * cy[i] >= 0.0:
@@ -261,6 +320,7 @@ def _clip_rings(
             if len(bx) < 2 * m + 4:
                 bx = np.empty(2 * m + 4)
                 by = np.empty(2 * m + 4)
+                bt = np.empty(2 * m + 4, dtype=np.intp)
             out = 0
             s = off - nx * cx[0] - ny * cy[0]
             for i in range(m):
@@ -269,11 +329,13 @@ def _clip_rings(
                 if s >= 0.0:
                     bx[out] = cx[i]
                     by[out] = cy[i]
+                    bt[out] = ct[i]
                     out += 1
                 if s * sn < 0.0:
                     t = s / (s - sn)
                     bx[out] = cx[i] + t * (cx[j] - cx[i])
                     by[out] = cy[i] + t * (cy[j] - cy[i])
+                    bt[out] = -1
                     out += 1
                 s = sn
             m = out
@@ -282,16 +344,19 @@ def _clip_rings(
             nx_ = np.empty(cap)
             ny_ = np.empty(cap)
             nr_ = np.empty(cap, dtype=np.intp)
+            nt_ = np.empty(cap, dtype=np.intp)
             nx_[:size] = ox[:size]
             ny_[:size] = oy[:size]
             nr_[:size] = orid[:size]
-            ox, oy, orid = nx_, ny_, nr_
+            nt_[:size] = otag[:size]
+            ox, oy, orid, otag = nx_, ny_, nr_, nt_
         for i in range(m):
             ox[size] = bx[i]
             oy[size] = by[i]
             orid[size] = r
+            otag[size] = bt[i]
             size += 1
-    return ox[:size], oy[:size], orid[:size]
+    return ox[:size], oy[:size], orid[:size], otag[:size]
 
 
 def clip_rings(
@@ -302,17 +367,21 @@ def clip_rings(
     normal: FloatArray,
     offset: FloatArray,
     box: FloatArray | None = None,
-) -> tuple[FloatArray, IntArray]:
+    tag: IntArray | None = None,
+) -> tuple[FloatArray, IntArray, IntArray]:
     """Rings ``coords[first[r]:first[r + 1]]`` clipped by their half-planes, in ring order.
 
     The same passes as :func:`terracover.partition.clip.clip_rings`: first, if ``box`` is
     given, the vertices :func:`~terracover.partition.clip.drop_far_vertices` leaves out; then
     against each half-plane ``normal . q <= offset`` a vertex is kept if inside (``s >= 0``),
-    and the crossing point is added where an edge has its ends strictly on both sides.
+    and the crossing point is added where an edge has its ends strictly on both sides. Each
+    output vertex carries the ``tag`` of the vertex it was kept from (default: its index),
+    or ``-1`` for a crossing point.
     """
-    x, y, rid = _clip_rings(
+    x, y, rid, out_tag = _clip_rings(
         coords[:, 0].copy(),
         coords[:, 1].copy(),
+        np.arange(len(coords), dtype=np.intp) if tag is None else tag.astype(np.intp),
         first,
         plane_lo,
         plane_n,
@@ -320,7 +389,7 @@ def clip_rings(
         offset,
         np.empty((0, 4)) if box is None else np.ascontiguousarray(box, dtype=np.float64),
     )
-    return np.column_stack([x, y]), rid
+    return np.column_stack([x, y]), rid, out_tag
 
 
 @_jit
@@ -335,11 +404,12 @@ def _near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
-) -> tuple[FloatArray, IntArray, IntArray]:  # pragma: no cover - compiled
+) -> tuple[FloatArray, IntArray, IntArray, IntArray]:  # pragma: no cover - compiled
     top = len(off) - 2
     cap = 1024
     out = np.empty((cap, 2))
     rid = np.empty(cap, dtype=np.intp)
+    vid = np.empty(cap, dtype=np.intp)
     box_of = np.empty(cap, dtype=np.intp)
     size = 0
     n_out_rings = 0
@@ -385,11 +455,13 @@ def _near(
                 cap = 2 * (size + count)
                 o2 = np.empty((cap, 2))
                 r2 = np.empty(cap, dtype=np.intp)
+                v2 = np.empty(cap, dtype=np.intp)
                 b2 = np.empty(cap, dtype=np.intp)
                 o2[:size] = out[:size]
                 r2[:size] = rid[:size]
+                v2[:size] = vid[:size]
                 b2[:n_out_rings] = box_of[:n_out_rings]
-                out, rid, box_of = o2, r2, b2
+                out, rid, vid, box_of = o2, r2, v2, b2
             for e in range(count):
                 v = emit[e] if beyond else v0 + e
                 r = ring[v]
@@ -400,8 +472,9 @@ def _near(
                 out[size, 0] = coords[v, 0]
                 out[size, 1] = coords[v, 1]
                 rid[size] = n_out_rings - 1
+                vid[size] = v
                 size += 1
-    return out[:size], rid[:size], box_of[:n_out_rings]
+    return out[:size], rid[:size], box_of[:n_out_rings], vid[:size]
 
 
 def near(
@@ -410,13 +483,14 @@ def near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
-) -> tuple[FloatArray, IntArray, IntArray]:
-    """:meth:`terracover.partition.ringtree.RingTree.near` as one walk per box, depth first.
+) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
+    """:meth:`terracover.partition.ringtree.RingTree.near_vertices` as one walk per box,
+    depth first.
 
     ``levels`` are the tree's levels laid end to end (``off[d]`` the first node of level
     ``d``; each node's vertex range, box, first child and child count).
     """
-    out: tuple[FloatArray, IntArray, IntArray] = _near(
+    out: tuple[FloatArray, IntArray, IntArray, IntArray] = _near(
         *levels, ring_level, ring, coords, np.ascontiguousarray(boxes, dtype=np.float64)
     )
     return out

@@ -48,6 +48,7 @@ from terracover.partition.quadrature import (
     polygon_moments,
     ring_moments,
 )
+from terracover.partition.static_edges import StaticEdges
 from terracover.partition.voronoi import Rings, rings_from_polygons
 from terracover.world.density import Density
 from terracover.world.world import World
@@ -240,6 +241,9 @@ class ExactPartitioner(Partitioner):
         self._box = (a.xmin, a.ymin, a.xmax, a.ymax)
         self._pieces: dict[tuple[int, ...], BaseGeometry] = {}
         self._index: dict[tuple[int, ...], PieceIndex] = {}
+        # The pieces' rings, numbered once: their whole edges' sums are kept across steps.
+        self._static = StaticEdges()
+        self._static_first: dict[tuple[int, ...], int] = {}
         self._piece_moments: dict[tuple[int, ...], Moments] = {}
         self._triangulations = Triangulations()
         self._robots: dict[tuple[int, ...], NDArray[np.intp]] = {}
@@ -257,7 +261,9 @@ class ExactPartitioner(Partitioner):
 
     def _piece_index(self, atoms: tuple[int, ...]) -> PieceIndex:
         if atoms not in self._index:
-            self._index[atoms] = PieceIndex(self._piece(atoms), self._box)
+            index = PieceIndex(self._piece(atoms), self._box)
+            self._index[atoms] = index
+            self._static_first[atoms] = self._static.add(index.tree.successor)
         return self._index[atoms]
 
     def _whole_piece(self, atoms: tuple[int, ...]) -> Moments:
@@ -330,7 +336,9 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
+        mom = batch.integrate(
+            offset, self.world.density, self.max_edge, self.order, self._green, self._static
+        )
         return _assemble(pieces, mom)
 
     def _cull(
@@ -415,7 +423,8 @@ class ExactPartitioner(Partitioner):
                 out.mixed_geoms = shapely.intersection(rings.polygons(which[mixed]), index.geometry)
                 batch.cut.append((out, mixed, out.mixed_geoms))
             else:
-                batch.clip.append((out, mixed, _clip_job(index, rings, which[mixed])))
+                first = self._static_first[atoms]
+                batch.clip.append((out, mixed, _clip_job(index, first, rings, which[mixed])))
         return out
 
     def _paper(
@@ -460,7 +469,9 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
+        mom = batch.integrate(
+            offset, self.world.density, self.max_edge, self.order, self._green, self._static
+        )
         return _assemble(pieces, mom)
 
     def _paper_geos(
@@ -541,13 +552,15 @@ class _PieceCells:
         return out
 
 
-def _clip_job(index: PieceIndex, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
-    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by."""
+def _clip_job(index: PieceIndex, first: int, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
+    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by
+    (the piece's vertices numbered from ``first`` in the partitioner's static edges)."""
     bounds = rings.bounds[cells]
-    coords, rid, cell = index.tree.near(bounds)
+    coords, rid, cell, vertex = index.tree.near_vertices(bounds)
     normal, offset = rings.half_planes()
     return _ClipJob(
         coords,
+        vertex + first,
         rid,
         cell,
         rings.start[cells][cell],
@@ -563,6 +576,7 @@ class _ClipJob:
     """Rings to clip (``rid`` from 0), the cell (local) each belongs to, and the cells' planes."""
 
     coords: NDArray[np.float64]
+    tag: NDArray[np.intp]  # each vertex's number among the static edges
     rid: NDArray[np.intp]
     cell: NDArray[np.intp]
     plane_lo: NDArray[np.intp]
@@ -584,10 +598,16 @@ class _Batch:
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
 
     def integrate(
-        self, k: int, density: Density, max_edge: float | None, order: int, green: bool
+        self,
+        k: int,
+        density: Density,
+        max_edge: float | None,
+        order: int,
+        green: bool,
+        static: StaticEdges,
     ) -> Moments:
         """Moments of all ``k`` fragments (the pieces' offsets set); ``green``: the density has
-        x-primitives."""
+        x-primitives; ``static``: the pieces' edges, whose sums are kept."""
         mass, first, second = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2))
 
         def put(at: NDArray[np.intp], m: Moments) -> None:
@@ -597,14 +617,17 @@ class _Batch:
             put(piece.offset + idx, m)
         # Closed polylines integrated as they run, in one call: the inside cells' rings
         # (counter-clockwise) and the clipped rings.
-        lines: list[tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]] = []
+        lines: list[
+            tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
+        ] = []
         if self.inside:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
             rings = [r for _, _, r in self.inside]
             counts = np.concatenate([r.counts for r in rings])
             coords = np.concatenate([r.coords for r in rings])
             if green:
-                lines.append((coords, np.repeat(np.arange(len(counts)), counts), at))
+                rid = np.repeat(np.arange(len(counts)), counts)
+                lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -615,11 +638,13 @@ class _Batch:
             put(at, polygon_moments(geoms, density, max_edge=max_edge, order=order))
         if self.clip:
             parts: dict[str, list[NDArray[np.generic]]] = {
-                k: [] for k in ("coords", "rid", "owner", "lo", "n", "normal", "offset", "box")
+                k: []
+                for k in ("coords", "tag", "rid", "owner", "lo", "n", "normal", "offset", "box")
             }
             rings_so_far = planes_so_far = 0
             for piece, idx, job in self.clip:
                 parts["coords"].append(job.coords)
+                parts["tag"].append(job.tag)
                 parts["rid"].append(job.rid + rings_so_far)
                 parts["owner"].append(piece.offset + idx[job.cell])
                 parts["lo"].append(job.plane_lo + planes_so_far)
@@ -630,7 +655,7 @@ class _Batch:
                 rings_so_far += len(job.cell)
                 planes_so_far += len(job.offset)
             cat = {key: np.concatenate(v) for key, v in parts.items()}
-            clipped, crid = clip_rings(
+            clipped, crid, ctag = clip_rings(
                 cat["coords"],
                 cat["rid"],
                 cat["lo"],
@@ -638,18 +663,21 @@ class _Batch:
                 cat["normal"],
                 cat["offset"],
                 cat["box"],
+                cat["tag"],
             )
-            lines.append((clipped, crid, cat["owner"]))
+            lines.append((clipped, crid, cat["owner"], ctag))
         if lines:
-            ring_base = np.cumsum([0] + [len(owner) for _, _, owner in lines[:-1]])
+            ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
             m = oriented_ring_moments(
-                np.concatenate([c for c, _, _ in lines]),
-                np.concatenate([r + b for (_, r, _), b in zip(lines, ring_base, strict=True)]),
-                np.concatenate([o for _, _, o in lines]),
+                np.concatenate([line[0] for line in lines]),
+                np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
+                np.concatenate([line[2] for line in lines]),
                 k,
                 density,
                 max_edge=max_edge,
                 order=order,
+                tag=np.concatenate([line[3] for line in lines]),
+                static=static,
             )
             mass += m.mass
             first += m.first

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError, PartitionError
 from terracover.partition import compiled
+from terracover.partition.static_edges import StaticEdges
 from terracover.world.density import Density
 
 __all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
@@ -336,6 +337,8 @@ def oriented_ring_moments(
     *,
     max_edge: float | None = None,
     order: int = 4,
+    tag: IntArray | None = None,
+    static: StaticEdges | None = None,
 ) -> Moments:
     """Moments over closed polylines taken as they run: ``∮ F dy`` summed into ``owner`` rows.
 
@@ -345,6 +348,10 @@ def oriented_ring_moments(
     one subtracts them, and a ring that runs back and forth adds nothing. That makes it the
     integrator of the clipped (not necessarily simple) rings of
     :func:`terracover.partition.clip.clip_rings`. Densities must have x-primitives.
+
+    ``tag`` names each vertex's number in ``static`` (``-1``: none): edges that are whole
+    edges of those rings reuse the sums kept there (:mod:`terracover.partition.static_edges`);
+    the moments are the same up to rounding.
     """
     order = _positive_int(order, "order")
     edge_len = _edge_length(density, max_edge)
@@ -356,8 +363,12 @@ def oriented_ring_moments(
     if terms is not None:
         first = np.concatenate([[0], cut + 1, [n]])
         u, wu = _gauss_legendre01(order)
+        none = np.empty(0, dtype=np.intp)
+        cache: tuple[IntArray, IntArray, FloatArray] = (none, none, np.empty((6, 0)))
+        if static is not None and tag is not None and static.n:
+            cache = (tag, static.successor, static.table(terms, edge_len, order))
         sums = compiled.gaussian_ring_sums(
-            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms
+            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms, *cache
         )
         return _moments_of(sums, k)
     first = np.concatenate([[0], cut + 1])

@@ -180,6 +180,15 @@ class RingTree:
     def n_vertices(self) -> int:
         return len(self.coords)
 
+    @property
+    def successor(self) -> IntArray:
+        """Each vertex's successor on its ring (the last vertex's is the ring's first)."""
+        nxt = np.arange(1, self.n_vertices + 1, dtype=np.intp)
+        if self.n_vertices:
+            last = np.flatnonzero(np.diff(np.append(self.ring, -1)))
+            nxt[last] = np.concatenate([[0], last[:-1] + 1])
+        return nxt
+
     def near(self, boxes: FloatArray) -> tuple[FloatArray, IntArray, IntArray]:
         """The rings cut down to each box ``(xmin, ymin, xmax, ymax)`` (see the module docstring).
 
@@ -189,9 +198,18 @@ class RingTree:
             The reduced rings' vertices, each ring contiguous and implicitly closed, each
             vertex's ring (``0 .. R - 1``, in order of box, then ring), and each ring's box.
         """
-        empty = (np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp))
+        return self.near_vertices(boxes)[:3]
+
+    def near_vertices(self, boxes: FloatArray) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
+        """:meth:`near`, and which of :attr:`coords` each vertex is.
+
+        A chord's ends are vertices of the tree, so two consecutive vertices of a reduced ring
+        are a whole edge of the tree's rings exactly when the second is the first's
+        :attr:`successor`.
+        """
+        none = np.empty(0, dtype=np.intp)
         if len(boxes) == 0 or self.n_rings == 0:
-            return empty
+            return np.empty((0, 2)), none, none, none
         if compiled.ENABLED:
             return compiled.near(self._flat, self._ring_level, self.ring, self.coords, boxes)
         # Items in ring order: a node still to look at (open), or a final vertex range. From
@@ -240,4 +258,4 @@ class RingTree:
         new = np.ones(len(pair), dtype=bool)
         new[1:] = pair[1:] != pair[:-1]
         rid = np.cumsum(new) - 1
-        return self.coords[vertex], rid, box[item][new]
+        return self.coords[vertex], rid, box[item][new], vertex
