@@ -109,3 +109,11 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
     assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
+
+
+def test_static_edges_benchmark_runs_both_ways_alike():
+    from benchmarks.static_edges import measure
+
+    row = measure(40, 3)
+    assert row["kept_ms"] > 0 and row["summed_ms"] > 0
+    assert row["position_difference"] < 1e-9  # the kept sums are the same numbers
