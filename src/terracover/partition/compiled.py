@@ -308,9 +308,11 @@ def _clip_rings(
             nx, ny, off = normal[p, 0], normal[p, 1], offset[p]
             # Vertices in place: the output of vertex i never overtakes vertex i + 1's input
             # unless an edge crosses, so work on a copy of the ring.
-            cx = bx[:m].copy()
-            cy = by[:m].copy()
-            ct = bt[:m].copy()
+            cx = np.empty(m)
+            cy = np.empty(m)
+            ct = np.empty(m, dtype=np.intp)
+            for i in range(m):
+                cx[i], cy[i], ct[i] = bx[i], by[i], bt[i]
             need = 0
             for i in range(m):
                 if off - nx * cx[i] - ny * cy[i] >= 0.0:
@@ -345,10 +347,8 @@ def _clip_rings(
             ny_ = np.empty(cap)
             nr_ = np.empty(cap, dtype=np.intp)
             nt_ = np.empty(cap, dtype=np.intp)
-            nx_[:size] = ox[:size]
-            ny_[:size] = oy[:size]
-            nr_[:size] = orid[:size]
-            nt_[:size] = otag[:size]
+            for i in range(size):
+                nx_[i], ny_[i], nr_[i], nt_[i] = ox[i], oy[i], orid[i], otag[i]
             ox, oy, orid, otag = nx_, ny_, nr_, nt_
         for i in range(m):
             ox[size] = bx[i]
@@ -443,8 +443,8 @@ def _near(
                     if sp >= len(stack_d):
                         grow_d = np.empty(2 * len(stack_d), dtype=np.intp)
                         grow_i = np.empty(2 * len(stack_i), dtype=np.intp)
-                        grow_d[:sp] = stack_d[:sp]
-                        grow_i[:sp] = stack_i[:sp]
+                        for i in range(sp):
+                            grow_d[i], grow_i[i] = stack_d[i], stack_i[i]
                         stack_d, stack_i = grow_d, grow_i
                     stack_d[sp] = d - 1
                     stack_i[sp] = c0 + c
@@ -457,10 +457,10 @@ def _near(
                 r2 = np.empty(cap, dtype=np.intp)
                 v2 = np.empty(cap, dtype=np.intp)
                 b2 = np.empty(cap, dtype=np.intp)
-                o2[:size] = out[:size]
-                r2[:size] = rid[:size]
-                v2[:size] = vid[:size]
-                b2[:n_out_rings] = box_of[:n_out_rings]
+                for i in range(size):
+                    o2[i, 0], o2[i, 1], r2[i], v2[i] = out[i, 0], out[i, 1], rid[i], vid[i]
+                for i in range(n_out_rings):
+                    b2[i] = box_of[i]
                 out, rid, vid, box_of = o2, r2, v2, b2
             for e in range(count):
                 v = emit[e] if beyond else v0 + e

@@ -297,10 +297,11 @@ def _carry(
     done, part = 0.0, 1.0
     while done < 1.0:
         trial = min(done + part, 1.0)
-        if trial == 1.0:
-            pts[:] = new
-        else:
-            pts[:] = old + trial * (new - old)
+        for v in range(len(pts)):  # element by element: no broadcasting checks to compile
+            for c in range(2):
+                pts[v, c] = (
+                    new[v, c] if trial == 1.0 else old[v, c] + trial * (new[v, c] - old[v, c])
+                )
         if _folded(pts, simp):
             part *= 0.5
             if part < 0.5**halvings:
@@ -346,8 +347,8 @@ def _lawson(
     stack_t = np.empty(len(bad_tri) + 4 * budget + 4, dtype=np.intp)
     stack_j = np.empty(len(stack_t), dtype=np.intp)
     sp = len(bad_tri)
-    stack_t[:sp] = bad_tri
-    stack_j[:sp] = bad_corner
+    for i in range(sp):
+        stack_t[i], stack_j[i] = bad_tri[i], bad_corner[i]
     while sp > 0:
         sp -= 1
         t, j = stack_t[sp], stack_j[sp]
