@@ -85,8 +85,13 @@ class _Loader(yaml.SafeLoader):
             self._depth -= 1
 
 
-class _Dumper(yaml.SafeDumper):
-    """The safe dumper; it quotes every string that :class:`_Loader` would read as non-string."""
+class _Dumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):  # type: ignore[misc]
+    """The safe dumper; it quotes every string that :class:`_Loader` would read as non-string.
+
+    libyaml's emitter where PyYAML has it (a run's ``scenario.yaml`` is written at the end of
+    every run: see the writing share in ``benchmarks/README.md``), the same representer and
+    resolver either way.
+    """
 
 
 for _cls in (_Loader, _Dumper):
