@@ -83,11 +83,22 @@ class ExactPartition(Partition):
             return tuple(shapely.Polygon() for _ in range(self.n))
         frag = self.owners[:, 0].astype(np.intp)
         robot = self.owners[:, 1].astype(np.intp)
-        out = []
-        for i in range(self.n):
-            parts = shapely.get_parts(self.fragments[frag[robot == i]])
-            parts = parts[np.isin(shapely.get_type_id(parts), (3, 6))]  # (Multi)Polygon
-            out.append(shapely.unary_union(parts) if len(parts) else shapely.Polygon())
+        parts, row = shapely.get_parts(self.fragments[frag], return_index=True)
+        polygonal = shapely.get_type_id(parts) == 3  # get_parts leaves no multi-part geometry
+        parts, owner = parts[polygonal], robot[row[polygonal]]
+        count = np.bincount(owner, minlength=self.n)
+        out = np.empty(self.n, dtype=object)
+        out[:] = [shapely.Polygon()] * self.n
+        # Most robots hold one polygon (three in four at 1,000 robots on paper-exp2): it is
+        # their cell; the others' polygons are united.
+        single = count[owner] == 1
+        out[owner[single]] = parts[single]
+        many = np.flatnonzero(count > 1)
+        if len(many):
+            order = np.argsort(owner, kind="stable")
+            start = np.concatenate([[0], np.cumsum(count)])
+            for i in many:
+                out[i] = shapely.unary_union(parts[order[start[i] : start[i + 1]]])
         return tuple(out)
 
     def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
