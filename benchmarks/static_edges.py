@@ -22,10 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.step import random_team
-from terracover import Controller, load_scenario
+from benchmarks.step import team_scenario
+from terracover import Controller
 from terracover.partition.static_edges import StaticEdges
-from terracover.scenario import RobotSpec
 
 
 class _NoEdges(StaticEdges):
@@ -36,10 +35,7 @@ class _NoEdges(StaticEdges):
 
 
 def measure(n: int, steps: int, seed: int = 0) -> dict[str, Any]:
-    base = load_scenario("paper-exp2")
-    species, start = random_team(base.world, n, np.random.default_rng(seed))
-    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
-    scenario = base.with_team(team)
+    scenario = team_scenario(n, seed)
     dt = scenario.simulation.dt
     kept, summed = Controller(scenario), Controller(scenario)
     summed.partitioner._static = _NoEdges()  # type: ignore[attr-defined]

@@ -48,7 +48,7 @@ from terracover.control.coverage import coverage_input
 from terracover.control.filter import SafetyFilter
 from terracover.dynamics import SingleIntegrator
 from terracover.partition import Partition, Partitioner, make_partitioner
-from terracover.scenario import Scenario
+from terracover.scenario import RobotSpec, Scenario
 from terracover.scenario.load import load_scenario
 from terracover.world.world import World, build_world
 
@@ -108,6 +108,15 @@ def random_team(
             got = np.vstack([got, q[shapely.contains_xy(region, q[:, 0], q[:, 1])]])
         positions[rows] = got[: len(rows)]
     return [d.species for d in wanted], positions
+
+
+def team_scenario(n: int, seed: int = 0, name: str = "paper-exp2") -> Scenario:
+    """The built-in scenario ``name`` with a :func:`random_team` of ``n`` robots."""
+    base = load_scenario(name)
+    species, start = random_team(base.world, n, np.random.default_rng(seed))
+    return base.with_team(
+        [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    )
 
 
 # ------------------------------------------------------------------------------- one run

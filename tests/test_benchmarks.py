@@ -117,3 +117,11 @@ def test_static_edges_benchmark_runs_both_ways_alike():
     row = measure(40, 3)
     assert row["kept_ms"] > 0 and row["summed_ms"] > 0
     assert row["position_difference"] < 1e-9  # the kept sums are the same numbers
+
+
+def test_the_warm_up_compiles_every_kernel_the_steps_use(tmp_path):
+    """On an empty numba cache, after ``compile_kernels`` 100 robots' steps compile nothing:
+    the warm-up calls each kernel with the argument types the partition uses."""
+    from benchmarks.compile import reading
+
+    assert reading(tmp_path / "numba", steps=3)["compiled_in_steps"] == []

@@ -305,8 +305,9 @@ def test_progress_bar_of_a_converged_run_ends_full_before_the_summary(tmp_path, 
     code = main(["run", "paper-exp2", "--out", str(tmp_path / "o"), "--no-figures"])
     text = term.buffer.getvalue()
     assert code == 0, text
-    setup, rest = text.split("\n", 1)
-    assert setup == "paper-exp2: setting up (world, partition, safety filter)..."
+    # First the compiled kernels' own bar (ten robots: the quadrature's stage), then the run's.
+    kernels, rest = text.split("paper-exp2: setting up (world, partition, safety filter)...\n", 1)
+    assert "compiled kernels" in kernels and "1/1" in kernels, kernels
     last_bar = rest.split("\r")[-1]
     bar, summary = last_bar.split("\n", 1)
     assert "100%" in bar and "241/241" in bar and "converged" in bar, bar

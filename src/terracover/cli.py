@@ -147,6 +147,7 @@ def _check_animation_format(args: argparse.Namespace) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from terracover.io.output import check_target, staged_folder
     from terracover.jobs import stream_run, write_figures
+    from terracover.partition.warmup import compile_kernels, kernel_stages
     from terracover.simulate import Recorder
 
     out = Path(args.out)
@@ -157,6 +158,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     overrides = {"steps": args.steps, "partition": args.partition, "backend": args.backend}
     scenario = scenario.with_settings({k: v for k, v in overrides.items() if v is not None})
     bars = _Bars(args.quiet)
+    # The first run on a machine compiles the partition's kernels: a phase of its own.
+    stages = kernel_stages(scenario.simulation.backend, len(scenario.team))
+    if stages:
+        compile_kernels(stages, bars("compiled kernels (once per machine)", len(stages), "stage"))
 
     class _Done(Recorder):  # the bar is complete once the last sample is recorded
         def end(self, run: object) -> None:

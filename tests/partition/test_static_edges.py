@@ -5,17 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from benchmarks.step import random_team
+from benchmarks.step import team_scenario
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terracover import Controller, load_scenario
+from terracover import Controller
 from terracover.partition import compiled
 from terracover.partition.clip import clip_rings
 from terracover.partition.quadrature import oriented_ring_moments
 from terracover.partition.ringtree import RingTree
 from terracover.partition.static_edges import StaticEdges
-from terracover.scenario import RobotSpec
 from terracover.world.density import Gaussian, GaussianMixture
 
 pytestmark = pytest.mark.skipif(not compiled.ENABLED, reason="the cache serves the compiled path")
@@ -109,11 +108,7 @@ def test_a_100_robot_step_reads_the_terrains_edges_from_the_table() -> None:
     """The kept sums are really used: after a few steps of 100 robots on paper-exp2 the table
     holds the whole terrain edges the cells met (that the moments are the same is
     ``test_compiled``'s closed-loop run, which compares this path with numpy's)."""
-    base = load_scenario("paper-exp2")
-    species, start = random_team(base.world, 100, np.random.default_rng(0))
-    scenario = base.with_team(
-        [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
-    )
+    scenario = team_scenario(100)
     controller = Controller(scenario)
     p = scenario.start_poses
     for _ in range(3):

@@ -393,7 +393,7 @@ class ExactPartitioner(Partitioner):
             out.mixed_geoms = np.array([self._piece(atoms)], dtype=object)
             batch.known.append((out, np.array([0]), self._whole_piece(atoms)))
             return out
-        if k <= _FEW_SITES:
+        if k <= FEW_SITES:
             # Few large cells: GEOS's diagram (checked), each cell intersected with the whole
             # piece unless it lies inside it, costs less than any bookkeeping.
             cells = voronoi_cells(sites, self._extent)
@@ -452,9 +452,7 @@ class ExactPartitioner(Partitioner):
         sites, site_of = sites[order], rank[site_of]
         k = len(sites)
         ids = site_ids(np.arange(len(positions)), site_of)
-        rings = (
-            self._triangulations.rings("team", ids, sites, self._box) if k > _FEW_SITES else None
-        )
+        rings = self._triangulations.rings("team", ids, sites, self._box) if k > FEW_SITES else None
         if rings is None:
             frags, owners = self._paper_geos(positions, access, reach)
             return (lambda: frags), self._moments(frags), owners
@@ -518,7 +516,7 @@ class ExactPartitioner(Partitioner):
 FragmentSource = Callable[[], NDArray[np.object_]]
 
 #: Pieces with at most this many sites take GEOS's diagram and plain intersections.
-_FEW_SITES = 16
+FEW_SITES = 16
 
 
 @dataclass(frozen=True, eq=False)

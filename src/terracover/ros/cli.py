@@ -17,6 +17,7 @@ from terracover.errors import ArgumentError, PlacementError
 
 if TYPE_CHECKING:
     from terracover.control.controller import Controller
+    from terracover.partition.warmup import compile_kernels, kernel_stages
     from terracover.scenario.model import Scenario
 
 __all__ = ["add_commands", "controller_for", "namespaces"]
@@ -77,6 +78,8 @@ def controller_for(args: argparse.Namespace) -> tuple[Scenario, Controller]:
         ctrl = Controller(scenario)
     except PlacementError as exc:
         raise scenario.robot_error(exc) from None
+    # Compiled before the first pose arrives, not inside the first tick (first run on a machine).
+    compile_kernels(kernel_stages(scenario.simulation.backend, ctrl.n))
     return scenario, ctrl
 
 
