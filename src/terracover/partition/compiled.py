@@ -274,6 +274,9 @@ def _clip_rings(
     bx = np.empty(16)
     by = np.empty(16)
     bt = np.empty(16, dtype=np.intp)
+    cx = np.empty(16)  # the ring before each pass, buffers reused from ring to ring
+    cy = np.empty(16)
+    ct = np.empty(16, dtype=np.intp)
     for r in range(n_rings):
         m = first[r + 1] - first[r]
         if len(bx) < 2 * m + 4:
@@ -306,19 +309,20 @@ def _clip_rings(
             if m == 0:
                 break
             nx, ny, off = normal[p, 0], normal[p, 1], offset[p]
-            # Vertices in place: the output of vertex i never overtakes vertex i + 1's input
-            # unless an edge crosses, so work on a copy of the ring.
-            cx = np.empty(m)
-            cy = np.empty(m)
-            ct = np.empty(m, dtype=np.intp)
-            for i in range(m):
-                cx[i], cy[i], ct[i] = bx[i], by[i], bt[i]
             need = 0
             for i in range(m):
-                if off - nx * cx[i] - ny * cy[i] >= 0.0:
+                if off - nx * bx[i] - ny * by[i] >= 0.0:
                     need += 1
             if need == m:
-                continue
+                continue  # the ring lies on the inner side
+            # Vertices in place: the output of vertex i never overtakes vertex i + 1's input
+            # unless an edge crosses, so work on a copy of the ring.
+            if len(cx) < m:
+                cx = np.empty(2 * m + 4)
+                cy = np.empty(2 * m + 4)
+                ct = np.empty(2 * m + 4, dtype=np.intp)
+            for i in range(m):
+                cx[i], cy[i], ct[i] = bx[i], by[i], bt[i]
             if len(bx) < 2 * m + 4:
                 bx = np.empty(2 * m + 4)
                 by = np.empty(2 * m + 4)
