@@ -31,7 +31,11 @@ from scipy.sparse.csgraph import connected_components
 from terracover.control.alpha import Alpha, Cubic
 from terracover.control.barriers.base import Barrier
 from terracover.control.barriers.collision import CollisionBarrier
-from terracover.control.barriers.distance import SynthesisReport, domain_barrier
+from terracover.control.barriers.distance import (
+    SynthesisReport,
+    default_spacing,
+    domain_barrier,
+)
 from terracover.control.barriers.fused import FusedRows
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
@@ -136,6 +140,22 @@ class FilterConfig:
         minimum=0.0,
         maximum=1.0,
     )
+    barrier_spacing: float | None = setting(
+        None,
+        "Node spacing of synthesised barriers (default: the arena's longer side / 640, the "
+        "Robotarium's 5 mm); their check grid is a fifth of it, their band 50 times it.",
+        kind="number",
+        unit="m",
+        positive=True,
+    )
+    memory_budget: float = setting(
+        512.0,
+        "Most memory one synthesised barrier may need; a finer one is refused, naming "
+        "barrier_spacing.",
+        unit="MB",
+        positive=True,
+        maximum=1e6,
+    )
     speed_polygon: int = setting(
         16,
         "Sides of the polygon inscribed in the speed disc in the coupled (collision) QPs.",
@@ -151,6 +171,29 @@ class FilterConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def synthesise(self, world: World, domain: int, dt: float) -> tuple[Barrier, SynthesisReport]:
+        """The synthesised barrier of ``world.domains[domain]`` under these settings.
+
+        Its lengths scale with the world: the spacing is ``barrier_spacing`` (default
+        :func:`~terracover.control.barriers.distance.default_spacing`) and the smoothing
+        ``smoothing`` (default ``max(2 speed_limit dt, 2 spacing)``: one step cannot jump over
+        a rounded corner).
+        """
+        spacing = self.barrier_spacing
+        if spacing is None:
+            spacing = default_spacing(world.arena)
+        smoothing = self.smoothing
+        if smoothing is None:
+            smoothing = max(2.0 * self.speed_limit * dt, 2.0 * spacing)
+        return domain_barrier(
+            world,
+            domain,
+            float(smoothing),
+            float(spacing),
+            erode=float(self.margin),
+            memory_budget=self.memory_budget,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,13 +276,7 @@ class SafetyFilter:
             return []  # the whole arena: walls only
         synthesise = domain.constraints is None or self.config.terrain_barriers == "synthesised"
         if synthesise or self.config.margin > 0:
-            spacing = 0.005
-            smoothing = self.config.smoothing
-            if smoothing is None:
-                smoothing = max(2.0 * self.config.speed_limit * self.dt, 2.0 * spacing)
-            barrier, report = domain_barrier(
-                self.world, d, float(smoothing), spacing, erode=float(self.config.margin)
-            )
+            barrier, report = self.config.synthesise(self.world, d, self.dt)
             self.synthesised[d] = report
             if synthesise:
                 self.from_geometry.add(d)

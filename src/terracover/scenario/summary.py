@@ -79,12 +79,7 @@ def _check_starts(scenario: Scenario) -> None:
 
 def _synthesised(scenario: Scenario, domain: int) -> str:
     """The synthesised barrier's margin and what it gives up, as the filter would build it."""
-    from terracover.control.barriers.distance import domain_barrier
-
-    f, dt = scenario.filter, scenario.simulation.dt
-    spacing = 0.005
-    smoothing = f.smoothing if f.smoothing is not None else max(2 * f.speed_limit * dt, 2 * spacing)
-    _, rep = domain_barrier(scenario.world, domain, float(smoothing), spacing, erode=f.margin)
+    _, rep = scenario.filter.synthesise(scenario.world, domain, scenario.simulation.dt)
     return (
         f"synthesised, margin {rep.margin * 1e3:.2f} mm, smoothing {rep.smoothing * 1e3:.1f} mm, "
         f"area given up {rep.area_lost:.4f} m^2 ({100 * rep.area_lost / rep.area:.2f}%), "
