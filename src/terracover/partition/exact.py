@@ -43,6 +43,8 @@ from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
+    EDGE_PER_ARENA,
+    EDGE_PER_LENGTH_SCALE,
     Moments,
     oriented_ring_moments,
     polygon_moments,
@@ -213,7 +215,9 @@ class ExactPartitioner(Partitioner):
     world : World
     definition : {"capable", "paper"}
     max_edge : float, optional
-        Longest boundary sub-edge of the quadrature (m); default from the density's length scale.
+        Longest boundary sub-edge of the quadrature (m); default ``min(L / 32, 0.2 s)`` with
+        ``L`` the arena's longer side and ``s`` the density's length scale (the Robotarium's
+        0.1 m cap on its 3.2 m arena, so that a world scaled by any factor is integrated alike).
     order : int
         Gauss-Legendre points per sub-edge.
     """
@@ -232,6 +236,11 @@ class ExactPartitioner(Partitioner):
         order: int = 4,
     ) -> None:
         super().__init__(world, definition)
+        if max_edge is None:
+            longer = max(world.arena.width, world.arena.height)
+            max_edge = min(
+                longer * EDGE_PER_ARENA, EDGE_PER_LENGTH_SCALE * world.density.length_scale
+            )
         self.max_edge = max_edge
         self.order = order
         a = world.arena

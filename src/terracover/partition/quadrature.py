@@ -39,8 +39,12 @@ from terracover.world.density import Density
 __all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
 
 #: Largest default sub-edge / triangle edge (m), and its fraction of the density's length scale.
+#: Partitioners, which know the arena, scale the first with it
+#: (:class:`~terracover.partition.exact.ExactPartitioner`).
 _MAX_EDGE = 0.1
-_EDGE_PER_LENGTH_SCALE = 0.2
+EDGE_PER_LENGTH_SCALE = 0.2
+#: :data:`_MAX_EDGE` as a fraction of the Robotarium arena's longer side (3.2 m).
+EDGE_PER_ARENA = _MAX_EDGE / 3.2
 
 #: Most quadrature points the triangle path evaluates at once: bounds memory (~100 bytes per
 #: point) and keeps the temporaries small enough to be reused rather than paged in.
@@ -395,7 +399,7 @@ def _moments_of(sums: FloatArray, k: int) -> Moments:
 
 def _edge_length(density: Density, max_edge: float | None) -> float:
     if max_edge is None:
-        return min(_MAX_EDGE, _EDGE_PER_LENGTH_SCALE * float(density.length_scale))
+        return min(_MAX_EDGE, EDGE_PER_LENGTH_SCALE * float(density.length_scale))
     if isinstance(max_edge, bool) or not isinstance(
         max_edge, int | float | np.integer | np.floating
     ):
