@@ -131,8 +131,8 @@ SPACING_RATIO = 1.0 / 640.0
 CHECK_RATIO = 0.2
 BAND_RATIO = 50.0
 #: Bytes per boundary sample (coordinates and KD-tree), per node computed in a tile (points,
-#: distances, indices, smoothed values) and per check point kept in the band (measured upper
-#: bounds of what the arrays below hold).
+#: distances, indices, smoothed values) and per check point kept in the band: generous counts
+#: of the arrays below (on ``field-lake`` the bound is 156 MB, the measured peak rise 94 MB).
 _PER_SAMPLE, _PER_NODE, _PER_CHECK = 64, 96, 96
 
 
