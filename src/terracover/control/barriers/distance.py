@@ -381,7 +381,8 @@ class _Plan:
         if kept_far == 0 and not np.any((true > 0) & ~lost):
             raise TerrainError(
                 f"{name}: no part of the domain is left inside the synthesised barrier "
-                f"(smoothing {smoothing:g} m, margin {margin:.3g} m); the domain is too thin"
+                f"(spacing {self.s:.3g} m, smoothing {smoothing:.3g} m, margin {margin:.3g} m); "
+                "the domain is too thin: set a finer filter.barrier_spacing (and smoothing)"
             )
         report = SynthesisReport(
             margin=float(margin),
