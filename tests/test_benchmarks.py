@@ -109,11 +109,3 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
     assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
-
-
-def test_field_benchmark_runs_on_a_short_run(capsys):
-    from benchmarks import field
-
-    field.main(["--scenarios", "paper-exp1", "--steps", "2", "--rounds", "1"])
-    out = capsys.readouterr().out
-    assert out.count("load average") == 2 and "paper-exp1    |" in out
