@@ -27,7 +27,13 @@ from terracover.errors import ArgumentError, ScenarioError
 from terracover.world.arena import Arena
 from terracover.world.terrain import TerrainSpec
 
-__all__ = ["load_label_image", "raster_terrains", "read_vector_map", "rgb_to_labels"]
+__all__ = [
+    "load_label_image",
+    "raster_terrains",
+    "read_vector_map",
+    "rgb_to_labels",
+    "value_labels",
+]
 
 
 def _hex(color: str, source: str | None = None) -> tuple[int, int, int]:
@@ -110,19 +116,7 @@ def load_label_image(
             )
         if not values:
             raise ScenarioError("an .npy map needs 'values' (terrain: integer)", source)
-        labels = np.full(arr.shape, -1, dtype=np.intp)
-        names = list(values)
-        for k, name in enumerate(names):
-            labels[arr == values[name]] = k
-        bad = np.argwhere(labels < 0)
-        if len(bad):
-            row, col = (int(v) for v in bad[0])
-            raise ScenarioError(
-                f"{len(bad)} cell(s) have a value of no terrain, e.g. {arr[row, col]} at row "
-                f"{row}, column {col}",
-                source,
-            )
-        return labels, names
+        return value_labels(arr, values, source)
     if not colors:
         raise ScenarioError("an image map needs 'colors' (terrain: '#rrggbb')", source)
     from PIL import Image, UnidentifiedImageError
@@ -133,6 +127,31 @@ def load_label_image(
     except (UnidentifiedImageError, OSError) as exc:
         raise ScenarioError(f"image does not load: {exc}", source) from None
     return rgb_to_labels(rgb, colors, source)
+
+
+def value_labels(
+    arr: NDArray[np.generic], values: Mapping[str, int], source: str
+) -> tuple[NDArray[np.intp], list[str]]:
+    """Label each cell of a 2-D integer array by the terrain whose value it holds.
+
+    Raises
+    ------
+    ScenarioError
+        A cell whose value is in no terrain's entry (naming the value and a cell).
+    """
+    labels = np.full(arr.shape, -1, dtype=np.intp)
+    names = list(values)
+    for k, name in enumerate(names):
+        labels[arr == values[name]] = k
+    bad = np.argwhere(labels < 0)
+    if len(bad):
+        row, col = (int(v) for v in bad[0])
+        raise ScenarioError(
+            f"{len(bad)} cell(s) have a value of no terrain, e.g. {arr[row, col]} at row "
+            f"{row}, column {col}",
+            source,
+        )
+    return labels, names
 
 
 def _mask_polygon(mask: NDArray[np.bool_], extent: Arena) -> BaseGeometry:

@@ -21,6 +21,7 @@ from terracover.control.alpha import Cubic, Linear
 from terracover.control.coverage import ControllerConfig
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
+from terracover.geo.frame import GeoFrame
 from terracover.scenario.limits import (
     LIMITS,
     MAX_COORDINATE,
@@ -200,6 +201,12 @@ _STRUCTURE = [
                 ref="raster",
             ),
             Key(
+                "geo",
+                "section",
+                "A geographic site: maps in lon/lat (or a CRS) projected to a metric frame.",
+                ref="geo",
+            ),
+            Key(
                 "dynamics",
                 "variant",
                 "How the robots move; default {kind: single-integrator} (the paper's).",
@@ -328,6 +335,38 @@ _STRUCTURE = [
                 minimum=4,
                 maximum=8,
             ),
+        ),
+    ),
+    Section(
+        "geo",
+        "geo",
+        "The site's metric frame, and the arena when 'arena' is not given (in frame metres).",
+        (
+            *keys_of(GeoFrame),
+            Key(
+                "margin",
+                "number",
+                "Without 'arena' or 'area': the arena is the maps' bounds widened by this.",
+                "m",
+                default=0.0,
+                minimum=0.0,
+                maximum=MAX_COORDINATE,
+            ),
+            Key("area", "section", "The arena as a lon/lat box (instead of 'arena').", ref="area"),
+        ),
+    ),
+    Section(
+        "area",
+        "geo.area",
+        "A lon/lat box (WGS 84); the arena is the rectangle in frame metres around it.",
+        tuple(
+            Key(k, "number", f"{doc} of the box.", "deg", required=True, minimum=-lim, maximum=lim)
+            for k, doc, lim in (
+                ("west", "Smallest longitude", 180.0),
+                ("east", "Largest longitude", 180.0),
+                ("south", "Smallest latitude", 90.0),
+                ("north", "Largest latitude", 90.0),
+            )
         ),
     ),
     Section(

@@ -29,6 +29,7 @@ from terracover.errors import (
     TerracoverError,
     TerrainError,
 )
+from terracover.geo.frame import GeoFrame
 from terracover.scenario.keys import CONFIGS
 from terracover.scenario.limits import LIMITS, MIN_SEPARATION
 from terracover.scenario.yamlsource import Located, Path, path_text
@@ -115,6 +116,8 @@ class Scenario:
     #: Where map terrains came from, as scenario data: ``{"raster": {...}}`` or
     #: ``{"map": {terrain: {...}}}`` (for :meth:`to_data`).
     sources: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: A geographic site's metric frame (its maps were projected into it), or ``None``.
+    frame: GeoFrame | None = None
 
     def __post_init__(self) -> None:
         if not self.team:
@@ -151,6 +154,7 @@ class Scenario:
                     self.arena,
                     tolerance=self.tolerance,
                     resolution=self.resolution,
+                    frame=self.frame,
                 )
         except TerrainError as exc:
             raise self._error(self._terrain_path(exc), str(exc)) from None
@@ -343,6 +347,7 @@ class Scenario:
                 | ({} if r.heading is None else {"heading": r.heading})
                 for r in self.team
             ],
+            **({"geo": to_data(self.frame)} if self.frame is not None else {}),
             "dynamics": variant_data(self.dynamics),
             "controller": to_data(self.controller),
             "filter": to_data(self.filter),

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path as FsPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,6 +41,10 @@ from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
 from terracover.world.species import Species
+from terracover.world.terrain import TerrainSpec
+
+if TYPE_CHECKING:
+    from terracover.scenario.site import GeoSite
 
 __all__ = ["parse_scenario"]
 
@@ -65,17 +69,20 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         raise r.fail(
             ("description",), f"expected at most {longest} characters, found {len(description)}"
         )
-    arena = _arena(r, top.get("arena", {}))
-    tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
     sources: dict[str, Any] = {}
-    if "raster" in top and "terrains" in top:
-        raise r.fail(("raster",), "expected either 'terrains' or 'raster', found both")
-    if "raster" in top:
-        terrains = raster_section(r, top["raster"], arena, base, sources)
-    elif "terrains" in top:
-        terrains = terrains_section(r, top["terrains"], base, sources)
+    frame = None
+    if "geo" in top:  # a geographic site: the maps place the frame and may give the arena
+        from terracover.scenario.site import GeoSite
+
+        site = GeoSite.read(r, top["geo"])
+        given = _arena(r, top["arena"]) if "arena" in top else None
+        terrains = _terrains(r, top, given, base, sources, site)
+        frame, arena, terrains = site.place(r, terrains, given)
+        tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
     else:
-        raise r.fail((), "missing required key 'terrains' (or 'raster')")
+        arena = _arena(r, top.get("arena", {}))
+        tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
+        terrains = _terrains(r, top, arena, base, sources, None)
     species = _species(r, top["species"], [t.name for t in terrains])
     density = _density(r, ("density",), top["density"], arena)
     controller = r.config(("controller",), top.get("controller", {}), "controller")
@@ -105,7 +112,25 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         located,
         dynamics=dynamics,
         sources=sources,
+        frame=frame,
     )
+
+
+def _terrains(
+    r: Reader,
+    top: dict[str, Any],
+    arena: Arena | None,
+    base: FsPath | None,
+    sources: dict[str, Any],
+    site: GeoSite | None,
+) -> tuple[TerrainSpec, ...]:
+    if "raster" in top and "terrains" in top:
+        raise r.fail(("raster",), "expected either 'terrains' or 'raster', found both")
+    if "raster" in top:
+        return raster_section(r, top["raster"], arena, base, sources, site)
+    if "terrains" in top:
+        return terrains_section(r, top["terrains"], base, sources, site)
+    raise r.fail((), "missing required key 'terrains' (or 'raster')")
 
 
 def _longer_side(arena: Arena) -> float:

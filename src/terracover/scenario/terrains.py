@@ -8,7 +8,7 @@ regions of inequalities, the rest of the arena, or polygons from a GeoJSON/WKT m
 from __future__ import annotations
 
 from pathlib import Path as FsPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from terracover.errors import ArgumentError, ExpressionError, ScenarioError, TerrainError
 from terracover.expr import Inequality, parse_inequality
@@ -18,6 +18,9 @@ from terracover.scenario.yamlsource import Path
 from terracover.settings import Key
 from terracover.world.arena import Arena
 from terracover.world.terrain import TerrainSpec
+
+if TYPE_CHECKING:
+    from terracover.scenario.site import GeoSite
 
 __all__ = ["raster_section", "terrains_section"]
 
@@ -38,7 +41,13 @@ def _map_file(r: Reader, path: Path, value: Any, base: FsPath | None) -> FsPath:
 
 
 def _map_terrain(
-    r: Reader, p: Path, name: str, value: Any, base: FsPath | None, sources: dict[str, Any]
+    r: Reader,
+    p: Path,
+    name: str,
+    value: Any,
+    base: FsPath | None,
+    sources: dict[str, Any],
+    site: GeoSite | None = None,
 ) -> TerrainSpec:
     from terracover.io.maps import read_vector_map
 
@@ -46,12 +55,15 @@ def _map_terrain(
     t = r.table(mp, value, "map")
     file = _map_file(r, (*mp, "file"), t["file"], base)
     feature = r.value(mp, "map", t, "feature")
-    try:
-        maps = read_vector_map(file)
-    except ScenarioError as exc:
-        raise r.fail(
-            (*mp, "file"), exc.message + (f" ({exc.where})" if exc.where else "")
-        ) from None
+    if site is not None:  # a geographic site: the map is in lon/lat (or its own CRS)
+        maps = site.read_vector(r, (*mp, "file"), file, name)
+    else:
+        try:
+            maps = read_vector_map(file)
+        except ScenarioError as exc:
+            raise r.fail(
+                (*mp, "file"), exc.message + (f" ({exc.where})" if exc.where else "")
+            ) from None
     key = "" if "" in maps else (feature if feature is not None else name)
     if key not in maps:
         found = ", ".join(sorted(maps)) or "none"
@@ -66,7 +78,12 @@ def _map_terrain(
 
 
 def raster_section(
-    r: Reader, value: Any, arena: Arena, base: FsPath | None, sources: dict[str, Any]
+    r: Reader,
+    value: Any,
+    arena: Arena | None,
+    base: FsPath | None,
+    sources: dict[str, Any],
+    site: GeoSite | None = None,
 ) -> tuple[TerrainSpec, ...]:
     from terracover.io.maps import load_label_image, raster_terrains
 
@@ -87,6 +104,8 @@ def raster_section(
             for k, v in r.mapping((*p, "values"), t["values"]).items()
         }
     extent = arena
+    if site is not None and "extent" in t:
+        raise r.fail((*p, "extent"), "expected no 'extent' in a geo site (the GeoTIFF places it)")
     if "extent" in t:
         e = r.table((*p, "extent"), t["extent"], "arena")
         vals = {
@@ -100,8 +119,12 @@ def raster_section(
     connectivity = r.value(p, "raster", t, "connectivity")
     if connectivity not in (4, 8):
         raise r.fail((*p, "connectivity"), f"expected 4 or 8, found {connectivity}")
+    if site is not None:
+        labels, names, extent = site.read_raster(r, (*p, "file"), file, values)
     try:
-        labels, names = load_label_image(file, colors=colors, values=values)
+        if site is None:
+            labels, names = load_label_image(file, colors=colors, values=values)
+        assert extent is not None
         specs = raster_terrains(labels, names, extent, connectivity=connectivity, source=str(file))
     except ScenarioError as exc:
         raise r.fail((*p, "file"), exc.message) from None
@@ -110,7 +133,11 @@ def raster_section(
 
 
 def terrains_section(
-    r: Reader, value: Any, base: FsPath | None = None, sources: dict[str, Any] | None = None
+    r: Reader,
+    value: Any,
+    base: FsPath | None = None,
+    sources: dict[str, Any] | None = None,
+    site: GeoSite | None = None,
 ) -> tuple[TerrainSpec, ...]:
     sources = sources if sources is not None else {}
     items = r.sequence(("terrains",), value, min_len=1, max_len=LIMITS["terrains"])
@@ -128,7 +155,7 @@ def terrains_section(
                     f"expected one of 'regions', 'rest: true' or 'map' in terrain {name!r}, "
                     "found more",
                 )
-            out.append(_map_terrain(r, p, name, t["map"], base, sources))
+            out.append(_map_terrain(r, p, name, t["map"], base, sources, site))
             continue
         if rest and "regions" in t:
             raise r.fail(

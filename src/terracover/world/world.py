@@ -6,6 +6,7 @@ import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
@@ -20,6 +21,9 @@ from terracover.world.polygonize import (
     check_geometry_settings,
 )
 from terracover.world.species import AccessibleDomain, Species, adjacency, build_domains
+
+if TYPE_CHECKING:
+    from terracover.geo.frame import GeoFrame
 from terracover.world.terrain import (
     Terrain,
     TerrainComponent,
@@ -46,6 +50,8 @@ class World:
     atoms: tuple[TerrainComponent, ...]
     domains: tuple[AccessibleDomain, ...]
     tolerance: float
+    #: Where the world is on the Earth (a geographic site's metric frame), or ``None``.
+    frame: GeoFrame | None = None
 
     @cached_property
     def species_names(self) -> tuple[str, ...]:
@@ -171,8 +177,9 @@ def build_world(
     *,
     tolerance: float = DEFAULT_TOLERANCE,
     resolution: int = DEFAULT_RESOLUTION,
+    frame: GeoFrame | None = None,
 ) -> World:
-    """Build and check a world.
+    """Build and check a world (``frame``: where it is on the Earth, if anywhere).
 
     Raises
     ------
@@ -207,4 +214,4 @@ def build_world(
     sliver = 10.0 * tolerance + 1e-9
     adj = adjacency(atoms, sliver)
     domains = build_domains(species, built, atoms, adj, arena.polygon, sliver)
-    return World(arena, built, tuple(species), density, atoms, domains, tolerance)
+    return World(arena, built, tuple(species), density, atoms, domains, tolerance, frame)
