@@ -13,6 +13,8 @@ import shapely
 import terracover as tc
 from terracover.errors import ScenarioError
 from terracover.geo import GeoFrame, read_geotiff, write_geotiff
+from terracover.io.results import summary_data
+from terracover.io.trajectory import TrajectoryWriter, read_trajectory
 from terracover.scenario.load import scenario_from_text
 
 pyproj = pytest.importorskip("pyproj")
@@ -167,3 +169,24 @@ def test_a_geotiff_label_map_in_utm_passes_through(tmp_path: Path) -> None:
         "name: p\n" + raster.format("site.npy") + body, "p.yaml", base=tmp_path
     )
     _same_world(geo, plain, 1e-9)
+
+
+def test_a_run_gives_lonlat_columns_and_records_its_frame(tmp_path: Path) -> None:
+    frame = GeoFrame("local", *ORIGIN)
+    _lake_in(tmp_path / "lonlat.geojson", frame.to_lonlat)
+    arena = "arena: {xmin: -1.6, xmax: 1.6, ymin: -1.0, ymax: 1.0}"
+    s = _scenario(tmp_path, f"geo: {{lon: {ORIGIN[0]}, lat: {ORIGIN[1]}}}", "lonlat.geojson", arena)
+    writers = [TrajectoryWriter(tmp_path / "t.parquet"), TrajectoryWriter(tmp_path / "t.csv")]
+    result = tc.simulate_to(s, writers, steps=3)
+    for name in ("t.parquet", "t.csv"):
+        back = read_trajectory(tmp_path / name)
+        expected = frame.to_lonlat(result.positions.reshape(-1, 2)).reshape(back["lonlat"].shape)
+        assert np.allclose(back["lonlat"], expected, rtol=0, atol=1e-12)
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(tmp_path / "t.parquet").metadata
+    assert json.loads(meta[b"terracover_frame"])["origin_lon"] == ORIGIN[0]
+    summary = summary_data(result, "geo-lake")
+    assert summary["frame"]["crs"] == "local" and summary["frame"]["origin_lat"] == ORIGIN[1]
+    off = s.with_settings()  # no lonlat setting: the columns are an option of the frame
+    assert off.frame is not None and off.frame.lonlat

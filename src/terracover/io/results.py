@@ -103,6 +103,7 @@ class CostWriter(Recorder):
 
 
 def _summary_header(info: RunInfo, scenario: str) -> dict[str, Any]:
+    frame = info.world.frame
     return {
         "scenario": scenario,
         "terracover_version": __version__,
@@ -110,7 +111,7 @@ def _summary_header(info: RunInfo, scenario: str) -> dict[str, Any]:
         "backend": info.config.backend,
         "dt": info.config.dt,
         "max_steps": info.config.steps,
-    }
+    } | ({"frame": frame.metadata()} if frame is not None else {})
 
 
 def _summary_data(info: RunInfo, scenario: str, summary: RunSummary) -> dict[str, Any]:

@@ -4,7 +4,11 @@ One row per robot and sample, in sample order and then robot order; the columns 
 :data:`COLUMNS`: the sample's number and time, the robot, its species, the steered point
 (``x``, ``y``: the robot, or a unicycle's look-ahead point), the input applied (``ux``, ``uy``)
 and the coverage controller's nominal input, the smallest barrier value ``h``, the safety
-filter's flags, and for unicycles the heading ``theta`` (rad) last. The inputs and flags of the
+filter's flags, and for unicycles the heading ``theta`` (rad). A geographic site's run
+(a scenario with ``geo``, whose ``lonlat`` is on) adds :data:`LONLAT_COLUMNS` last: the
+steered point's longitude and latitude (deg, WGS 84), for QGIS or a web map; its Parquet
+metadata holds the frame (``terracover_frame``, the JSON of
+:meth:`~terracover.geo.frame.GeoFrame.metadata`). The inputs and flags of the
 last sample (none is applied) are null, as is ``h`` where it is not finite (no barrier). The
 first eleven columns are those of the ``trajectory.csv`` of earlier versions, in the same order.
 
@@ -30,8 +34,9 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,11 +45,15 @@ from terracover import __version__
 from terracover.errors import ArgumentError, OutputError
 from terracover.simulate import Recorder, RunEnd, RunInfo, Sample
 
+if TYPE_CHECKING:
+    from terracover.geo.frame import GeoFrame
+
 __all__ = [
     "COLUMNS",
     "DEFAULT_FORMAT",
     "FLAG_COLUMNS",
     "FORMATS",
+    "LONLAT_COLUMNS",
     "TrajectoryWriter",
     "read_trajectory",
     "trajectory_file",
@@ -72,9 +81,11 @@ BASE_COLUMNS = (
 FLAG_COLUMNS = ("intervened", "fallback", "corrected", "speed_limited", "barrier_active")
 #: Every column; unicycles' files add ``theta`` after these.
 COLUMNS = (*BASE_COLUMNS, *FLAG_COLUMNS)
+#: The columns a geographic site's files add last: the steered point in WGS 84 (deg).
+LONLAT_COLUMNS = ("lon", "lat")
 #: Rows buffered before a chunk is written (about 25 MB of buffers).
 CHUNK_ROWS = 262_144
-_FLOATS = ("t", "x", "y", "ux", "uy", "ux_nominal", "uy_nominal", "h", "theta")
+_FLOATS = ("t", "x", "y", "ux", "uy", "ux_nominal", "uy_nominal", "h", "theta", "lon", "lat")
 _UNSAFE_CSV = (",", '"', "\n", "\r")
 
 
@@ -85,7 +96,7 @@ def trajectory_file(fmt: str) -> str:
     return f"trajectory.{fmt}"
 
 
-def _schema(unicycle: bool) -> Any:
+def _schema(unicycle: bool, frame: GeoFrame | None = None) -> Any:
     import pyarrow as pa
 
     fields = [
@@ -100,7 +111,12 @@ def _schema(unicycle: bool) -> Any:
     ]
     if unicycle:
         fields.append(pa.field("theta", pa.float64(), nullable=False))
-    return pa.schema(fields, metadata={"terracover_version": __version__})
+    metadata = {"terracover_version": __version__}
+    if frame is not None:
+        metadata["terracover_frame"] = json.dumps(frame.metadata())
+        if frame.lonlat:
+            fields.extend(pa.field(c, pa.float64(), nullable=False) for c in LONLAT_COLUMNS)
+    return pa.schema(fields, metadata=metadata)
 
 
 class TrajectoryWriter(Recorder):
@@ -139,8 +155,10 @@ class TrajectoryWriter(Recorder):
 
         self._n = n = run.n
         self._unicycle = run.unicycle
+        frame = run.world.frame
+        self._frame = frame if frame is not None and frame.lonlat else None
         self._chunk = max(1, self.chunk_rows // max(n, 1))  # samples a chunk
-        self._schema = _schema(run.unicycle)
+        self._schema = _schema(run.unicycle, frame)
         names = list(dict.fromkeys(run.species))
         self._dictionary = pa.array(names, pa.string())
         code = {s: i for i, s in enumerate(names)}
@@ -232,6 +250,10 @@ class TrajectoryWriter(Recorder):
                 cols[c] = pa.array(values, mask=bad if bad.any() else None)
             else:
                 cols[c] = pa.array(values)
+        if self._frame is not None:
+            xy = np.column_stack([cols["x"].to_numpy(), cols["y"].to_numpy()])
+            lonlat = self._frame.to_lonlat(xy)
+            cols["lon"], cols["lat"] = pa.array(lonlat[:, 0]), pa.array(lonlat[:, 1])
         for c, buf in self._flag.items():
             cols[c] = pa.array(buf[:m].reshape(rows), mask=idle if idle.any() else None)
         table = pa.table({name: cols[name] for name in self._schema.names}, schema=self._schema)
@@ -269,7 +291,7 @@ def read_trajectory(path: str | Path) -> dict[str, Any]:
     Returns a dict: ``samples`` (S,) sample numbers, ``times`` (S,), ``species`` (a tuple, per
     robot), ``positions`` (S, n, 2), ``h`` (S, n) (NaN where not finite), ``u`` and
     ``nominal`` (S-1, n, 2), each flag of :data:`FLAG_COLUMNS` (S-1, n), and for unicycles
-    ``theta`` (S, n).
+    ``theta`` (S, n), and for a geographic site's runs ``lonlat`` (S, n, 2) degrees.
 
     Raises
     ------
@@ -329,4 +351,6 @@ def read_trajectory(path: str | Path) -> dict[str, Any]:
             out[c] = grid(c, bool)[:-1]
     if "theta" in table.column_names:
         out["theta"] = grid("theta")
+    if all(c in table.column_names for c in LONLAT_COLUMNS):
+        out["lonlat"] = np.stack([grid("lon"), grid("lat")], axis=-1)
     return out
