@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from importlib import resources
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import shapely
 
 import terracover as tc
 from terracover.errors import ScenarioError
-from terracover.geo import GeoFrame, read_geotiff, write_geotiff
+from terracover.geo import GEO_EXTRA, GeoFrame, read_geotiff, write_geotiff
 from terracover.io.results import summary_data
 from terracover.io.trajectory import TrajectoryWriter, read_trajectory
 from terracover.scenario.load import scenario_from_text
@@ -190,3 +191,47 @@ def test_a_run_gives_lonlat_columns_and_records_its_frame(tmp_path: Path) -> Non
     assert summary["frame"]["crs"] == "local" and summary["frame"]["origin_lat"] == ORIGIN[1]
     off = s.with_settings()  # no lonlat setting: the columns are an option of the frame
     assert off.frame is not None and off.frame.lonlat
+
+
+def test_without_pyproj_a_geo_scenario_gets_one_located_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from terracover.geo import frame as frame_module
+
+    frame = GeoFrame("local", *ORIGIN)
+    _lake_in(tmp_path / "lonlat.geojson", frame.to_lonlat)
+    monkeypatch.setitem(sys.modules, "pyproj", None)
+    for cached in (frame_module._crs, frame_module._transformer, frame_module._offset):
+        cached.cache_clear()
+    try:
+        with pytest.raises(ScenarioError) as info:
+            _scenario(tmp_path, "geo: {crs: local}", "lonlat.geojson")
+    finally:
+        for cached in (frame_module._crs, frame_module._transformer, frame_module._offset):
+            cached.cache_clear()
+    assert "terrains[0].map.file" in str(info.value) and GEO_EXTRA in str(info.value)
+
+
+def test_a_geotiff_needs_the_geo_section(tmp_path: Path) -> None:
+    write_geotiff(
+        tmp_path / "site.tif", np.zeros((4, 4), np.uint8), (1, 0, 0, 0, -1, 4), "EPSG:32631"
+    )
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_text(
+            "name: p\nraster: {file: site.tif, values: {ground: 0, water: 1}}" + BODY,
+            "p.yaml",
+            base=tmp_path,
+        )
+    assert "raster.file" in str(info.value) and "'geo' section" in str(info.value)
+
+
+def test_a_geo_scenario_as_data_reads_back_to_the_same_world(tmp_path: Path) -> None:
+    frame = GeoFrame("local", *ORIGIN)
+    _lake_in(tmp_path / "lonlat.geojson", frame.to_lonlat)
+    arena = "arena: {xmin: -1.6, xmax: 1.6, ymin: -1.0, ymax: 1.0}"
+    s = _scenario(tmp_path, "geo: {crs: utm}", "lonlat.geojson", arena)  # origin: the map's
+    data = s.to_data()
+    assert data["geo"]["lon"] == s.frame.origin[0] and data["geo"]["lonlat"] is True
+    again = scenario_from_text(json.dumps(data), "again.yaml", base=tmp_path)
+    assert again.frame == s.frame
+    _same_world(s, again, 1e-12)

@@ -86,6 +86,8 @@ class GeoSite:
             geojson_crs_bounds(maps, crs, file.name)
         except ScenarioError as exc:
             raise r.fail(path, exc.message + (f" ({exc.where})" if exc.where else "")) from None
+        except ArgumentError as exc:  # no pyproj
+            raise r.fail(path, exc.message) from None
         self.origins[terrain] = (crs, path)
         return maps
 

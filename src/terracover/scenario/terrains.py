@@ -121,6 +121,8 @@ def raster_section(
         raise r.fail((*p, "connectivity"), f"expected 4 or 8, found {connectivity}")
     if site is not None:
         labels, names, extent = site.read_raster(r, (*p, "file"), file, values)
+    elif file.suffix.lower() in (".tif", ".tiff"):
+        raise r.fail((*p, "file"), "a GeoTIFF label map needs a 'geo' section (the site's frame)")
     try:
         if site is None:
             labels, names = load_label_image(file, colors=colors, values=values)
