@@ -235,3 +235,13 @@ def test_a_geo_scenario_as_data_reads_back_to_the_same_world(tmp_path: Path) -> 
     again = scenario_from_text(json.dumps(data), "again.yaml", base=tmp_path)
     assert again.frame == s.frame
     _same_world(s, again, 1e-12)
+
+
+def test_check_names_the_frame(tmp_path: Path) -> None:
+    from terracover.scenario.summary import describe
+
+    frame = GeoFrame("local", *ORIGIN)
+    _lake_in(tmp_path / "lonlat.geojson", frame.to_lonlat)
+    arena = "arena: {xmin: -1.6, xmax: 1.6, ymin: -1.0, ymax: 1.0}"
+    s = _scenario(tmp_path, f"geo: {{lon: {ORIGIN[0]}, lat: {ORIGIN[1]}}}", "lonlat.geojson", arena)
+    assert "frame local (+proj=aeqd +lat_0=48.85 +lon_0=2.35" in describe(s)

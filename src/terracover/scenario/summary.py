@@ -9,6 +9,15 @@ from terracover.scenario.model import Scenario
 __all__ = ["describe"]
 
 
+def _frame_lines(scenario: Scenario) -> list[str]:
+    """A geographic site's frame: where x = y = 0 is, and in which projection."""
+    frame = scenario.frame
+    if frame is None:
+        return []
+    lon, lat = frame.origin
+    return [f"frame {frame.crs} ({frame.projected}), origin lon {lon:.7g}, lat {lat:.7g}"]
+
+
 def describe(scenario: Scenario) -> str:
     """Validate the scenario's world and team and describe them in a few lines.
 
@@ -27,6 +36,7 @@ def describe(scenario: Scenario) -> str:
         f"scenario {scenario.name}: valid ({scenario.source})",
         f"arena [{a.xmin:g}, {a.xmax:g}] x [{a.ymin:g}, {a.ymax:g}] m, "
         f"boundary tolerance {world.tolerance:g} m",
+        *_frame_lines(scenario),
         "terrains:",
     ]
     for t in world.terrains:
