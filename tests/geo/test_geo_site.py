@@ -76,7 +76,8 @@ def test_the_same_site_in_lonlat_and_in_metres_is_the_same_world(tmp_path: Path,
     frame = GeoFrame(crs, *ORIGIN)
     _lake_in(tmp_path / "lonlat.geojson", frame.to_lonlat)
     projected = frame.projected
-    _lake_in(tmp_path / "metres.geojson", lambda p: p + frame.offset, projected)
+    urn = projected.replace("EPSG:", "urn:ogc:def:crs:EPSG::") if crs == "utm" else projected
+    _lake_in(tmp_path / "metres.geojson", lambda p: p + frame.offset, urn)
     geo = f"geo: {{crs: {crs}, lon: {ORIGIN[0]}, lat: {ORIGIN[1]}}}"
     arena = "arena: {xmin: -1.6, xmax: 1.6, ymin: -1.0, ymax: 1.0}"
     from_lonlat = _scenario(tmp_path, geo, "lonlat.geojson", arena)

@@ -43,6 +43,7 @@ __all__ = [
     "LONLAT",
     "GeoFrame",
     "check_lonlat",
+    "crs_code",
     "geo_module",
     "is_lonlat",
     "transform_points",
@@ -88,6 +89,12 @@ def transform_points(points: ArrayLike, source: str, target: str) -> NDArray[np.
         return pts
     x, y = _transformer(source, target).transform(pts[:, 0], pts[:, 1])
     return np.column_stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)])
+
+
+def crs_code(crs: str) -> int | None:
+    """The EPSG code of ``crs`` (``"urn:ogc:def:crs:EPSG::32630"`` -> 32630), if it has one."""
+    code = _crs(crs).to_epsg()
+    return None if code is None else int(code)
 
 
 def is_lonlat(crs: str) -> bool:

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import ArgumentError, ScenarioError
-from terracover.geo.frame import LONLAT, GeoFrame, check_lonlat, is_lonlat
+from terracover.geo.frame import LONLAT, GeoFrame, check_lonlat, crs_code, is_lonlat
 from terracover.geo.geotiff import GeoRaster
 from terracover.world.arena import Arena
 
@@ -67,10 +67,10 @@ def crs_of_geojson(path: Path) -> str:
             "expected 'crs' to be {type: name, properties: {name: 'EPSG:nnnn'}}", source
         )
     try:
-        is_lonlat(name)
+        epsg = crs_code(name)
     except ArgumentError as exc:
         raise ScenarioError(exc.message, source) from None
-    return name
+    return name if epsg is None else f"EPSG:{epsg}"  # so that the frame's own CRS is seen
 
 
 def geojson_crs_bounds(geoms: dict[str, BaseGeometry], crs: str, source: str) -> None:
