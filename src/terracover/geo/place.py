@@ -8,8 +8,9 @@ first coordinate at fault.
 Projecting a polygon moves its vertices; its edges stay straight between them. A straight edge
 in lon/lat is a slightly curved line in metres, so edges are first cut into pieces of at most
 :data:`SEGMENT` (1e-4 deg, about 11 m, in lon/lat; 10 m in a projected CRS). Measured at 48.3 deg
-N (``local`` frame): an 1,800 m diagonal edge in lon/lat bows 67 mm from its chord, an 18 m
-one 7 micrometres; between two projected CRSs (UTM to ``local``) a 10 m piece bows 5e-8 m.
+N (``local`` frame; ``python -m benchmarks.geo``): an 1,800 m diagonal edge in lon/lat bows
+67 mm from its chord, an 18 m one 7 micrometres; from UTM to ``local`` a 1,400 m edge bows
+0.5 mm, a 14 m one 5e-8 m.
 Coordinates already in the frame's own CRS are only shifted by its origin (no cutting).
 
 Examples
