@@ -300,8 +300,9 @@ _STRUCTURE = [
             Key(
                 "file",
                 "string",
-                "A GeoJSON FeatureCollection (.geojson, .json) or a WKT geometry (.wkt), "
-                "relative to the scenario file.",
+                "A GeoJSON FeatureCollection (.geojson, .json; lon/lat or its 'crs' in a geo "
+                "site) or a WKT geometry (.wkt; not in a geo site), relative to the scenario "
+                "file.",
                 required=True,
             ),
             Key(
@@ -321,12 +322,18 @@ _STRUCTURE = [
                 "file",
                 "string",
                 "A PNG (colours name terrains) or an .npy integer array (values name terrains), "
-                "relative to the scenario file; row 0 is the top.",
+                "relative to the scenario file; row 0 is the top. In a geo site: a GeoTIFF "
+                "(values name terrains; its CRS and transform place it).",
                 required=True,
             ),
             Key("colors", "colors", "PNG: terrain name -> colour '#rrggbb'."),
-            Key("values", "labels", ".npy: terrain name -> integer value."),
-            Key("extent", "section", "Where the image lies (default: the arena).", ref="arena"),
+            Key("values", "labels", ".npy, GeoTIFF: terrain name -> integer value."),
+            Key(
+                "extent",
+                "section",
+                "Where the image lies (default: the arena; not for a GeoTIFF).",
+                ref="arena",
+            ),
             Key(
                 "connectivity",
                 "integer",
