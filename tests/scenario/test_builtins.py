@@ -30,17 +30,7 @@ def test_builtin_keys_are_in_the_schema(name: str) -> None:
     assert _undeclared_keys(name) == []
 
 
-#: Built-ins whose barriers cannot be synthesised yet: field-coast is 1.2 km across, and the
-#: synthesis grid is fixed in metres (its world is tested in tests/geo/test_geo_site.py).
-FIELD_SCALE = pytest.mark.xfail(
-    raises=MemoryError, reason="barrier synthesis is not scale-free yet", strict=False
-)
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=FIELD_SCALE) if n.startswith("field-") else n for n in builtin_names()],
-)
+@pytest.mark.parametrize("name", builtin_names())
 def test_builtin_loads(name: str) -> None:
     scenario = load_scenario(name)
     text = describe(scenario)  # builds the world (and synthesised barriers), locates the team
