@@ -436,9 +436,13 @@ def _ring_sums(
     else:
         sign = signs
 
+    where = ring_owner[seg_ring]
+    exact = density.edge_integrals(seg[:, 0:2], seg[:, 2:4], seg[:, 4:6])
+    if exact is not None:  # the density integrates its edges itself (rasters)
+        signed = exact * sign[seg_ring]
+        return np.stack([np.bincount(where, c, minlength=k) for c in signed])
     n = np.maximum(np.ceil(np.hypot(seg[:, 2], seg[:, 3]) / max_edge), 1.0)
     factor = seg[:, 3] * sign[seg_ring] / n  # dy of one sub-edge, orientation included
-    where = ring_owner[seg_ring]
     u, wu = _gauss_legendre01(order)
     terms = density.kernel_terms() if compiled.ENABLED else None
     if terms is not None:

@@ -155,6 +155,18 @@ class Density(abc.ABC):
         """
         return None
 
+    def edge_integrals(
+        self, start: NDArray[np.float64], step: NDArray[np.float64], anchor: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        """Exact ``∫ F_k dy`` along edges, or ``None`` to let the quadrature's Gauss rule do it.
+
+        ``start``, ``step`` and ``anchor`` are ``(m, 2)``: edge ``i`` runs from ``start[i]`` to
+        ``start[i] + step[i]`` on a closed curve anchored at ``anchor[i]`` (see
+        :meth:`x_primitives`). Densities whose primitives are not smooth along edges (rasters:
+        :class:`~terracover.world.raster_density.RasterDensity`) return ``(6, m)`` here.
+        """
+        return None
+
     def kernel_terms(self) -> NDArray[np.float64] | None:
         """The density as a Gaussian mixture for the compiled quadrature, or ``None``.
 
