@@ -188,7 +188,7 @@ YAML_CASES = [
     (
         "missing-kind",
         edit("  kind: gaussian\n", ""),
-        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform)",
+        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform, raster)",
     ),
     (
         "missing-regions",
@@ -204,7 +204,7 @@ YAML_CASES = [
     (
         "enum-density-kind",
         edit("kind: gaussian", "kind: gauss"),
-        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, found 'gauss'; did you mean 'gaussian'?",
+        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, raster, found 'gauss'; did you mean 'gaussian'?",
     ),
     # terrains
     (

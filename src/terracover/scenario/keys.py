@@ -182,7 +182,7 @@ _STRUCTURE = [
                 "The density phi: how much each point of the arena matters.",
                 required=True,
                 ref="density",
-                choices=("gaussian", "mixture", "uniform"),
+                choices=("gaussian", "mixture", "uniform", "raster"),
             ),
             Key(
                 "team",
@@ -418,6 +418,30 @@ _STRUCTURE = [
                 default=1.0,
                 maximum=MAX_WEIGHT,
                 positive=True,
+            ),
+        ),
+    ),
+    Section(
+        "density.raster",
+        "density (kind: raster)",
+        "An importance map: every pixel is a rectangle of constant density (integrated "
+        "exactly on both backends).",
+        (
+            _kind_key(("raster",), "'raster'."),
+            Key(
+                "file",
+                "string",
+                "A grayscale PNG (its stored values, 8 or 16 bits), an .npy 2-D array of numbers "
+                "or a GeoTIFF (.tif), relative to the scenario file; row 0 is the top. Values "
+                "must be finite and >= 0; only their ratios matter.",
+                required=True,
+            ),
+            Key(
+                "extent",
+                "section",
+                "Where the image lies (default: the GeoTIFF's own, else the arena); outside "
+                "it the density is 0.",
+                ref="arena",
             ),
         ),
     ),

@@ -36,6 +36,7 @@ from terracover.settings import hint, to_data, variant_data
 from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
+from terracover.world.raster_density import RasterDensity
 from terracover.world.species import Species
 from terracover.world.terrain import TerrainSpec
 from terracover.world.world import World, build_world
@@ -336,7 +337,7 @@ class Scenario:
             "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
             **self._terrain_data(),
             "species": {s.name: {"terrains": list(s.terrains)} for s in self.species},
-            "density": density_to_data(self.density),
+            "density": density_to_data(self.density, self.sources.get("density")),
             "team": [
                 {"species": r.species, "position": list(r.position)}
                 | ({} if r.gain is None else {"gain": r.gain})
@@ -350,8 +351,11 @@ class Scenario:
         }
 
 
-def density_to_data(d: Density) -> dict[str, Any]:
-    """A density as scenario data (Gaussian, mixture or uniform)."""
+def density_to_data(d: Density, source: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A density as scenario data (Gaussian, mixture or uniform; a raster as its ``source``
+    section, which names its file)."""
+    if isinstance(d, RasterDensity) and source is not None:
+        return dict(source)
     if isinstance(d, Gaussian):
         return {"kind": "gaussian", "mean": d.mean.tolist(), "covariance": d.covariance.tolist()}
     if isinstance(d, GaussianMixture):

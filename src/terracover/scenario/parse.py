@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from terracover.errors import ArgumentError, PartitionError
+from terracover.scenario.density_raster import raster_density
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.limits import (
     LIMITS,
@@ -77,7 +78,7 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
     else:
         raise r.fail((), "missing required key 'terrains' (or 'raster')")
     species = _species(r, top["species"], [t.name for t in terrains])
-    density = _density(r, ("density",), top["density"], arena)
+    density = _density(r, ("density",), top["density"], arena, base, sources)
     controller = r.config(("controller",), top.get("controller", {}), "controller")
     team = _team(r, top["team"], [s.name for s in species])
     filt = r.config(("filter",), top.get("filter", {}), "filter")
@@ -213,7 +214,14 @@ def _gaussian(r: Reader, path: Path, t: dict[str, Any], arena: Arena) -> Gaussia
         raise r.fail(cp, exc.message) from None
 
 
-def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
+def _density(
+    r: Reader,
+    path: Path,
+    value: Any,
+    arena: Arena,
+    base: FsPath | None = None,
+    sources: dict[str, Any] | None = None,
+) -> Density:
     t = r.mapping(path, value)
     kinds = SECTIONS["scenario"].key("density").choices
     if "kind" not in t:
@@ -227,6 +235,9 @@ def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
         total = 1.0
     elif kind == "uniform":
         return Uniform(r.value(path, section, t, "value"))
+    elif kind == "raster":
+        density = raster_density(r, path, t, arena, base, {} if sources is None else sources)
+        total = density.total_mass
     else:
         key = SECTIONS[section].key("components")
         comps = r.sequence(

@@ -19,7 +19,7 @@ from terracover.settings import Key
 from terracover.world.arena import Arena
 from terracover.world.terrain import TerrainSpec
 
-__all__ = ["raster_section", "terrains_section"]
+__all__ = ["raster_extent", "raster_section", "terrains_section"]
 
 
 def _inequality(r: Reader, path: Path, value: Any) -> Inequality:
@@ -65,6 +65,21 @@ def _map_terrain(
         raise r.fail(mp, str(exc)) from None
 
 
+def raster_extent(r: Reader, p: Path, t: dict[str, Any], arena: Arena) -> Arena:
+    """Where the raster of section ``p`` lies: its ``extent`` (sides default to the arena's)."""
+    if "extent" not in t:
+        return arena
+    e = r.table((*p, "extent"), t["extent"], "arena")
+    vals = {
+        k: r.number((*p, "extent", k), e.get(k, getattr(arena, k)))
+        for k in ("xmin", "xmax", "ymin", "ymax")
+    }
+    try:
+        return Arena(**vals)
+    except ArgumentError as exc:
+        raise r.fail((*p, "extent"), exc.message) from None
+
+
 def raster_section(
     r: Reader, value: Any, arena: Arena, base: FsPath | None, sources: dict[str, Any]
 ) -> tuple[TerrainSpec, ...]:
@@ -86,17 +101,7 @@ def raster_section(
             )
             for k, v in r.mapping((*p, "values"), t["values"]).items()
         }
-    extent = arena
-    if "extent" in t:
-        e = r.table((*p, "extent"), t["extent"], "arena")
-        vals = {
-            k: r.number((*p, "extent", k), e.get(k, getattr(arena, k)))
-            for k in ("xmin", "xmax", "ymin", "ymax")
-        }
-        try:
-            extent = Arena(**vals)
-        except ArgumentError as exc:
-            raise r.fail((*p, "extent"), exc.message) from None
+    extent = raster_extent(r, p, t, arena)
     connectivity = r.value(p, "raster", t, "connectivity")
     if connectivity not in (4, 8):
         raise r.fail((*p, "connectivity"), f"expected 4 or 8, found {connectivity}")

@@ -190,6 +190,12 @@ class RasterDensity(Density):
         return (ny, nx)
 
     @property
+    def total_mass(self) -> float:
+        """``∫ phi`` over the plane: the values' sum times a pixel's area."""
+        ny, nx = self.values.shape
+        return float(self.values.sum()) * (self.extent.width / nx) * (self.extent.height / ny)
+
+    @property
     def length_scale(self) -> float:
         """The shorter side of a pixel: ``phi`` is constant on nothing larger."""
         ny, nx = self.values.shape
