@@ -327,18 +327,24 @@ def test_far_tail_cells_keep_relative_accuracy(
 @settings(max_examples=25, deadline=None)
 @given(gaussians(), st.lists(SEEDS, min_size=1, max_size=4))
 def test_triangles_agree_with_green(g: Gaussian, seeds: list[int]) -> None:
-    """The triangle path (default max_edge 0.1, triangle_order 8) against the Green path.
+    """The triangle path against the Green path.
 
-    With defaults on both, masses agree to 1e-8 relative except in cells of tiny mass lying in
-    a far ``y``-tail (worst seen: 7e-9 at mass 5e-8), where the Green edge rule limits; there
-    they still agree to 1e-14 absolute (worst seen: 2.2e-15). Green with half the default
-    sub-edge agrees to 1e-9 relative everywhere (worst seen: 1e-11).
+    The fixed rule (tolerance 0: max_edge 0.1, triangle_order 8) with defaults on both: masses
+    agree to 1e-8 relative except in cells of tiny mass lying in a far ``y``-tail (worst seen:
+    7e-9 at mass 5e-8), where the Green edge rule limits; there they still agree to 1e-14
+    absolute (worst seen: 2.2e-15). Green with half the default sub-edge agrees to 1e-9
+    relative everywhere (worst seen: 1e-11). The adaptive rule (default tolerance 1e-9) holds
+    the masses to its tolerance (worst seen: 9e-13 relative) and every moment to 1e-10
+    absolute.
     """
     polys = [random_polygon(s) for s in seeds]
-    tri = polygon_moments(polys, CallableDensity(g, name="wrapped"))
+    tri = polygon_moments(polys, CallableDensity(g, name="wrapped", tolerance=0.0))
     green = polygon_moments(polys, g)
     np.testing.assert_allclose(tri.mass, green.mass, rtol=1e-8, atol=1e-14)
     close(tri, green, atol=1e-13)
+    adaptive = polygon_moments(polys, CallableDensity(g, name="wrapped"))
+    np.testing.assert_allclose(adaptive.mass, green.mass, rtol=1e-9, atol=1e-14)
+    close(adaptive, green, atol=1e-10)
     fine = polygon_moments(polys, g, max_edge=0.1 * g.length_scale)
     np.testing.assert_allclose(tri.mass, fine.mass, rtol=1e-9)
 
@@ -376,9 +382,13 @@ def test_large_triangles_are_split() -> None:
     big = shapely.box(-1.5, -1.0, 1.5, 1.0)
     want = polygon_moments([big], g).mass
     split = polygon_moments([big], CallableDensity(g, length_scale=g.length_scale)).mass
-    coarse = polygon_moments([big], CallableDensity(g), max_edge=10.0, triangle_order=3).mass
+    fixed = CallableDensity(g, tolerance=0.0)  # the fixed rule
+    coarse = polygon_moments([big], fixed, max_edge=10.0, triangle_order=3).mass
     np.testing.assert_allclose(split, want, rtol=1e-12)
     assert abs(coarse[0] - want[0]) > 1e-4  # one unsplit triangle pair is far off
+    # The adaptive rule from the same two triangles refines them until the mass is known.
+    adaptive = polygon_moments([big], CallableDensity(g), triangle_order=3).mass
+    np.testing.assert_allclose(adaptive, want, rtol=1e-9)
 
 
 # --- convergence, voronoi cells, empties, validation ------------------------------------------

@@ -11,9 +11,16 @@ and ``∫ q q^T phi`` (the mass, the unnormalised centroid and the second moment
   (a fifth of it) with 4 points gives the moments to about rounding (see the Notes of
   :func:`polygon_moments`).
 * **Triangles** otherwise: each polygon is cut into triangles (``shapely``'s constrained Delaunay
-  triangulation, which respects holes), triangles longer than ``max_edge`` are split uniformly,
-  and each piece gets a collapsed (Duffy) ``triangle_order x triangle_order`` Gauss-Legendre rule,
-  exact for polynomials of degree ``2 triangle_order - 2``.
+  triangulation, which respects holes). A density that asks for a tolerance
+  (:meth:`~terracover.world.density.Density.quadrature_tolerance`, e.g. a
+  :class:`~terracover.world.density.CallableDensity`) has them refined adaptively until the
+  estimated error meets it (:mod:`terracover.partition.adaptive`). Otherwise triangles longer
+  than ``max_edge`` are split uniformly, and each piece gets a collapsed (Duffy)
+  ``triangle_order x triangle_order`` Gauss-Legendre rule, exact for polynomials of degree
+  ``2 triangle_order - 2``.
+* A density may integrate boundary edges itself, exactly
+  (:meth:`~terracover.world.density.Density.edge_integrals`: rasters), in place of the
+  Green path's edge rule.
 
 Both are vectorised over all polygons: a handful of shapely calls extract every coordinate at
 once and ``numpy.bincount`` sums the contributions per polygon.
@@ -24,7 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Any
 
 import numpy as np
@@ -34,6 +41,7 @@ from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError, PartitionError
 from terracover.partition import compiled
+from terracover.partition.adaptive import adaptive_triangle_sums
 from terracover.world.density import Density
 
 __all__ = ["Moments", "oriented_ring_moments", "polygon_moments", "ring_moments"]
@@ -105,11 +113,14 @@ def polygon_moments(
         The density ``phi``.
     max_edge
         Longest sub-edge (Green path) or triangle edge (triangle path), in metres. Default
-        ``min(0.1, 0.2 * density.length_scale)``.
+        ``min(0.1, 0.2 * density.length_scale)``. The adaptive triangle path starts from
+        triangles no longer than ``max_edge`` if given, else than a finite
+        ``density.length_scale``, else from the triangulation's own.
     order
         Gauss-Legendre points per sub-edge on the Green path.
     triangle_order
-        Gauss-Legendre points per direction of the collapsed rule on the triangle path.
+        Gauss-Legendre points per direction of the collapsed rule on the triangle path (the
+        adaptive path compares it with ``triangle_order - 2``).
 
     Returns
     -------
@@ -164,7 +175,10 @@ def polygon_moments(
     if density.x_primitives(np.zeros(1), np.zeros(1)) is not None:
         sums = _green(polys, owner, k, density, edge, order)
     else:
-        sums = _triangles(polys, owner, k, density, edge, triangle_order)
+        split = math.inf if max_edge is None else edge
+        if max_edge is None and math.isfinite(density.length_scale):
+            split = float(density.length_scale)
+        sums = _triangles(polys, owner, k, density, edge, triangle_order, split)
     return _moments_of(sums, k)
 
 
@@ -505,8 +519,14 @@ def _triangles(
     density: Density,
     max_edge: float,
     order: int,
+    split: float = math.inf,
 ) -> FloatArray:
-    """``(6, k)`` sums of ``∫ w_j phi`` over a triangulation of every polygon."""
+    """``(6, k)`` sums of ``∫ w_j phi`` over a triangulation of every polygon.
+
+    Adaptive (:mod:`terracover.partition.adaptive`, from pieces no longer than ``split``) if
+    the density asks for a tolerance, else each triangle cut into pieces no longer than
+    ``max_edge``.
+    """
     try:
         tris = shapely.constrained_delaunay_triangles(polys)
         coords, idx = shapely.get_coordinates(tris, return_index=True)
@@ -524,8 +544,25 @@ def _triangles(
     a = corners[:, 0]
     e1 = corners[:, 1] - a
     e2 = corners[:, 2] - a
-    jac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     longest = np.max(np.hypot(*np.stack([e1, e2, e2 - e1], 0).transpose(2, 0, 1)), axis=0)
+    rtol = density.quadrature_tolerance()
+    if rtol is not None:
+        if math.isfinite(split):  # first cut into pieces no longer than split, then adapt
+            level = np.maximum(np.ceil(longest / split), 1.0).astype(np.intp)
+            a, e1, e2, tri_owner = _split_triangles(a, e1, e2, tri_owner, level)
+        lo = max(order - 2, 1)
+        return adaptive_triangle_sums(
+            a,
+            e1,
+            e2,
+            tri_owner,
+            k,
+            partial(_rule_sums, density, lo),
+            partial(_rule_sums, density, order),
+            order * order + lo * lo,
+            rtol,
+        )
+    jac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     n = np.maximum(np.ceil(longest / max_edge), 1.0).astype(np.intp)
 
     du, dv, dw = _duffy(order)
@@ -542,22 +579,61 @@ def _triangles(
             s = sgn[piece, None] / level
             ua = ci[piece, None] / level + s * du  # (pieces, points) in the triangle's (u, v)
             va = cj[piece, None] / level + s * dv
-            # x and y kept apart: contiguous (pieces, points) arrays are much faster than a
-            # trailing axis of 2.
             x = a[t, 0:1] + ua * e1[t, 0:1] + va * e2[t, 0:1]
             y = a[t, 1:2] + ua * e1[t, 1:2] + va * e2[t, 1:2]
-            phi = density(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
-            wq = phi * dw * (jac[t] / (level * level))[:, None]
-            wx, wy = wq * x, wq * y
-            # Sum each piece's points first, then pieces per polygon.
-            sums = (
-                wq.sum(axis=1),
-                wx.sum(axis=1),
-                wy.sum(axis=1),
-                np.einsum("pq,pq->p", wx, x),
-                np.einsum("pq,pq->p", wx, y),
-                np.einsum("pq,pq->p", wy, y),
-            )
+            sums = _weighted_sums(density, x, y, dw * (jac[t] / (level * level))[:, None])
             for row, c in enumerate(sums):
                 out[row] += np.bincount(tri_owner[t], c, minlength=k)
+    return out
+
+
+def _split_triangles(
+    a: FloatArray, e1: FloatArray, e2: FloatArray, owner: IntArray, level: IntArray
+) -> tuple[FloatArray, FloatArray, FloatArray, IntArray]:
+    """Each triangle cut into ``level**2`` similar pieces (:func:`_pieces`), as triangles."""
+    parts: list[tuple[FloatArray, FloatArray, FloatArray, IntArray]] = []
+    for n in np.unique(level):
+        tri = np.flatnonzero(level == n)
+        ci, cj, sgn = _pieces(int(n))
+        t = np.repeat(tri, len(ci))
+        u, v, s = (np.tile(c, len(tri))[:, None] / n for c in (ci, cj, sgn))
+        parts.append((a[t] + u * e1[t] + v * e2[t], s * e1[t], s * e2[t], owner[t]))
+    a, e1, e2 = (np.concatenate([p[i] for p in parts]) for i in range(3))
+    return a, e1, e2, np.concatenate([p[3] for p in parts])
+
+
+def _weighted_sums(
+    density: Density, x: FloatArray, y: FloatArray, weight: FloatArray
+) -> FloatArray:
+    """``(6, p)``: per row ``p`` of the ``(p, points)`` nodes, ``sum weight * w_j * phi``."""
+    phi = density(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
+    wq = phi * weight
+    wx, wy = wq * x, wq * y
+    # x and y kept apart: contiguous (pieces, points) arrays are much faster than a trailing
+    # axis of 2.
+    return np.stack(
+        [
+            wq.sum(axis=1),
+            wx.sum(axis=1),
+            wy.sum(axis=1),
+            np.einsum("pq,pq->p", wx, x),
+            np.einsum("pq,pq->p", wx, y),
+            np.einsum("pq,pq->p", wy, y),
+        ]
+    )
+
+
+def _rule_sums(
+    density: Density, order: int, a: FloatArray, e1: FloatArray, e2: FloatArray
+) -> FloatArray:
+    """``(6, m)``: the collapsed rule of ``order`` on each triangle ``a, a + e1, a + e2``."""
+    du, dv, dw = _duffy(order)
+    jac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    out = np.empty((6, len(a)))
+    chunk = max(1, _MAX_POINTS // len(dw))
+    for lo in range(0, len(a), chunk):
+        t = slice(lo, lo + chunk)
+        x = a[t, 0:1] + du * e1[t, 0:1] + dv * e2[t, 0:1]
+        y = a[t, 1:2] + du * e1[t, 1:2] + dv * e2[t, 1:2]
+        out[:, t] = _weighted_sums(density, x, y, dw * jac[t, None])
     return out

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
 from terracover.errors import ArgumentError
+from terracover.settings import setting, validate
 
 __all__ = ["CallableDensity", "Density", "Gaussian", "GaussianMixture", "Uniform"]
 
@@ -164,6 +165,15 @@ class Density(abc.ABC):
         ``start[i] + step[i]`` on a closed curve anchored at ``anchor[i]`` (see
         :meth:`x_primitives`). Densities whose primitives are not smooth along edges (rasters:
         :class:`~terracover.world.raster_density.RasterDensity`) return ``(6, m)`` here.
+        """
+        return None
+
+    def quadrature_tolerance(self) -> float | None:
+        """Relative accuracy asked of the adaptive triangle quadrature, or ``None``.
+
+        Only used for densities without x-primitives (integrated on triangles,
+        :mod:`terracover.partition.adaptive`); ``None`` keeps the fixed rule of ``max_edge``
+        and ``triangle_order``. :class:`CallableDensity` declares it as its ``tolerance``.
         """
         return None
 
@@ -500,6 +510,13 @@ class Uniform(Density):
 class CallableDensity(Density):
     """Any vectorised callable ``(m, 2) -> (m,)`` as a density (integrated on triangles).
 
+    Its moments over a polygon come from the adaptive triangle quadrature of
+    :mod:`terracover.partition.adaptive`: triangles are refined until each polygon's estimated
+    error is at most ``tolerance`` relative to its mass (and to mass times size for the
+    moments), so smooth functions cost a few rules per triangle and only rough ones more.
+    ``tolerance = 0`` asks for the fixed rule instead (``max_edge`` and ``triangle_order`` of
+    :func:`~terracover.partition.quadrature.polygon_moments`).
+
     Parameters
     ----------
     func
@@ -507,7 +524,10 @@ class CallableDensity(Density):
     name
         Named in error messages.
     length_scale
-        Optional length (m) on which ``func`` varies; ``inf`` (unknown) by default.
+        Optional length (m) on which ``func`` varies; ``inf`` (unknown) by default. If finite,
+        no triangle longer than it is accepted, so features of that size are seen.
+    tolerance
+        Relative accuracy of the adaptive quadrature (0: the fixed rule).
 
     Raises
     ------
@@ -528,6 +548,14 @@ class CallableDensity(Density):
     func: Callable[[NDArray[np.float64]], Any]
     name: str = "callable"
     length_scale: float = math.inf
+    tolerance: float = setting(
+        1e-9,
+        "Relative accuracy asked of the adaptive quadrature of a callable density: each "
+        "cell's estimated error at most this times its mass (its moments: times its mass and "
+        "size); 0: the fixed rule of max_edge and triangle_order instead.",
+        minimum=0.0,
+        maximum=0.1,
+    )
 
     def __post_init__(self) -> None:
         if not callable(self.func):
@@ -540,6 +568,11 @@ class CallableDensity(Density):
                 f"density {self.name!r}: length_scale must be positive (inf allowed), got {ls!r}"
             )
         object.__setattr__(self, "length_scale", float(ls))
+        validate(self)
+
+    def quadrature_tolerance(self) -> float | None:
+        """``tolerance``, or ``None`` (the fixed rule) if it is 0."""
+        return self.tolerance if self.tolerance > 0.0 else None
 
     def _evaluate(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         raw = self.func(points)
