@@ -11,7 +11,7 @@ import numpy as np
 # benchmarks/ sits beside src/, outside the package: import it from the repository root.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks import peer, rings, step
+from benchmarks import density, peer, rings, step
 
 
 def test_step_benchmark_runs_on_a_tiny_team(capsys):
@@ -109,3 +109,23 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
     assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
+
+
+def test_density_benchmark_runs(capsys):
+    argv = ["--repeats", "1", "--slow-repeats", "1", "--only", "mixture", "raster"]
+    rows = density.main([*argv, "--pixels", "8", "5"])
+    out = capsys.readouterr().out
+    assert [(r["density"], r["backend"]) for r in rows] == [
+        ("mixture", "exact"),
+        ("raster", "exact"),
+        ("mixture", "grid"),
+        ("raster", "grid"),
+    ]
+    for r in rows:
+        assert tuple(r) == density.COLUMNS and r["median_ms"] > 0 and r["steps"] == 1
+    assert rows[0]["ratio"] == 1.0
+    assert "load average" in out and "| raster | exact |" in out
+    names = density.densities(density.load_scenario(density.SCENARIO).arena, (8, 5))
+    assert sorted(names) == sorted(
+        ["mixture", "raster", "bilinear (adaptive)", "bilinear (fixed rule)"]
+    )
