@@ -89,11 +89,11 @@ def test_both_backends_integrate_the_raster(tmp_path: Path) -> None:
     exact = make_partitioner(world, "exact")(pos, access)
     total = s.density.total_mass
     assert abs(exact.mass.sum() - total) <= 1e-12 * total
-    # The grid samples pixel values at its cell centres: 320 x 200 cells of 1 cm nest in the
-    # 5 cm pixels, so its masses are exact too, up to the cells' own boundaries.
-    grid = make_partitioner(world, "grid", shape=(320, 200))(pos, access)
-    assert abs(grid.mass.sum() - total) <= 1e-12 * total
-    np.testing.assert_allclose(grid.centroid, exact.centroid, atol=2e-2)
+    # The grid integrates the pixels exactly over its own cells, aligned with them or not.
+    for shape in ((320, 200), (123, 77)):
+        grid = make_partitioner(world, "grid", shape=shape)(pos, access)
+        assert abs(grid.mass.sum() - total) <= 1e-12 * total
+        np.testing.assert_allclose(grid.centroid, exact.centroid, atol=2e-2)
 
 
 @pytest.mark.parametrize(

@@ -247,3 +247,23 @@ def test_value_semantics_and_pickle() -> None:
     c = pickle.loads(pickle.dumps(a))
     assert c == a and not c.values.flags.writeable
     assert "1 x 2 pixels" in repr(a)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.data())
+def test_box_masses_match_pixel_by_pixel_intersections(data: st.DataObject) -> None:
+    d = data.draw(_raster())
+    e = d.extent
+    cx = data.draw(_coord(e.xmin - 0.5, e.xmax + 0.5))
+    cy = data.draw(_coord(e.ymin - 0.5, e.ymax + 0.5))
+    hx, hy = data.draw(_coord(0.01, 2.0)), data.draw(_coord(0.01, 2.0))
+    box = shapely.box(cx - hx / 2, cy - hy / 2, cx + hx / 2, cy + hy / 2)
+    want = _reference(d, box)[0]
+    got = d.box_masses([[cx, cy]], hx, hy)[0]
+    assert abs(got - want) <= 1e-9 * max(want, float(d.values.max()) * hx * hy * 1e-3)
+
+
+def test_the_default_box_masses_are_the_midpoint_rule() -> None:
+    g = Gaussian([0.0, 0.0], [[0.3, 0.0], [0.0, 0.3]])
+    pts = np.array([[0.1, 0.2], [-1.0, 0.5]])
+    assert g.box_masses(pts, 0.5, 0.25).tolist() == (g(pts) * 0.125).tolist()

@@ -1,6 +1,7 @@
 """The ``grid`` backend: a raster of cell centres, owners by nearest capable robot.
 
-Every raster cell carries the density at its centre times its area (the midpoint rule) and the
+Every raster cell carries the density's mass over it (:meth:`Density.box_masses
+<terracover.world.density.Density.box_masses>`: the midpoint rule, exact for rasters) and the
 terrain component that holds its centre. The owner of a raster cell is the nearest capable
 robot; masses, first and second moments are sums of the raster cells' weights.
 
@@ -179,7 +180,7 @@ class GridPartitioner(Partitioner):
         ys = a.ymin + hy * (np.arange(ny) + 0.5)
         X, Y = np.meshgrid(xs, ys)  # (ny, nx): row = y, the image convention
         self.points = np.column_stack([X.ravel(), Y.ravel()])
-        self.weight = world.density(self.points) * (hx * hy)
+        self.weight = world.density.box_masses(self.points, hx, hy)
         atom = np.full(len(self.points), -1, dtype=np.intp)
         for k, comp in enumerate(world.atoms):
             free = atom < 0

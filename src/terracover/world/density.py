@@ -168,6 +168,19 @@ class Density(abc.ABC):
         """
         return None
 
+    def box_masses(self, centres: ArrayLike, hx: float, hy: float) -> NDArray[np.float64]:
+        """``∫ phi`` over each ``hx`` by ``hy`` box centred at a row of ``centres`` (``(m,)``).
+
+        The midpoint rule, ``phi(centre) hx hy``, unless the density knows better (a raster
+        integrates its pixels exactly). The ``grid`` backend's cell weights.
+
+        Examples
+        --------
+        >>> Uniform(2.0).box_masses([[0.0, 0.0]], 0.5, 0.25).tolist()
+        [0.25]
+        """
+        return self(centres) * (hx * hy)
+
     def quadrature_tolerance(self) -> float | None:
         """Relative accuracy asked of the adaptive triangle quadrature, or ``None``.
 

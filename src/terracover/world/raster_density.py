@@ -128,6 +128,7 @@ class RasterDensity(Density):
     _pad: FloatArray = field(init=False, repr=False, compare=False)
     _left: FloatArray = field(init=False, repr=False, compare=False)
     _prefix: FloatArray = field(init=False, repr=False, compare=False)
+    _table: FloatArray = field(init=False, repr=False, compare=False)
 
     def __init__(self, values: ArrayLike, extent: Arena, crs: str | None = None) -> None:
         arr = _pixel_values(values)
@@ -152,6 +153,11 @@ class RasterDensity(Density):
         np.cumsum(
             pad[None, 1:-1, 1:-1] * np.stack(width)[:, None, :], axis=2, out=prefix[:, 1:-1, 2:]
         )
+        # Summed-area table at the pixel corners (rows from ymin): mass left of and below.
+        table = np.zeros((ny + 1, nx + 1))
+        pixel = (extent.width / nx) * (extent.height / ny)
+        table[1:, 1:] = np.cumsum(np.cumsum(pad[1:-1, 1:-1], axis=0), axis=1) * pixel
+        object.__setattr__(self, "_table", _readonly(table))
         for name, a in (
             ("_xe", xe),
             ("_ye", ye),
@@ -200,6 +206,45 @@ class RasterDensity(Density):
         """The shorter side of a pixel: ``phi`` is constant on nothing larger."""
         ny, nx = self.values.shape
         return min(self.extent.width / nx, self.extent.height / ny)
+
+    def box_masses(self, centres: ArrayLike, hx: float, hy: float) -> FloatArray:
+        """Exact ``∫ phi`` over each ``hx`` by ``hy`` box centred at a row of ``centres``.
+
+        ``G(x, y) = ∫∫_{s <= x, t <= y} phi`` is bilinear inside every pixel (``phi`` is
+        constant there), so it is the bilinear interpolation of the pixels' summed-area table
+        at their corners, and a box's mass is ``G`` at its four corners with signs ``+ - - +``.
+        Outside the extent ``phi = 0``: the corners are clamped to it.
+
+        Examples
+        --------
+        >>> from terracover.world.arena import Arena
+        >>> d = RasterDensity([[1.0, 2.0]], Arena(0.0, 2.0, 0.0, 1.0))
+        >>> d.box_masses([[1.0, 0.5], [0.25, 0.5]], 1.0, 1.0).tolist()  # half of each; 3/4 of 1
+        [1.5, 0.75]
+        """
+        c = _as_points(centres)
+        half = np.array([0.5 * float(hx), 0.5 * float(hy)])
+        lo, hi = c - half, c + half
+        return np.asarray(
+            self._cumulative(hi[:, 0], hi[:, 1])
+            - self._cumulative(lo[:, 0], hi[:, 1])
+            - self._cumulative(hi[:, 0], lo[:, 1])
+            + self._cumulative(lo[:, 0], lo[:, 1])
+        )
+
+    def _cumulative(self, x: FloatArray, y: FloatArray) -> FloatArray:
+        """``G(x, y)`` of :meth:`box_masses`."""
+        ny, nx = self.values.shape
+        e = self.extent
+        table = self._table
+        fx = (np.clip(x, e.xmin, e.xmax) - e.xmin) / e.width * nx
+        fy = (np.clip(y, e.ymin, e.ymax) - e.ymin) / e.height * ny
+        i = np.minimum(fx.astype(np.intp), nx - 1)
+        j = np.minimum(fy.astype(np.intp), ny - 1)
+        u, v = fx - i, fy - j
+        g00, g10 = table[j, i], table[j, i + 1]
+        g01, g11 = table[j + 1, i], table[j + 1, i + 1]
+        return np.asarray(g00 + u * (g10 - g00) + v * (g01 - g00) + u * v * (g11 - g10 - g01 + g00))
 
     def _cells(self, x: FloatArray, y: FloatArray) -> tuple[IntArray, IntArray]:
         """Padded column and row of each point (0 and ``n + 1``: outside the extent)."""
