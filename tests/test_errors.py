@@ -83,6 +83,7 @@ from terracover.export.numpy_code import (
     emit_expression,
 )
 from terracover.expr import Add, Call, Const, Inequality, Pow, Var
+from terracover.io.density_maps import read_density_raster
 from terracover.io.maps import load_label_image, raster_terrains, read_vector_map, rgb_to_labels
 from terracover.io.output import check_target, staged_folder, write_text_atomic
 from terracover.io.results import ResultsWriter, summary_data, write_results
@@ -92,6 +93,7 @@ from terracover.metrics import RunSummary, summarize
 from terracover.scenario import Scenario
 from terracover.world.arena import as_points
 from terracover.world.polygonize import inequality_set, intersection_set
+from terracover.world.raster_density import RasterDensity
 from terracover.world.terrain import build_terrains
 
 G = Gaussian([0.0, 0.0], [[0.3, 0.0], [0.0, 0.3]])
@@ -397,6 +399,17 @@ CASES: list[tuple[str, Callable[[Ctx], object], type[TerracoverError]]] = [
     ),
     ("label-colors", lambda c: load_label_image(c.tmp / "m.png", colors=5), ArgumentError),  # type: ignore[arg-type]
     ("label-missing", lambda c: load_label_image(c.tmp / "m.png", colors={}), ScenarioError),
+    ("density-file-missing", lambda c: read_density_raster(c.tmp / "h.npy"), ScenarioError),
+    ("density-file-path", lambda c: read_density_raster(3), ArgumentError),  # type: ignore[arg-type]
+    ("raster-density-negative", lambda c: RasterDensity([[-1.0]], Arena()), ArgumentError),
+    (
+        "raster-density-edges",
+        lambda c: RasterDensity([[1.0]], Arena()).edge_integrals(
+            [[0.0, 0.0]], [[1.0, 1.0], [0.0, 1.0]], [[0.0, 0.0]]
+        ),
+        ArgumentError,
+    ),
+    ("callable-tolerance", lambda c: CallableDensity(np.sum, tolerance=1.0), ArgumentError),
     (
         "raster-connectivity",
         lambda c: raster_terrains(np.zeros((2, 2), int), ["g"], Arena(), connectivity=6),

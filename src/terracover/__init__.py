@@ -78,6 +78,9 @@ if TYPE_CHECKING:
         GaussianMixture,
         Uniform,
     )
+    from terracover.world.raster_density import (
+        RasterDensity,
+    )
     from terracover.world.species import (
         Species,
     )
@@ -120,6 +123,7 @@ _LAZY = {
     "Gaussian": "terracover.world.density",
     "GaussianMixture": "terracover.world.density",
     "Uniform": "terracover.world.density",
+    "RasterDensity": "terracover.world.raster_density",
     "Species": "terracover.world.species",
     "TerrainSpec": "terracover.world.terrain",
     "World": "terracover.world.world",
@@ -173,6 +177,7 @@ __all__ = [
     "Partition",
     "PartitionError",
     "PlacementError",
+    "RasterDensity",
     "Recorder",
     "Result",
     "RobotSpec",

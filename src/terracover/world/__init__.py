@@ -7,6 +7,7 @@ domains; :meth:`World.locate` gives each robot its own.
 
 from terracover.world.arena import ROBOTARIUM, Arena, as_points
 from terracover.world.density import CallableDensity, Density, Gaussian, GaussianMixture, Uniform
+from terracover.world.raster_density import RasterDensity
 from terracover.world.species import AccessibleDomain, Species
 from terracover.world.terrain import Region, Terrain, TerrainComponent, TerrainSpec
 from terracover.world.world import World, build_world
@@ -19,6 +20,7 @@ __all__ = [
     "Density",
     "Gaussian",
     "GaussianMixture",
+    "RasterDensity",
     "Region",
     "Species",
     "Terrain",
