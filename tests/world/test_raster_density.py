@@ -267,3 +267,32 @@ def test_the_default_box_masses_are_the_midpoint_rule() -> None:
     g = Gaussian([0.0, 0.0], [[0.3, 0.0], [0.0, 0.3]])
     pts = np.array([[0.1, 0.2], [-1.0, 0.5]])
     assert g.box_masses(pts, 0.5, 0.25).tolist() == (g(pts) * 0.125).tolist()
+
+
+@pytest.mark.parametrize(("n", "definition"), [(8, "capable"), (40, "capable"), (40, "paper")])
+def test_exact_partitions_integrate_the_raster_exactly(
+    exp2, domain_sampler, n: int, definition: str
+) -> None:
+    """Every path of the exact backend (whole pieces, inside cells, clipped rings, GEOS's cut
+    cells) against the pixel-by-pixel reference over the cells it returns."""
+    import dataclasses
+
+    from terracover.partition import make_partitioner
+
+    rng = np.random.default_rng(n)
+    values = rng.uniform(0.0, 3.0, (40, 64))
+    d = RasterDensity(values, exp2.arena)
+    world = dataclasses.replace(exp2, density=d).world
+    species = ["rabbit" if i % 2 else "turtle" for i in range(n)]
+    pos = []
+    for s in species:
+        dom = next(k for k, dd in enumerate(world.domains) if dd.species == s)
+        pos.append(domain_sampler(dom, *rng.uniform(size=3)))
+    p = np.array(pos)
+    part = make_partitioner(world, "exact", definition)(p, world.locate(species, p))
+    for i, cell in enumerate(part.cells):
+        want = _reference(d, cell)
+        share = part.mass[i]
+        assert abs(share - want[0]) <= 1e-9 * max(want[0], 1e-12), (i, share, want[0])
+    if definition == "capable":  # the capable cells cover what the team can reach
+        assert abs(part.mass.sum() - part.accessible_mass) <= 1e-9 * part.accessible_mass
