@@ -22,7 +22,7 @@ from terracover.world.terrain import TerrainSpec
 if TYPE_CHECKING:
     from terracover.scenario.site import GeoSite
 
-__all__ = ["raster_section", "terrains_section"]
+__all__ = ["raster_extent", "raster_section", "terrains_section"]
 
 
 def _inequality(r: Reader, path: Path, value: Any) -> Inequality:
@@ -77,6 +77,21 @@ def _map_terrain(
         raise r.fail(mp, str(exc)) from None
 
 
+def raster_extent(r: Reader, p: Path, t: dict[str, Any], arena: Arena) -> Arena:
+    """Where the raster of section ``p`` lies: its ``extent`` (sides default to the arena's)."""
+    if "extent" not in t:
+        return arena
+    e = r.table((*p, "extent"), t["extent"], "arena")
+    vals = {
+        k: r.number((*p, "extent", k), e.get(k, getattr(arena, k)))
+        for k in ("xmin", "xmax", "ymin", "ymax")
+    }
+    try:
+        return Arena(**vals)
+    except ArgumentError as exc:
+        raise r.fail((*p, "extent"), exc.message) from None
+
+
 def raster_section(
     r: Reader,
     value: Any,
@@ -103,19 +118,9 @@ def raster_section(
             )
             for k, v in r.mapping((*p, "values"), t["values"]).items()
         }
-    extent = arena
     if site is not None and "extent" in t:
         raise r.fail((*p, "extent"), "expected no 'extent' in a geo site (the GeoTIFF places it)")
-    if "extent" in t:
-        e = r.table((*p, "extent"), t["extent"], "arena")
-        vals = {
-            k: r.number((*p, "extent", k), e.get(k, getattr(arena, k)))
-            for k in ("xmin", "xmax", "ymin", "ymax")
-        }
-        try:
-            extent = Arena(**vals)
-        except ArgumentError as exc:
-            raise r.fail((*p, "extent"), exc.message) from None
+    extent = raster_extent(r, p, t, arena) if arena is not None else None
     connectivity = r.value(p, "raster", t, "connectivity")
     if connectivity not in (4, 8):
         raise r.fail((*p, "connectivity"), f"expected 4 or 8, found {connectivity}")
