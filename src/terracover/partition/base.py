@@ -17,6 +17,8 @@ equally (the limit of the cells of two robots that meet), so masses still add up
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -39,6 +41,7 @@ from terracover.partition.raster import (
     pixel_centres,
 )
 from terracover.world.arena import as_points
+from terracover.world.density import Density
 from terracover.world.world import World
 
 __all__ = [
@@ -403,3 +406,19 @@ class Partitioner(ABC):
     @abstractmethod
     def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:
         """The backend's work; inputs are already validated."""
+
+    def with_density(self, density: Density) -> Partitioner:
+        """This partitioner for the same world with another density (a density that moves).
+
+        What depends only on the geometry (pieces, their indexes, the kinetic triangulations)
+        is shared with this one; what depends on the density is made again
+        (:meth:`_density_changed`). Use the new one in place of this one.
+        """
+        new = copy.copy(self)
+        new.world = dataclasses.replace(self.world, density=density)
+        new._density_changed()
+        return new
+
+    @abstractmethod
+    def _density_changed(self) -> None:
+        """Recompute the caches that depend on ``world.density`` (at construction too)."""

@@ -243,10 +243,17 @@ class ExactPartitioner(Partitioner):
         self._piece_moments: dict[tuple[int, ...], Moments] = {}
         self._triangulations = Triangulations()
         self._robots: dict[tuple[int, ...], NDArray[np.intp]] = {}
+        self._density_changed()
+
+    def _density_changed(self) -> None:
+        world = self.world
         # Clipped cells are integrated by Green's theorem only: it needs the x-primitives.
         self._green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
         atoms = np.array([t.geometry for t in world.atoms], dtype=object)
-        self._atom_mass = polygon_moments(atoms, world.density, max_edge=max_edge, order=order).mass
+        self._atom_mass = polygon_moments(
+            atoms, world.density, max_edge=self.max_edge, order=self.order
+        ).mass
+        self._piece_moments = {}
 
     def _piece(self, atoms: tuple[int, ...]) -> BaseGeometry:
         if atoms not in self._pieces:

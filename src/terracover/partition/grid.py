@@ -179,7 +179,6 @@ class GridPartitioner(Partitioner):
         ys = a.ymin + hy * (np.arange(ny) + 0.5)
         X, Y = np.meshgrid(xs, ys)  # (ny, nx): row = y, the image convention
         self.points = np.column_stack([X.ravel(), Y.ravel()])
-        self.weight = world.density(self.points) * (hx * hy)
         atom = np.full(len(self.points), -1, dtype=np.intp)
         for k, comp in enumerate(world.atoms):
             free = atom < 0
@@ -190,12 +189,17 @@ class GridPartitioner(Partitioner):
             atom[lost] = world.atom_at(self.points[lost])
         self.atom = atom
         self._by_atom = [np.flatnonzero(atom == k) for k in range(len(world.atoms))]
-        self._atom_mass = np.bincount(atom, self.weight, minlength=len(world.atoms))
         self._box = (a.xmin, a.ymin, a.xmax, a.ymax)
-        self._prefix: dict[int, FloatArray] = {}
+        self._density_changed()
         self._index: dict[tuple[int, ...], PieceIndex] = {}
         self._triangulations = Triangulations()
         self._robots: dict[tuple[int, ...], IntArray] = {}
+
+    def _density_changed(self) -> None:
+        hx, hy = self._h
+        self.weight = self.world.density(self.points) * (hx * hy)
+        self._atom_mass = np.bincount(self.atom, self.weight, minlength=len(self.world.atoms))
+        self._prefix: dict[int, FloatArray] = {}
 
     def labels_image(self, labels: NDArray[np.intp]) -> NDArray[np.intp]:
         """Reshape per-raster-cell labels to an image ``(ny, nx)``, row 0 at ``ymin``."""

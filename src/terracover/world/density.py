@@ -170,6 +170,14 @@ class Density(abc.ABC):
     def length_scale(self) -> float:
         """A length (m) on which ``phi`` varies (``inf`` if it is constant or unknown)."""
 
+    def at(self, time: float) -> Density:
+        """The density at ``time`` (s): a static density is itself at every time.
+
+        A density that moves (:class:`terracover.world.motion.MovingDensity`) returns an
+        ordinary static density here, so that partitions and kernels never see time.
+        """
+        return self
+
 
 @dataclass(frozen=True, init=False, eq=False)
 class Gaussian(Density):
