@@ -31,6 +31,7 @@ from terracover.errors import (
     ScenarioError,
 )
 from terracover.partition import Partition, Partitioner, make_partitioner
+from terracover.world.density import Density
 from terracover.world.world import World
 
 if TYPE_CHECKING:
@@ -74,6 +75,10 @@ class Command:
         point at ``velocity``, scaled uniformly to the robot's limits
         (:meth:`terracover.dynamics.Unicycle.commands`), so the direction is kept; ``None`` for
         single integrators. Computed on first use (a simulator integrates ``velocity``).
+    active : (n,) bool array or None
+        Which robots work; ``None``: all. A failed robot (:meth:`Controller.fail`) gets zero
+        velocity, ``h = inf`` and no flags, and is not in ``partition``, whose rows are the
+        robots :attr:`members` in order.
     """
 
     velocity: NDArray[np.float64]
@@ -88,10 +93,18 @@ class Command:
     partition: Partition
     poses: NDArray[np.float64]
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
+    active: NDArray[np.bool_] | None = None
 
     @property
     def n(self) -> int:
         return len(self.velocity)
+
+    @property
+    def members(self) -> NDArray[np.intp]:
+        """The rows of the robots that work (all but the failed): the partition's robots."""
+        if self.active is None:
+            return np.arange(self.n, dtype=np.intp)
+        return np.flatnonzero(self.active)
 
     @cached_property
     def _wheels(self) -> NDArray[np.float64] | None:
@@ -279,6 +292,11 @@ class Controller:
         if isinstance(dynamics, Unicycle) and filter_config.margin < dynamics.margin:
             filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)
         self.filter_config = filter_config
+        self._options = options
+        #: Which robots work (:meth:`fail` clears one); the density in use (:meth:`step`'s t).
+        self.active: NDArray[np.bool_] = np.ones(self.n, dtype=bool)
+        self.density: Density = world.density
+        self._now = state
         self.partitioner: Partitioner = make_partitioner(world, backend, definition, **options)
         self.filter = SafetyFilter(world, self.access, filter_config, self.dt)
         # The steered points must be in the arena (as world.locate has it) before any partition.
@@ -309,36 +327,57 @@ class Controller:
             raise ArgumentError(
                 f"poses must have shape ({rows}, {width}), one row {what}; got {state.shape}"
             )
-        if self._unicycle or n is None:  # else the arena check on the points finds NaN and inf
+        if n is None:
             self._finite(state)
+        elif self._unicycle:  # else the arena check on the points finds NaN and inf
+            self._finite(state[self.active], self.members)
         return state
 
     @staticmethod
-    def _finite(state: NDArray[np.float64]) -> None:
+    def _finite(state: NDArray[np.float64], rows: NDArray[np.intp] | None = None) -> None:
         if not np.isfinite(state).all():
             bad = int(np.flatnonzero(~np.isfinite(state).all(axis=1))[0])
-            raise ArgumentError(f"poses[{bad}] is not finite: {state[bad].tolist()}")
+            row = bad if rows is None else int(rows[bad])
+            raise ArgumentError(f"poses[{row}] is not finite: {state[bad].tolist()}")
 
-    def _in_arena(self, state: NDArray[np.float64], p: NDArray[np.float64]) -> None:
+    @property
+    def members(self) -> NDArray[np.intp]:
+        """The rows of the robots that work (all that have not failed), in order."""
+        return np.flatnonzero(self.active)
+
+    def _in_arena(
+        self,
+        state: NDArray[np.float64],
+        p: NDArray[np.float64],
+        rows: NDArray[np.intp] | None = None,
+    ) -> None:
         """Refuse poses that are not finite, or steered points outside the arena."""
         if ((p >= self._low) & (p <= self._high)).all():  # False for NaN: one test for both
             return
-        self._finite(state)
-        i = int(np.flatnonzero(~((p >= self._low) & (p <= self._high)).all(axis=1))[0])
+        self._finite(state, rows)
+        k = int(np.flatnonzero(~((p >= self._low) & (p <= self._high)).all(axis=1))[0])
+        i = k if rows is None else int(rows[k])
         a = self.world.arena
         raise PlacementError(
-            f"robot {i} ({self.species[i]}) at ({p[i, 0]:.6g}, {p[i, 1]:.6g}) is outside the "
+            f"robot {i} ({self.species[i]}) at ({p[k, 0]:.6g}, {p[k, 1]:.6g}) is outside the "
             f"arena [{a.xmin:g}, {a.xmax:g}] x [{a.ymin:g}, {a.ymax:g}]"
             + (" (its look-ahead point)" if self._unicycle else ""),
             robot=i,
         )
 
-    def step(self, poses: ArrayLike) -> Command:
+    def step(self, poses: ArrayLike, t: float | None = None) -> Command:
         """Safe commands for the team at ``poses`` ``(n, 2)`` or ``(n, 3)`` (paper, eq. 4).
 
         Partition the steered points (``definition``), take ``u_hat = -k (p - c)`` (eq. 3) and
         filter it. For unicycles the filter checks each barrier at the look-ahead points one step
         of ``dt`` ahead from these poses and scales inputs down where it would go negative.
+
+        ``t`` (s) is the time of the sample: the density is the world's at that time
+        (``world.density.at(t)``; a static density is the same at every time), so a density
+        that moves is tracked by Lloyd's rule on the current ``phi(t)`` (see
+        :mod:`terracover.mission.tracking` for what that does and does not guarantee).
+        Without ``t`` the density of the last call is kept. Rows of failed robots
+        (:meth:`fail`) are ignored and may hold anything, NaN too.
 
         Raises
         ------
@@ -351,50 +390,181 @@ class Controller:
             An infeasible QP under ``on_infeasible="raise"``.
         """
         state = self._state(poses, self.n)
-        p = self.dynamics.point(state)
-        self._in_arena(state, p)
+        if t is not None:
+            self._track(t)
+        rows = self.members
+        whole = len(rows) == self.n
+        sub = state if whole else state[rows]
+        p = self.dynamics.point(sub)
+        self._in_arena(sub, p, rows)
         try:
-            part = self.partitioner(p, self.access)
-            predict = _predictor(self.dynamics, state, self.dt) if self._unicycle else None
-            out = self.filter(p, coverage_input(part, self.gain), predict)
+            part = self.partitioner(p, self.access[rows])
+            predict = _predictor(self.dynamics, sub, self.dt) if self._unicycle else None
+            out = self.filter(p, coverage_input(part, self.gain[rows]), predict)
         except (PartitionError, SafetyFilterError):
-            self._check_placement(p, np.ones(self.n, dtype=bool))  # a robot out is the cause
+            self._check_placement(p, np.ones(len(rows), dtype=bool), rows)  # a robot out?
             raise
-        if self.n and out.h.min() < 0.0:
-            self._check_placement(p, out.h < 0.0)
+        if len(rows) and out.h.min() < 0.0:
+            self._check_placement(p, out.h < 0.0, rows)
+        self._now = state
+        if whole:
+            rows_of: dict[str, NDArray[Any]] = {k: getattr(out, k) for k in _ROWS}
+            rows_of["positions"] = p
+        else:
+            rows_of = _scatter(self.n, rows, out, self.dynamics.point(state))
         return Command(
-            out.u,
-            p,
-            out.nominal,
-            out.h,
-            out.intervened,
-            out.fallback,
-            out.corrected,
-            out.speed_limited,
-            out.barrier_active,
-            part,
-            state,
-            self.dynamics,
+            velocity=rows_of["u"],
+            positions=rows_of["positions"],
+            nominal=rows_of["nominal"],
+            h=rows_of["h"],
+            intervened=rows_of["intervened"],
+            fallback=rows_of["fallback"],
+            corrected=rows_of["corrected"],
+            speed_limited=rows_of["speed_limited"],
+            barrier_active=rows_of["barrier_active"],
+            partition=part,
+            poses=state,
+            dynamics=self.dynamics,
+            active=self.active.copy(),
         )
 
-    def _check_placement(self, p: NDArray[np.float64], suspects: NDArray[np.bool_]) -> None:
+    def _track(self, t: float) -> None:
+        """Use the density at time ``t``: the partitioner's density-dependent caches change."""
+        phi = self.world.density.at(t)
+        if phi is not self.density:
+            self.density = phi
+            self.partitioner = self.partitioner.with_density(phi)
+
+    @property
+    def current_world(self) -> World:
+        """The world with the density in use (``world.density.at(t)`` of the last step)."""
+        return self.partitioner.world
+
+    def _partitioner(self) -> Partitioner:
+        return make_partitioner(self.current_world, self.backend, self.definition, **self._options)
+
+    def fail(self, robot: int) -> None:
+        """Robot ``robot`` stops working: from the next :meth:`step` it gets no velocity.
+
+        It leaves the partition, whose cells re-form among the others at the next step (with
+        capable cells every point of the remaining robots' domains is owned again there), and
+        leaves the filter: the others' collision barriers no longer count it (it is removed,
+        not kept as an obstacle). The partitioner's and the filter's caches are started afresh.
+
+        Raises
+        ------
+        ArgumentError
+            No such robot, one that has failed already, or the last working robot.
+        """
+        if isinstance(robot, bool) or not isinstance(robot, int | np.integer):
+            raise ArgumentError(f"robot must be a robot's row (an integer), got {robot!r}")
+        i = int(robot)
+        if not 0 <= i < self.n:
+            raise ArgumentError(f"no robot {i}: the team has {self.n} robots")
+        if not self.active[i]:
+            raise ArgumentError(f"robot {i} has already failed")
+        if self.active.sum() == 1:
+            raise ArgumentError(f"robot {i} is the last working robot and cannot fail")
+        self.active[i] = False
+        self.partitioner = self._partitioner()
+        self.filter = SafetyFilter(
+            self.world, self.access[self.active], self.filter_config, self.dt
+        )
+
+    def join(self, species: str, pose: ArrayLike, *, gain: float | None = None) -> int:
+        """A robot of ``species`` joins at ``pose`` (``(x, y)``, or ``(x, y, theta)`` of a
+        unicycle); returns its row, ``n`` before the call. Later :meth:`step` calls take one
+        more row of poses.
+
+        It is validated like a start (the arena, a terrain of its species, its barriers' safe
+        set and the spacing to the working robots at their poses of the last step). Its gain is
+        ``gain``, or the first robot's.
+
+        Raises
+        ------
+        ArgumentError
+            A pose of the wrong shape, or an unknown species.
+        PlacementError
+            A pose the team could not start from (``robot`` is the new row).
+        """
+        row = self._state(np.reshape(np.asarray(pose, dtype=float), (1, -1)), None)
+        self._state(row, 1)  # the dynamics' width
+        new = self.n
+        species_all = (*self.species, species)
+        now = np.vstack([self._now, row])
+        try:
+            access = self.world.locate(species_all[-1:], row[:, :2])
+        except PlacementError as exc:
+            raise PlacementError(
+                str(exc).replace("robot 0 ", f"robot {new} ", 1), robot=new
+            ) from None
+        active = np.append(self.active, True)
+        members = np.flatnonzero(active)
+        acc = np.append(self.access, access)
+        filt = SafetyFilter(self.world, acc[members], self.filter_config, self.dt)
+        p = self.dynamics.point(now[members])
+        self._in_arena(now[members], p, members)
+        try:
+            filt.check_start(p, [species_all[k] for k in members], written=now[members, :2])
+        except PlacementError as exc:
+            raise PlacementError(f"robot {new} ({species}) cannot join: {exc}", robot=new) from None
+        k = float(self.gain[0]) if gain is None else gain
+        self.gain = np.append(self.gain, gains(k, 1))
+        self.species, self.access, self.active = species_all, acc, active
+        self.start = np.vstack([self.start, row])
+        self.n += 1
+        self._now = now
+        self.filter = filt
+        self.partitioner = self._partitioner()
+        return new
+
+    def _check_placement(
+        self, p: NDArray[np.float64], suspects: NDArray[np.bool_], rows: NDArray[np.intp]
+    ) -> None:
         """Raise for the first suspect whose steered point is out of its accessible domain."""
         idx = np.flatnonzero(suspects)
         tol = self.world.locate_tolerance
-        geoms = np.array([self.world.domains[int(d)].geometry for d in self.access[idx]])
+        geoms = np.array([self.world.domains[int(d)].geometry for d in self.access[rows[idx]]])
         dist = shapely.distance(geoms, shapely.points(p[idx]))
         out = np.flatnonzero(dist > tol)
         if len(out) == 0:
             return
-        i = int(idx[out[0]])
+        k = int(idx[out[0]])
+        i = int(rows[k])
         domain = self.world.domains[int(self.access[i])]
         point = "look-ahead point" if self._unicycle else "position"
         raise PlacementError(
             f"robot {i} ({self.species[i]}) has left its accessible domain {domain.name!r}: its "
-            f"{point} ({p[i, 0]:.6g}, {p[i, 1]:.6g}) is {float(dist[out[0]]):.3g} m outside it "
+            f"{point} ({p[k, 0]:.6g}, {p[k, 1]:.6g}) is {float(dist[out[0]]):.3g} m outside it "
             f"(tolerance {tol:.3g} m); a robot keeps the domain it started in",
             robot=i,
         )
+
+
+#: The filter's per-robot outputs a command carries, and what a failed robot gets of each.
+_ROWS: dict[str, Any] = {
+    "u": 0.0,
+    "nominal": 0.0,
+    "h": np.inf,
+    "intervened": False,
+    "fallback": False,
+    "corrected": False,
+    "speed_limited": False,
+    "barrier_active": False,
+}
+
+
+def _scatter(
+    n: int, rows: NDArray[np.intp], out: Any, points: NDArray[np.float64]
+) -> dict[str, NDArray[Any]]:
+    """The filter's rows of the working robots spread over all ``n`` (:data:`_ROWS`)."""
+    spread: dict[str, NDArray[Any]] = {"positions": points}
+    for key, fill in _ROWS.items():
+        x = getattr(out, key)
+        y = np.full((n, *x.shape[1:]), fill, dtype=x.dtype)
+        y[rows] = x
+        spread[key] = y
+    return spread
 
 
 def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:
