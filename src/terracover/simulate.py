@@ -21,7 +21,7 @@ from terracover.control.controller import Controller
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import ArgumentError, PlacementError
-from terracover.partition import DEFINITIONS, Partition, make_partitioner
+from terracover.partition import DEFINITIONS, Partition, Partitioner, make_partitioner
 from terracover.partition.base import BACKENDS
 from terracover.partition.grid import DEFAULT_SHAPE
 from terracover.settings import SettingError, setting, validate
@@ -29,6 +29,7 @@ from terracover.world.arena import as_points
 from terracover.world.world import World
 
 if TYPE_CHECKING:
+    from terracover.mission.run import MissionRun
     from terracover.scenario.model import Scenario
 
 __all__ = [
@@ -183,6 +184,10 @@ class Result:
     cost_samples : dict by cell definition of (C,) sample numbers (see :meth:`cost_times`)
     initial, final : the driving partition at the first and last sample
     dynamics : SingleIntegrator or Unicycle
+    status : (S, n) int8 or None
+        A run with a ``schedule``: each robot's status per sample held (codes of
+        :data:`terracover.mission.run.STATUS`: pending, active, failed); ``None`` otherwise.
+        The roster is the team and then the joining robots (see :mod:`terracover.mission.run`).
     """
 
     world: World
@@ -210,6 +215,7 @@ class Result:
     final: Partition
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
     poses: NDArray[np.float64] | None = None
+    status: NDArray[np.int8] | None = None
 
     @property
     def n(self) -> int:
@@ -298,7 +304,9 @@ class Sample:
     flags are ``None`` at the last sample (its command is not applied). ``cost``,
     ``robot_cost`` and ``unassigned`` hold the definitions recorded at this sample (the
     driving one always). ``partition`` is the driving partition: always in a live run; in a
-    :func:`replay` only at the first and the last sample.
+    :func:`replay` only at the first and the last sample. ``status`` is each robot's (see
+    :attr:`Result.status`) in a run with a schedule, else ``None``; the partition's rows are
+    then the robots with status active.
     """
 
     index: int
@@ -318,6 +326,7 @@ class Sample:
     unassigned: dict[str, float]
     partition: Partition | None
     last: bool
+    status: NDArray[np.int8] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -386,7 +395,7 @@ class History(Recorder):
             k: []
             for k in (
                 "samples", "positions", "poses", "h", "u", "nominal", "intervened", "fallback",
-                "corrected", "speed_limited", "barrier_active",
+                "corrected", "speed_limited", "barrier_active", "status",
             )
         }  # fmt: skip
         self._cost: dict[str, list[Any]] = {d: [] for d in run.definitions}
@@ -403,6 +412,8 @@ class History(Recorder):
         rows["h"].append(sample.h)
         if sample.poses is not None:
             rows["poses"].append(sample.poses)
+        if sample.status is not None:
+            rows["status"].append(sample.status)
         if not sample.last:
             for k in (
                 "u", "nominal", "intervened", "fallback", "corrected", "speed_limited",
@@ -451,6 +462,7 @@ class History(Recorder):
             final=run.final,
             dynamics=info.dynamics,
             poses=stack("poses", (n, 3)) if info.unicycle else None,
+            status=stack("status", (n,), np.int8) if rows["status"] else None,
         )
 
     def result(self) -> Result:
@@ -533,7 +545,7 @@ def simulate_to(
         ctrl = Controller(sc)
     except PlacementError as exc:  # e.g. a start inside a unicycle's margin
         raise sc.robot_error(exc) from None
-    return _run(ctrl, sc.simulation, progress, recorders, keep)
+    return _run(ctrl, sc.simulation, progress, recorders, keep, sc.mission_run(ctrl))
 
 
 def simulate_world(
@@ -598,8 +610,14 @@ def _run(
     progress: Callable[[int, int], None] | None,
     recorders: Sequence[Recorder] = (),
     keep: int | None = None,
+    mission: MissionRun | None = None,
 ) -> Result:
-    """The loop: the controller's command, the record, one step of the dynamics."""
+    """The loop: the controller's command, the record, one step of the dynamics.
+
+    With a ``mission`` its events are applied before the sample they are due at, the
+    samples cover its whole roster, and the run does not stop as converged before the last
+    event and the end of the density's motion.
+    """
     for r in recorders:
         if not isinstance(r, Recorder):
             raise ArgumentError(f"recorders must be Recorder objects, got {type(r).__name__}")
@@ -607,15 +625,15 @@ def _run(
     unicycle = isinstance(dynamics, Unicycle)
     state = ctrl.start
     others = [d for d in DEFINITIONS if d != config.definition]
-    watch = {
-        d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
-    }
+    watch: dict[str, Partitioner] = {}
+    watched: tuple[int, int] | None = None  # the team the others were made for
     history = History(keep)
     sinks: list[Recorder] = [history, *recorders]
+    settled = max(mission.end if mission else 0.0, getattr(world.density, "end", 0.0))
     info = RunInfo(
         world=world,
-        species=ctrl.species,
-        access=ctrl.access,
+        species=mission.species if mission else ctrl.species,
+        access=mission.access if mission else ctrl.access,
         config=config,
         filter_config=ctrl.filter_config,
         dynamics=dynamics,
@@ -626,34 +644,51 @@ def _run(
             r.begin(info)
         initial: Partition | None = None
         for step in range(config.steps + 1):
-            cmd = ctrl.step(state)
-            p, part = cmd.positions, cmd.partition
+            time = config.dt * step
+            if mission is not None:
+                state = mission.apply(ctrl, state, time)
+            cmd = ctrl.step(state, time)
+            members = cmd.members
+            p, part = cmd.positions[members], cmd.partition
             initial = initial if initial is not None else part
             converged = len(p) == 0 or bool(
                 np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
             )
+            converged = converged and time >= settled
             last = converged or step == config.steps  # the last sample: its command is not applied
             parts = [(config.definition, part)]
             if config.records_other(step, last):
-                parts += [(d, w(p, ctrl.access)) for d, w in watch.items()]
+                watch, watched = _watch(ctrl, config, others, watch, watched)
+                parts += [(d, w(p, ctrl.access[members])) for d, w in watch.items()]
+            rows = mission.spread(ctrl, cmd) if mission is not None else {
+                k: getattr(cmd, k)
+                for k in (
+                    "positions", "poses", "h", "velocity", "nominal", "intervened", "fallback",
+                    "corrected", "speed_limited", "barrier_active",
+                )
+            }  # fmt: skip
             sample = Sample(
                 index=step,
-                time=config.dt * step,
-                positions=p,
-                poses=state if unicycle else None,
-                h=cmd.h,
-                u=None if last else cmd.velocity,
-                nominal=None if last else cmd.nominal,
-                intervened=None if last else cmd.intervened,
-                fallback=None if last else cmd.fallback,
-                corrected=None if last else cmd.corrected,
-                speed_limited=None if last else cmd.speed_limited,
-                barrier_active=None if last else cmd.barrier_active,
+                time=time,
+                positions=rows["positions"],
+                poses=rows["poses"] if unicycle else None,
+                h=rows["h"],
+                u=None if last else rows["velocity"],
+                nominal=None if last else rows["nominal"],
+                intervened=None if last else rows["intervened"],
+                fallback=None if last else rows["fallback"],
+                corrected=None if last else rows["corrected"],
+                speed_limited=None if last else rows["speed_limited"],
+                barrier_active=None if last else rows["barrier_active"],
                 cost={d: pt.total_cost for d, pt in parts},
-                robot_cost={d: pt.cost for d, pt in parts},
+                robot_cost={
+                    d: pt.cost if mission is None else mission.robot_cost(members, pt.cost)
+                    for d, pt in parts
+                },
                 unassigned={d: pt.unassigned_mass for d, pt in parts},
                 partition=part,
                 last=last,
+                status=None if mission is None else mission.status.copy(),
             )
             for r in sinks:
                 r.record(sample)
@@ -674,6 +709,25 @@ def _run(
         for r in sinks:
             r.close()
     return history.result()
+
+
+def _watch(
+    ctrl: Controller,
+    config: SimulationConfig,
+    others: list[str],
+    watch: dict[str, Partitioner],
+    team: tuple[int, int] | None,
+) -> tuple[dict[str, Partitioner], tuple[int, int]]:
+    """The partitioners of the other definitions, for the controller's team and density: new
+    ones (fresh kinetic state) when the team changed, the density swapped when it moved."""
+    now = (ctrl.n, int(ctrl.active.sum()))
+    if now != team:
+        world, options = ctrl.current_world, config.partition_options()
+        return {d: make_partitioner(world, config.backend, d, **options) for d in others}, now
+    return {
+        d: w if w.world.density is ctrl.density else w.with_density(ctrl.density)
+        for d, w in watch.items()
+    }, now
 
 
 def replay(result: Result, recorders: Sequence[Recorder]) -> None:
@@ -721,6 +775,7 @@ def replay(result: Result, recorders: Sequence[Recorder]) -> None:
                 unassigned={d: float(result.unassigned[d][i]) for d, i in at.items()},
                 partition=result.final if last else result.initial if j == 0 else None,
                 last=last,
+                status=None if result.status is None else result.status[j],
             )
             for r in recorders:
                 r.record(sample)
