@@ -150,7 +150,7 @@ YAML_CASES = [
     (
         "unknown-top",
         edit("simulation:", "simulaton:"),
-        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, dynamics, controller, filter, simulation); did you mean 'simulation'?",
+        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, dynamics, controller, filter, simulation, schedule, mission); did you mean 'simulation'?",
     ),
     (
         "unknown-filter",
@@ -188,7 +188,7 @@ YAML_CASES = [
     (
         "missing-kind",
         edit("  kind: gaussian\n", ""),
-        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform)",
+        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform, moving)",
     ),
     (
         "missing-regions",
@@ -204,7 +204,7 @@ YAML_CASES = [
     (
         "enum-density-kind",
         edit("kind: gaussian", "kind: gauss"),
-        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, found 'gauss'; did you mean 'gaussian'?",
+        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, moving, found 'gauss'; did you mean 'gaussian'?",
     ),
     # terrains
     (

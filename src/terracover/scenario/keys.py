@@ -21,6 +21,7 @@ from terracover.control.alpha import Cubic, Linear
 from terracover.control.coverage import ControllerConfig
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
+from terracover.mission.schedule import MissionConfig
 from terracover.scenario.limits import (
     LIMITS,
     MAX_COORDINATE,
@@ -82,6 +83,7 @@ CONFIGS: dict[str, tuple[str, type, str]] = {
     ),
     "filter": ("filter", FilterConfig, "The safety filter (paper, eq. 4)."),
     "simulation": ("simulation", SimulationConfig, "How to run."),
+    "mission": ("mission", MissionConfig, "The metrics of a mission that changes."),
 }
 
 #: Keys whose value is a mapping with a ``kind``: family -> its classes (``cls.kind`` names
@@ -142,6 +144,16 @@ def _derived() -> list[Section]:
     return out
 
 
+#: The covariance of a mixture's component, moving or not.
+_COVARIANCE = Key(
+    "covariance",
+    "matrix",
+    "Covariance, as for a Gaussian density.",
+    "m^2",
+    required=True,
+    maximum=MAX_COVARIANCE,
+)
+
 _STRUCTURE = [
     Section(
         "scenario",
@@ -182,7 +194,7 @@ _STRUCTURE = [
                 "The density phi: how much each point of the arena matters.",
                 required=True,
                 ref="density",
-                choices=("gaussian", "mixture", "uniform"),
+                choices=("gaussian", "mixture", "uniform", "moving"),
             ),
             Key(
                 "team",
@@ -209,6 +221,55 @@ _STRUCTURE = [
             Key("controller", "section", "The coverage controller.", ref="controller"),
             Key("filter", "section", "The safety filter (barrier functions).", ref="filter"),
             Key("simulation", "section", "How to run the simulation.", ref="simulation"),
+            Key(
+                "schedule",
+                "list",
+                "Robots that fail or join during the run, each at a time.",
+                ref="event",
+                max_items=LIMITS["robots"],
+            ),
+            Key(
+                "mission",
+                "section",
+                "The metrics of a mission that changes (a schedule, a moving density).",
+                ref="mission",
+            ),
+        ),
+    ),
+    Section(
+        "event",
+        "schedule[i]",
+        "One event: at 'time', robot 'fail' stops, or a robot described by 'join' joins "
+        "(exactly one of the two).",
+        (
+            Key("time", "number", "When it happens.", "s", required=True, minimum=0.0, maximum=1e9),
+            Key(
+                "fail",
+                "integer",
+                "The robot that fails: its row in the run (the team from 0, then the joining "
+                "robots in the order they join).",
+                minimum=0,
+                maximum=LIMITS["robots"] * 2,
+            ),
+            Key("join", "section", "The robot that joins.", ref="join"),
+        ),
+    ),
+    Section(
+        "join",
+        "schedule[i].join",
+        "A robot that joins, validated like a start (arena, terrain, safe set, spacing to the "
+        "working robots at that time).",
+        (
+            Key("species", "name", "Its species (a key of 'species').", required=True),
+            Key("position", "point", "Where it appears [x, y].", "m", required=True),
+            Key(
+                "heading",
+                "number",
+                "Its heading, for a unicycle (default 0).",
+                "rad",
+                minimum=-10.0,
+                maximum=10.0,
+            ),
         ),
     ),
     Section(
@@ -394,13 +455,59 @@ _STRUCTURE = [
                 positive=True,
             ),
             Key("mean", "point", "Mean [x, y].", "m", required=True, maximum=MAX_MEAN),
+            _COVARIANCE,
+        ),
+    ),
+    Section(
+        "density.moving",
+        "density (kind: moving)",
+        "A mixture of Gaussians whose means and weights move along piecewise-linear paths in "
+        "time (held before the first and after the last waypoint); the controller tracks "
+        "phi(t).",
+        (
+            _kind_key(("moving",), "'moving'."),
             Key(
-                "covariance",
-                "matrix",
-                "Covariance, as for a Gaussian density.",
-                "m^2",
+                "components",
+                "list",
+                "The moving Gaussians.",
                 required=True,
-                maximum=MAX_COVARIANCE,
+                ref="moving_component",
+                min_items=1,
+                max_items=LIMITS["mixture_components"],
+            ),
+        ),
+    ),
+    Section(
+        "moving_component",
+        "density.components[i] (kind: moving)",
+        "One moving Gaussian: a fixed covariance and a path of waypoints.",
+        (
+            _COVARIANCE,
+            Key(
+                "path",
+                "list",
+                "Waypoints in increasing time; one waypoint: a still Gaussian.",
+                required=True,
+                ref="waypoint",
+                min_items=1,
+                max_items=LIMITS["mixture_components"],
+            ),
+        ),
+    ),
+    Section(
+        "waypoint",
+        "density.components[i].path[j]",
+        "Where a moving Gaussian is at a time.",
+        (
+            Key("time", "number", "Its time.", "s", required=True, minimum=0.0, maximum=1e9),
+            Key("mean", "point", "Mean [x, y] at that time.", "m", required=True, maximum=MAX_MEAN),
+            Key(
+                "weight",
+                "number",
+                "Weight at that time (relative).",
+                default=1.0,
+                maximum=MAX_WEIGHT,
+                positive=True,
             ),
         ),
     ),

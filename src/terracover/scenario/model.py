@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,7 @@ from terracover.errors import (
     TerracoverError,
     TerrainError,
 )
+from terracover.mission.schedule import Fail, MissionConfig, Schedule
 from terracover.scenario.keys import CONFIGS
 from terracover.scenario.limits import LIMITS, MIN_SEPARATION
 from terracover.scenario.yamlsource import Located, Path, path_text
@@ -36,9 +37,14 @@ from terracover.settings import hint, to_data, variant_data
 from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
+from terracover.world.motion import MovingDensity
 from terracover.world.species import Species
 from terracover.world.terrain import TerrainSpec
 from terracover.world.world import World, build_world
+
+if TYPE_CHECKING:
+    from terracover.control.controller import Controller
+    from terracover.mission.run import MissionRun
 
 __all__ = ["RobotSpec", "Scenario", "check_separation", "density_to_data"]
 
@@ -115,6 +121,9 @@ class Scenario:
     #: Where map terrains came from, as scenario data: ``{"raster": {...}}`` or
     #: ``{"map": {terrain: {...}}}`` (for :meth:`to_data`).
     sources: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: Robots that fail or join during the run, and the settings of the metrics of such runs.
+    schedule: Schedule = field(default_factory=Schedule)
+    mission: MissionConfig = field(default_factory=MissionConfig)
 
     def __post_init__(self) -> None:
         if not self.team:
@@ -347,11 +356,59 @@ class Scenario:
             "controller": to_data(self.controller),
             "filter": to_data(self.filter),
             "simulation": to_data(self.simulation),
-        }
+            "mission": to_data(self.mission),
+        } | schedule_data(self.schedule)
+
+    def mission_run(self, ctrl: Controller) -> MissionRun | None:
+        """The schedule played on ``ctrl`` (``None`` without one); join errors are located.
+
+        Raises
+        ------
+        ScenarioError
+            A join position off its species' terrains or outside the arena.
+        """
+        if not self.schedule:
+            return None
+        from terracover.mission.run import MissionRun
+
+        try:
+            return MissionRun(ctrl, self.schedule)
+        except PlacementError as exc:
+            join = self.schedule.joins[(exc.robot or 0) - len(self.team)]
+            raise ScenarioError(str(exc), where=join.where) from None
+
+
+def schedule_data(schedule: Schedule) -> dict[str, Any]:
+    """A schedule as scenario data (nothing if it is empty)."""
+    if not schedule:
+        return {}
+    out: list[dict[str, Any]] = []
+    for e in schedule.events:
+        if isinstance(e, Fail):
+            out.append({"time": e.time, "fail": e.robot})
+        else:
+            join = {"species": e.species, "position": list(e.position)}
+            out.append(
+                {"time": e.time, "join": join | ({"heading": e.heading} if e.heading else {})}
+            )
+    return {"schedule": out}
 
 
 def density_to_data(d: Density) -> dict[str, Any]:
-    """A density as scenario data (Gaussian, mixture or uniform)."""
+    """A density as scenario data (Gaussian, mixture, uniform or moving)."""
+    if isinstance(d, MovingDensity):
+        return {
+            "kind": "moving",
+            "components": [
+                {
+                    "covariance": c.covariance.tolist(),
+                    "path": [
+                        {"time": w.time, "mean": list(w.mean), "weight": w.weight} for w in c.path
+                    ],
+                }
+                for c in d.components
+            ],
+        }
     if isinstance(d, Gaussian):
         return {"kind": "gaussian", "mean": d.mean.tolist(), "covariance": d.covariance.tolist()}
     if isinstance(d, GaussianMixture):

@@ -32,6 +32,7 @@ from terracover.scenario.limits import (
     MIN_TOLERANCE_RATIO,
     NAME,
 )
+from terracover.scenario.mission import moving_density, schedule_section
 from terracover.scenario.model import RobotSpec, Scenario, check_separation
 from terracover.scenario.reader import Reader
 from terracover.scenario.terrains import raster_section, terrains_section
@@ -82,6 +83,8 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
     team = _team(r, top["team"], [s.name for s in species])
     filt = r.config(("filter",), top.get("filter", {}), "filter")
     sim = _simulation(r, top.get("simulation", {}), arena)
+    schedule = schedule_section(r, top.get("schedule", []), [s.name for s in species], len(team))
+    mission = r.config(("mission",), top.get("mission", {}), "mission")
     dynamics = r.variant(
         ("dynamics",),
         top.get("dynamics", {"kind": "single-integrator"}),
@@ -105,6 +108,8 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         located,
         dynamics=dynamics,
         sources=sources,
+        schedule=schedule,
+        mission=mission,
     )
 
 
@@ -213,6 +218,9 @@ def _gaussian(r: Reader, path: Path, t: dict[str, Any], arena: Arena) -> Gaussia
         raise r.fail(cp, exc.message) from None
 
 
+checked_gaussian = _gaussian
+
+
 def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
     t = r.mapping(path, value)
     kinds = SECTIONS["scenario"].key("density").choices
@@ -227,6 +235,9 @@ def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
         total = 1.0
     elif kind == "uniform":
         return Uniform(r.value(path, section, t, "value"))
+    elif kind == "moving":
+        density = moving_density(r, path, t, arena)
+        total = float(density.at(0.0).weights.sum())
     else:
         key = SECTIONS[section].key("components")
         comps = r.sequence(
@@ -273,13 +284,7 @@ def _team(r: Reader, value: Any, species: list[str]) -> tuple[RobotSpec, ...]:
     for i, item in enumerate(items):
         p: Path = ("team", i)
         t = r.table(p, item, "robot")
-        sp = r.string((*p, "species"), t["species"], "a species name")
-        if sp not in species:
-            raise r.fail(
-                (*p, "species"),
-                f"expected one of the species ({', '.join(species)}), found {sp[:40]!r}"
-                f"{hint(sp, species)}",
-            )
+        sp = r.species((*p, "species"), t["species"], species)
         pos = r.point((*p, "position"), t["position"])
         gain = r.value(p, "robot", t, "gain")
         heading = r.value(p, "robot", t, "heading")

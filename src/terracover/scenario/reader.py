@@ -149,6 +149,17 @@ class Reader:
             raise self.fail(path, f"{expected}, found {s[:70]!r}")
         return s
 
+    def species(self, path: Path, value: Any, species: Sequence[str]) -> str:
+        """A robot's species: one of ``species``, with a "did you mean" hint."""
+        sp = self.string(path, value, "a species name")
+        if sp not in species:
+            raise self.fail(
+                path,
+                f"expected one of the species ({', '.join(species)}), found {sp[:40]!r}"
+                f"{hint(sp, species)}",
+            )
+        return sp
+
     def boolean(self, path: Path, value: Any) -> bool:
         return bool(self.check(path, value, Key("", "boolean", "")))
 
