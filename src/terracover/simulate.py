@@ -30,6 +30,7 @@ from terracover.world.world import World
 
 if TYPE_CHECKING:
     from terracover.mission.run import MissionRun
+    from terracover.mission.schedule import MissionConfig
     from terracover.scenario.model import Scenario
 
 __all__ = [
@@ -188,6 +189,8 @@ class Result:
         A run with a ``schedule``: each robot's status per sample held (codes of
         :data:`terracover.mission.run.STATUS`: pending, active, failed); ``None`` otherwise.
         The roster is the team and then the joining robots (see :mod:`terracover.mission.run`).
+    mission : MissionConfig or None
+        The mission's metrics settings, for a run with a schedule or a moving density.
     """
 
     world: World
@@ -216,6 +219,7 @@ class Result:
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
     poses: NDArray[np.float64] | None = None
     status: NDArray[np.int8] | None = None
+    mission: MissionConfig | None = None
 
     @property
     def n(self) -> int:
@@ -263,6 +267,14 @@ class RunInfo:
     dynamics: SingleIntegrator | Unicycle
     definitions: tuple[str, ...]
     samples: NDArray[np.intp] | None = None
+    #: The settings of a mission's metrics, for a run with a schedule or a moving density
+    #: (its samples then carry each robot's status, :attr:`Sample.status`); else ``None``.
+    mission: MissionConfig | None = None
+
+    @property
+    def status(self) -> bool:
+        """Whether the samples carry each robot's status."""
+        return self.mission is not None
 
     @classmethod
     def of(cls, result: Result) -> RunInfo:
@@ -277,6 +289,7 @@ class RunInfo:
             dynamics=result.dynamics,
             definitions=definitions,
             samples=result.samples,
+            mission=result.mission,
         )
 
     @property
@@ -463,6 +476,7 @@ class History(Recorder):
             dynamics=info.dynamics,
             poses=stack("poses", (n, 3)) if info.unicycle else None,
             status=stack("status", (n,), np.int8) if rows["status"] else None,
+            mission=info.mission,
         )
 
     def result(self) -> Result:
@@ -629,7 +643,7 @@ def _run(
     watched: tuple[int, int] | None = None  # the team the others were made for
     history = History(keep)
     sinks: list[Recorder] = [history, *recorders]
-    settled = max(mission.end if mission else 0.0, getattr(world.density, "end", 0.0))
+    settled = mission.end if mission is not None else 0.0
     info = RunInfo(
         world=world,
         species=mission.species if mission else ctrl.species,
@@ -638,6 +652,7 @@ def _run(
         filter_config=ctrl.filter_config,
         dynamics=dynamics,
         definitions=(config.definition, *others),
+        mission=None if mission is None else mission.config,
     )
     try:
         for r in sinks:

@@ -25,6 +25,7 @@ from terracover.io.trajectory import (
     trajectory_file,
 )
 from terracover.metrics import RunSummary, SummaryRecorder, summarize
+from terracover.mission.metrics import MissionRecorder
 from terracover.simulate import Recorder, Result, RunEnd, RunInfo, Sample, replay
 
 __all__ = [
@@ -113,10 +114,14 @@ def _summary_header(info: RunInfo, scenario: str) -> dict[str, Any]:
     }
 
 
-def _summary_data(info: RunInfo, scenario: str, summary: RunSummary) -> dict[str, Any]:
+def _summary_data(
+    info: RunInfo, scenario: str, summary: RunSummary, mission: dict[str, Any] | None = None
+) -> dict[str, Any]:
     domains = [info.world.domains[int(d)].name for d in info.access]
     data = _summary_header(info, scenario)
     data |= summary.to_json(info.species, domains, info.world.locate_tolerance)
+    if mission is not None:  # a run with a schedule or a moving density
+        data["mission"] = mission
     return data
 
 
@@ -155,7 +160,12 @@ class ResultsWriter(Recorder):
         self.folder = Path(folder)
         self.scenario = scenario
         self._summary = SummaryRecorder()
-        self._parts: list[Recorder] = [CostWriter(self.folder / "cost.csv"), self._summary]
+        self._mission = MissionRecorder()
+        self._parts: list[Recorder] = [
+            CostWriter(self.folder / "cost.csv"),
+            self._summary,
+            self._mission,
+        ]
         if trajectory != "none":
             path = self.folder / trajectory_file(trajectory)
             self._parts.insert(0, TrajectoryWriter(path, trajectory, chunk_rows=chunk_rows))
@@ -177,7 +187,7 @@ class ResultsWriter(Recorder):
         summary = self._summary.summary
         assert summary is not None
         self.summary = summary
-        self.data = _summary_data(self._info, self.scenario, summary)
+        self.data = _summary_data(self._info, self.scenario, summary, self._mission.data)
         path = self.folder / "summary.json"
         try:
             path.write_text(json.dumps(self.data, indent=2) + "\n", encoding="utf-8")
@@ -197,7 +207,10 @@ def summary_data(
     if summary is not None and not isinstance(summary, RunSummary):
         raise ArgumentError(f"summary must be a RunSummary, got {type(summary).__name__}")
     summary = summary if summary is not None else summarize(result)
-    return _summary_data(RunInfo.of(result), scenario, summary)
+    mission = MissionRecorder()
+    if result.mission is not None:  # from the samples the result holds
+        replay(result, [mission])
+    return _summary_data(RunInfo.of(result), scenario, summary, mission.data)
 
 
 def write_results(

@@ -4,7 +4,9 @@ One row per robot and sample, in sample order and then robot order; the columns 
 :data:`COLUMNS`: the sample's number and time, the robot, its species, the steered point
 (``x``, ``y``: the robot, or a unicycle's look-ahead point), the input applied (``ux``, ``uy``)
 and the coverage controller's nominal input, the smallest barrier value ``h``, the safety
-filter's flags, and for unicycles the heading ``theta`` (rad) last. The inputs and flags of the
+filter's flags, for unicycles the heading ``theta`` (rad), and for a run with a ``schedule``
+each robot's ``status`` last (``pending``, ``active`` or ``failed``: a robot that joins later is
+at its join position until then, a failed one where it stopped). The inputs and flags of the
 last sample (none is applied) are null, as is ``h`` where it is not finite (no barrier). The
 first eleven columns are those of the ``trajectory.csv`` of earlier versions, in the same order.
 
@@ -85,7 +87,7 @@ def trajectory_file(fmt: str) -> str:
     return f"trajectory.{fmt}"
 
 
-def _schema(unicycle: bool) -> Any:
+def _schema(unicycle: bool, status: bool = False) -> Any:
     import pyarrow as pa
 
     fields = [
@@ -100,6 +102,8 @@ def _schema(unicycle: bool) -> Any:
     ]
     if unicycle:
         fields.append(pa.field("theta", pa.float64(), nullable=False))
+    if status:
+        fields.append(pa.field("status", pa.dictionary(pa.int8(), pa.string()), nullable=False))
     return pa.schema(fields, metadata={"terracover_version": __version__})
 
 
@@ -140,7 +144,8 @@ class TrajectoryWriter(Recorder):
         self._n = n = run.n
         self._unicycle = run.unicycle
         self._chunk = max(1, self.chunk_rows // max(n, 1))  # samples a chunk
-        self._schema = _schema(run.unicycle)
+        self._status = run.status
+        self._schema = _schema(run.unicycle, run.status)
         names = list(dict.fromkeys(run.species))
         self._dictionary = pa.array(names, pa.string())
         code = {s: i for i, s in enumerate(names)}
@@ -162,6 +167,7 @@ class TrajectoryWriter(Recorder):
             + (("theta",) if self._unicycle else ())
         }
         self._flag = {c: np.empty((k, n), dtype=bool) for c in FLAG_COLUMNS}
+        self._codes = np.empty((k, n), dtype=np.int8)
 
     def _open(self) -> None:
         try:
@@ -193,6 +199,8 @@ class TrajectoryWriter(Recorder):
         f["h"][j] = sample.h
         if self._unicycle and sample.poses is not None:
             f["theta"][j] = sample.poses[:, 2]
+        if sample.status is not None:
+            self._codes[j] = sample.status
         applied = sample.u is not None
         self._applied[j] = applied
         if applied:
@@ -234,6 +242,12 @@ class TrajectoryWriter(Recorder):
                 cols[c] = pa.array(values)
         for c, buf in self._flag.items():
             cols[c] = pa.array(buf[:m].reshape(rows), mask=idle if idle.any() else None)
+        if self._status:
+            from terracover.mission.run import STATUS
+
+            cols["status"] = pa.DictionaryArray.from_arrays(
+                pa.array(self._codes[:m].reshape(rows)), pa.array(STATUS, pa.string())
+            )
         table = pa.table({name: cols[name] for name in self._schema.names}, schema=self._schema)
         try:
             self._writer.write_table(table)
@@ -268,8 +282,9 @@ def read_trajectory(path: str | Path) -> dict[str, Any]:
 
     Returns a dict: ``samples`` (S,) sample numbers, ``times`` (S,), ``species`` (a tuple, per
     robot), ``positions`` (S, n, 2), ``h`` (S, n) (NaN where not finite), ``u`` and
-    ``nominal`` (S-1, n, 2), each flag of :data:`FLAG_COLUMNS` (S-1, n), and for unicycles
-    ``theta`` (S, n).
+    ``nominal`` (S-1, n, 2), each flag of :data:`FLAG_COLUMNS` (S-1, n), for unicycles
+    ``theta`` (S, n), and for a run with a schedule ``status`` (S, n) codes of
+    :data:`terracover.mission.run.STATUS`.
 
     Raises
     ------
@@ -289,7 +304,7 @@ def read_trajectory(path: str | Path) -> dict[str, Any]:
 
             types = {c: pa.float64() for c in _FLOATS}
             types |= {"step": pa.int64(), "robot": pa.int64(), "species": pa.string()}
-            types |= {c: pa.bool_() for c in FLAG_COLUMNS}
+            types |= {c: pa.bool_() for c in FLAG_COLUMNS} | {"status": pa.string()}
             table = pcsv.read_csv(path, convert_options=pcsv.ConvertOptions(column_types=types))
     except (OSError, pa.ArrowInvalid) as exc:
         raise OutputError(f"{path}: cannot read the trajectory: {exc}") from None
@@ -329,4 +344,9 @@ def read_trajectory(path: str | Path) -> dict[str, Any]:
             out[c] = grid(c, bool)[:-1]
     if "theta" in table.column_names:
         out["theta"] = grid("theta")
+    if "status" in table.column_names:
+        from terracover.mission.run import STATUS
+
+        names = grid("status", str)
+        out["status"] = np.array([[STATUS.index(str(s)) for s in row] for row in names], np.int8)
     return out

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from terracover.control.controller import Command, Controller
-from terracover.mission.schedule import Fail, Join, Schedule
+from terracover.mission.schedule import Fail, Join, MissionConfig, Schedule
 
 __all__ = ["ACTIVE", "FAILED", "PENDING", "STATUS", "MissionRun"]
 
@@ -30,6 +30,9 @@ PENDING, ACTIVE, FAILED = 0, 1, 2
 
 class MissionRun:
     """The events of ``schedule`` for the run of ``ctrl`` (built before its first step).
+
+    ``config`` is the mission's metrics settings, handed on to the recorders
+    (:attr:`terracover.simulate.RunInfo.mission`).
 
     Raises
     ------
@@ -47,14 +50,21 @@ class MissionRun:
     >>> run.species[-1], run.n
     ('turtle', 11)
     >>> state = run.apply(ctrl, ctrl.start, 0.066)
-    >>> ctrl.active.sum(), [STATUS[s] for s in run.status[-2:]]
+    >>> int(ctrl.active.sum()), [STATUS[s] for s in run.status[-2:]]
     (9, ['failed', 'pending'])
-    >>> state = run.apply(ctrl, state, 0.099)
+    >>> state = run.apply(ctrl, state, 0.132)
     >>> state.shape, STATUS[run.status[-1]]
     ((11, 2), 'active')
     """
 
-    def __init__(self, ctrl: Controller, schedule: Schedule, tolerance: float = 1e-9) -> None:
+    def __init__(
+        self,
+        ctrl: Controller,
+        schedule: Schedule,
+        config: MissionConfig | None = None,
+        tolerance: float = 1e-9,
+    ) -> None:
+        self.config = config if config is not None else MissionConfig()
         self.events = schedule.events
         self.species = schedule.roster(ctrl.species)
         self.n = len(self.species)
@@ -70,7 +80,8 @@ class MissionRun:
         )
         self.status = np.full(self.n, PENDING, dtype=np.int8)
         self.status[:first] = ACTIVE
-        self.end = max((e.time for e in self.events), default=0.0)
+        #: The time after which nothing changes: the last event, the density's last waypoint.
+        self.end = max(max((e.time for e in self.events), default=0.0), ctrl.world.density.settles)
 
     def apply(
         self, ctrl: Controller, state: NDArray[np.float64], time: float

@@ -360,19 +360,20 @@ class Scenario:
         } | schedule_data(self.schedule)
 
     def mission_run(self, ctrl: Controller) -> MissionRun | None:
-        """The schedule played on ``ctrl`` (``None`` without one); join errors are located.
+        """The schedule played on ``ctrl`` (``None`` without one or a moving density); join
+        errors are located.
 
         Raises
         ------
         ScenarioError
             A join position off its species' terrains or outside the arena.
         """
-        if not self.schedule:
+        if not self.schedule and not self.density.settles:
             return None
         from terracover.mission.run import MissionRun
 
         try:
-            return MissionRun(ctrl, self.schedule)
+            return MissionRun(ctrl, self.schedule, self.mission)
         except PlacementError as exc:
             join = self.schedule.joins[(exc.robot or 0) - len(self.team)]
             raise ScenarioError(str(exc), where=join.where) from None

@@ -170,6 +170,11 @@ class Density(abc.ABC):
     def length_scale(self) -> float:
         """A length (m) on which ``phi`` varies (``inf`` if it is constant or unknown)."""
 
+    @property
+    def settles(self) -> float:
+        """The time (s) from which the density no longer changes (0 for a static one)."""
+        return 0.0
+
     def at(self, time: float) -> Density:
         """The density at ``time`` (s): a static density is itself at every time.
 

@@ -126,8 +126,8 @@ class MovingDensity(Density):
                 raise ArgumentError(f"component {j} must be a MovingComponent, got {c!r}")
 
     @property
-    def end(self) -> float:
-        """The time (s) after which nothing moves."""
+    def settles(self) -> float:
+        """The time (s) after which nothing moves: the last waypoint's."""
         return max(c.end for c in self.components)
 
     @property
@@ -145,7 +145,7 @@ class MovingDensity(Density):
         if not np.isfinite(time):
             raise ArgumentError(f"time must be finite, got {time!r}")
         start = min(c._times[0] for c in self.components)
-        key = "end" if time >= self.end else "start" if time <= start else None
+        key = "end" if time >= self.settles else "start" if time <= start else None
         if key is not None and key in self._cache:
             out: GaussianMixture = self._cache[key]
             return out
