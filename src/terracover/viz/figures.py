@@ -42,6 +42,7 @@ from terracover.viz.drawing import (
     target_axes,
     terrain_colors,
 )
+from terracover.viz.mission import final_members, mark_events, mark_failed
 from terracover.world.world import World
 
 if TYPE_CHECKING:
@@ -187,7 +188,9 @@ def plot_final(
     Each robot's trajectory is a line of its species' colour from a hollow circle (its start)
     to a disc (its final position). The final cells of the driving partition are outlined in
     white and their centroids marked with black crosses; a dotted line joins a robot to its
-    centroid when the two are visibly apart (a robot that has not converged).
+    centroid when the two are visibly apart (a robot that has not converged). In a run with a
+    schedule a failed robot is crossed out where it stopped, and a robot that joined starts
+    at its join position (:mod:`terracover.viz.mission`).
 
     Parameters
     ----------
@@ -232,9 +235,9 @@ def plot_final(
     draw_robots(ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True)
     p = result.positions[-1]
     draw_robots(ax, p, result.species, palette, labels=labels)
-    extra: list[Artist] = []
+    extra: list[Artist] = mark_failed(ax, result)
     if centroids:
-        extra.append(draw_centroids(ax, p, result.final.centroid, world))
+        extra.append(draw_centroids(ax, p[final_members(result)], result.final.centroid, world))
     extra.append(
         Line2D(
             [],
@@ -264,7 +267,8 @@ def plot_cost(
     """The coverage cost over iterations: the paper's Fig. 6c and Fig. 7c.
 
     One line per recorded cell definition: the one that drives the robots solid, the other
-    dashed (it is only evaluated along the same trajectory).
+    dashed (it is only evaluated along the same trajectory). A dotted vertical line marks
+    each failure (red) and join (green) of a run with a schedule.
 
     Parameters
     ----------
@@ -303,6 +307,7 @@ def plot_cost(
         # Plain numbers: a cost axis spans about a decade, where 6x10^-1 labels only crowd.
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
+    mark_events(ax, result)
     ax.set_xlim(0, max(result.steps, 1))
     ax.set_xlabel("iteration", fontsize=9)
     ax.set_ylabel(r"cost $\mathcal{H}$", fontsize=9)
