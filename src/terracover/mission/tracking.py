@@ -20,8 +20,9 @@ What that guarantees, and what it does not
   scale is weak. With the speed limit ``s`` it keeps up only while ``v < s``; a density faster
   than the robots is not tracked. The lag is measured, not bounded by a proof: the test
   suite checks that a Gaussian moving slowly along a
-  line (``v`` = 0.02 m/s, ``k`` = 3/s) is followed with every robot within 0.05 m of its
-  centroid after the first 10 s (``tests/mission/test_tracking.py``).
+  line (``v`` = 0.02 m/s, ``k`` = 3/s, three robots, one terrain) is followed with every robot
+  within ``1.5 v / k`` = 0.01 m of its centroid after the first 10 s; measured, 0.0070 m
+  against ``v / k`` = 0.0067 m (``tests/mission/test_tracking.py``).
 * **After the density stops** (its last waypoint), the static result applies from then on:
   the robots converge to a centroidal partition of the final density.
 
