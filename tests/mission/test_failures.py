@@ -203,3 +203,9 @@ def test_summary_of_a_replayed_result_has_the_mission(exp2: tc.Scenario) -> None
     data = summary_data(result, "x")
     assert data["mission"]["events"][0]["robot"] == 1
     assert summarize(result).domain_excursion.max() <= sc.world.locate_tolerance
+
+
+def test_a_team_the_schedule_does_not_fit_is_refused(exp2: tc.Scenario) -> None:
+    sc = dataclasses.replace(exp2, schedule=Schedule((Fail(1.0, 9),)))
+    with pytest.raises(ScenarioError, match="does not fit a team of 3: event 0: no robot 9"):
+        sc.with_team(sc.team[:3])

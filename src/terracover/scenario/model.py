@@ -217,7 +217,8 @@ class Scenario:
         Raises
         ------
         ScenarioError
-            An empty or too large team, an unknown species or two robots on top of each other.
+            An empty or too large team, an unknown species, two robots on top of each other, or
+            a team the schedule's failures do not fit (a robot it fails does not exist).
         """
         team = tuple(team)
         if not team:
@@ -242,6 +243,13 @@ class Scenario:
                 where=team[j].where,
             ),
         )
+        problem = self.schedule.problem(len(team))
+        if problem is not None:
+            raise ScenarioError(
+                f"the schedule does not fit a team of {len(team)}: event {problem[0]}: "
+                f"{problem[1]}",
+                where=self.schedule.events[problem[0]].where,
+            )
         new = dataclasses.replace(self, team=team, team_located=False)
         if "world" in self.__dict__:
             new.__dict__["world"] = self.__dict__["world"]
