@@ -20,6 +20,7 @@ import shapely
 from numpy.typing import NDArray
 
 from terracover.errors import OutputError
+from terracover.mission.tracking import world_at
 from terracover.partition.base import Partition
 from terracover.simulate import Result
 from terracover.viz.drawing import (
@@ -215,7 +216,7 @@ def plot_final(
     """
     from matplotlib.lines import Line2D
 
-    world = result.world
+    world = world_at(result.world, float(result.times[-1]))  # a moving density: the last one
     fig, ax = target_axes(ax, map_figsize(world, colorbar=density))
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
