@@ -209,3 +209,16 @@ def test_a_team_the_schedule_does_not_fit_is_refused(exp2: tc.Scenario) -> None:
     sc = dataclasses.replace(exp2, schedule=Schedule((Fail(1.0, 9),)))
     with pytest.raises(ScenarioError, match="does not fit a team of 3: event 0: no robot 9"):
         sc.with_team(sc.team[:3])
+
+
+def test_unicycles_fail_and_join_with_a_heading() -> None:
+    sc = tc.load_scenario("paper-exp2-robotarium")
+    schedule = Schedule((Fail(0.3, 2), Join(0.5, "turtle", (0.0, -0.5), 1.0)))
+    result = tc.simulate(dataclasses.replace(sc, schedule=schedule), steps=30)
+    assert result.poses is not None and result.poses.shape == (31, 11, 3)
+    assert result.poses[0, 10, 2] == 1.0  # waiting with its heading
+    k = int(np.searchsorted(result.times, 0.3))
+    np.testing.assert_array_equal(
+        result.poses[k + 1 :, 2], result.poses[k + 1 : k + 2, 2].repeat(30 - k, 0)
+    )
+    assert summarize(result).domain_excursion.max() <= sc.world.locate_tolerance

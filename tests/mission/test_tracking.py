@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -12,7 +14,7 @@ from terracover.errors import ArgumentError
 from terracover.mission.tracking import converged_cost
 from terracover.scenario.load import scenario_from_text
 from terracover.simulate import Recorder, Sample
-from terracover.world.density import GaussianMixture
+from terracover.world.density import Density, GaussianMixture
 from terracover.world.motion import MovingComponent, MovingDensity, Waypoint
 
 #: A Gaussian moving along the x axis at 0.02 m/s for 60 s, one terrain, three robots, k = 3.
@@ -75,21 +77,22 @@ def test_a_static_scenario_ignores_time() -> None:
     assert ctrl.partitioner is before and ctrl.density is sc.world.density
 
 
-def test_the_controller_partitions_with_the_density_at_t() -> None:
+@pytest.mark.parametrize("backend", ["exact", "grid"])
+def test_the_controller_partitions_with_the_density_at_t(backend: str) -> None:
     """Against an independent reference: a partitioner built for phi(t) from scratch."""
-    sc = scenario_from_text(SLOW)
+    sc = scenario_from_text(SLOW).with_settings(backend=backend, **{"simulation.grid": [160, 100]})
     ctrl = tc.Controller(sc)
     p = sc.positions
+    options = sc.simulation.partition_options()
     for t in (0.0, 12.5, 30.0, 75.0):
         got = ctrl.step(p, t).partition
-        fresh = tc.partition(_world(sc.world, sc.density.at(t)), sc.species_of_team, p)
+        world = _world(sc.world, sc.density.at(t))
+        fresh = tc.partition(world, sc.species_of_team, p, backend=backend, **options)
         np.testing.assert_allclose(got.centroid, fresh.centroid, atol=1e-10)
         np.testing.assert_allclose(got.cost, fresh.cost, rtol=1e-9)
 
 
-def _world(world: tc.World, density: object) -> tc.World:
-    import dataclasses
-
+def _world(world: tc.World, density: Density) -> tc.World:
     return dataclasses.replace(world, density=density)
 
 

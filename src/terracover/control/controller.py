@@ -487,8 +487,10 @@ class Controller:
         PlacementError
             A pose the team could not start from (``robot`` is the new row).
         """
-        row = self._state(np.reshape(np.asarray(pose, dtype=float), (1, -1)), None)
-        self._state(row, 1)  # the dynamics' width
+        try:
+            row = self._state(np.reshape(np.asarray(pose, dtype=float), (1, -1)), None)
+        except ValueError as exc:
+            raise ArgumentError(f"pose must be one robot's pose: {exc}") from None
         new = self.n
         species_all = (*self.species, species)
         now = np.vstack([self._now, row])
