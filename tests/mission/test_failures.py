@@ -222,3 +222,34 @@ def test_unicycles_fail_and_join_with_a_heading() -> None:
         result.poses[k + 1 :, 2], result.poses[k + 1 : k + 2, 2].repeat(30 - k, 0)
     )
     assert summarize(result).domain_excursion.max() <= sc.world.locate_tolerance
+
+
+OBSTACLE = """
+name: obstacle
+arena: {xmin: -1.0, xmax: 1.0, ymin: -1.0, ymax: 1.0}
+terrains: [{name: ground, rest: true}]
+species: {rover: {terrains: [ground]}}
+density: {kind: gaussian, mean: [0.0, 0.0], covariance: [[0.05, 0.0], [0.0, 0.05]]}
+team:
+  - {species: rover, position: [-0.8, 0.02]}
+  - {species: rover, position: [0.0, 0.0]}
+controller: {gain: 3.0}
+filter: {speed_limit: 0.2, collisions: true}
+simulation: {steps: 200, tolerance: 0.0}
+schedule:
+  - {time: 0.0, fail: 1}
+"""
+
+
+def test_a_failed_robot_stays_an_obstacle_for_collisions() -> None:
+    """Robot 1 fails at the density's mean, robot 0's centroid: 0 stops short of it."""
+    sc = scenario_from_text(OBSTACLE)
+    result = tc.simulate(sc)
+    gap = np.linalg.norm(result.positions[:, 0] - result.positions[:, 1], axis=1)
+    d = sc.filter.safety_distance
+    assert gap.min() >= d * (1 - 1e-6)
+    # Not vacuous: it came close, and its centroid is still beyond the obstacle (held back).
+    assert gap[-1] < 0.3 < gap[0]
+    assert np.linalg.norm(result.final.centroid[0] - result.positions[-1, 0]) > 0.1
+    np.testing.assert_array_equal(result.positions[:, 1], [[0.0, 0.0]] * len(result.positions))
+    assert (result.u[:, 1] == 0).all()

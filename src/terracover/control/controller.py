@@ -297,6 +297,8 @@ class Controller:
         self.active: NDArray[np.bool_] = np.ones(self.n, dtype=bool)
         self.density: Density = world.density
         self._now = state
+        #: Each failed robot's pose when it failed (rows of working robots are unused).
+        self._held = state.copy()
         self.partitioner: Partitioner = make_partitioner(world, backend, definition, **options)
         self.filter = SafetyFilter(world, self.access, filter_config, self.dt)
         # The steered points must be in the arena (as world.locate has it) before any partition.
@@ -394,24 +396,29 @@ class Controller:
             self._track(t)
         rows = self.members
         whole = len(rows) == self.n
-        sub = state if whole else state[rows]
-        p = self.dynamics.point(sub)
-        self._in_arena(sub, p, rows)
+        # Failed robots stay where they stopped, as obstacles: their rows are the held ones.
+        held = state if whole else np.where(self.active[:, None], state, self._held)
+        points = self.dynamics.point(held)
+        p = points if whole else points[rows]
+        self._in_arena(held[rows], p, rows)
         try:
             part = self.partitioner(p, self.access[rows])
-            predict = _predictor(self.dynamics, sub, self.dt) if self._unicycle else None
-            out = self.filter(p, coverage_input(part, self.gain[rows]), predict)
+            nominal = np.zeros((self.n, 2))
+            nominal[rows] = coverage_input(part, self.gain[rows])
+            predict = _predictor(self.dynamics, held, self.dt) if self._unicycle else None
+            out = self.filter(points, nominal, predict, None if whole else ~self.active)
         except (PartitionError, SafetyFilterError):
             self._check_placement(p, np.ones(len(rows), dtype=bool), rows)  # a robot out?
             raise
-        if len(rows) and out.h.min() < 0.0:
-            self._check_placement(p, out.h < 0.0, rows)
-        self._now = state
-        if whole:
-            rows_of: dict[str, NDArray[Any]] = {k: getattr(out, k) for k in _ROWS}
-            rows_of["positions"] = p
-        else:
-            rows_of = _scatter(self.n, rows, out, self.dynamics.point(state))
+        if len(rows) and out.h[rows].min() < 0.0:
+            self._check_placement(p, out.h[rows] < 0.0, rows)
+        self._now = held
+        rows_of: dict[str, NDArray[Any]] = {k: getattr(out, k) for k in _ROWS}
+        if not whole:  # the failed: no input, no barrier, no flags
+            for k, fill in _ROWS.items():
+                rows_of[k] = rows_of[k].copy()
+                rows_of[k][~self.active] = fill
+        rows_of["positions"] = points
         return Command(
             velocity=rows_of["u"],
             positions=rows_of["positions"],
@@ -447,9 +454,11 @@ class Controller:
         """Robot ``robot`` stops working: from the next :meth:`step` it gets no velocity.
 
         It leaves the partition, whose cells re-form among the others at the next step (with
-        capable cells every point of the remaining robots' domains is owned again there), and
-        leaves the filter: the others' collision barriers no longer count it (it is removed,
-        not kept as an obstacle). The partitioner's and the filter's caches are started afresh.
+        capable cells every point of the remaining robots' domains is owned again there; the
+        partitioner's caches are started afresh), and stays in the filter as an obstacle where
+        it was at the last step: with ``collisions`` on, the others keep their distance from it
+        (its input held at 0, a pair with it is the other robot's alone). Its row of later
+        poses is ignored and may hold anything, NaN too.
 
         Raises
         ------
@@ -466,10 +475,8 @@ class Controller:
         if self.active.sum() == 1:
             raise ArgumentError(f"robot {i} is the last working robot and cannot fail")
         self.active[i] = False
+        self._held[i] = self._now[i]
         self.partitioner = self._partitioner()
-        self.filter = SafetyFilter(
-            self.world, self.access[self.active], self.filter_config, self.dt
-        )
 
     def join(self, species: str, pose: ArrayLike, *, gain: float | None = None) -> int:
         """A robot of ``species`` joins at ``pose`` (``(x, y)``, or ``(x, y, theta)`` of a
@@ -477,8 +484,8 @@ class Controller:
         more row of poses.
 
         It is validated like a start (the arena, a terrain of its species, its barriers' safe
-        set and the spacing to the working robots at their poses of the last step). Its gain is
-        ``gain``, or the first robot's.
+        set and the spacing to the other robots at their poses of the last step, the failed
+        ones where they stopped). Its gain is ``gain``, or the first robot's.
 
         Raises
         ------
@@ -493,26 +500,26 @@ class Controller:
             raise ArgumentError(f"pose must be one robot's pose: {exc}") from None
         new = self.n
         species_all = (*self.species, species)
-        now = np.vstack([self._now, row])
+        now = np.vstack([np.where(self.active[:, None], self._now, self._held), row])
         try:
             access = self.world.locate(species_all[-1:], row[:, :2])
         except PlacementError as exc:
             raise PlacementError(
                 str(exc).replace("robot 0 ", f"robot {new} ", 1), robot=new
             ) from None
-        active = np.append(self.active, True)
-        members = np.flatnonzero(active)
         acc = np.append(self.access, access)
-        filt = SafetyFilter(self.world, acc[members], self.filter_config, self.dt)
-        p = self.dynamics.point(now[members])
-        self._in_arena(now[members], p, members)
+        filt = SafetyFilter(self.world, acc, self.filter_config, self.dt)
+        p = self.dynamics.point(now)
+        self._in_arena(row, p[-1:], np.array([new]))
         try:
-            filt.check_start(p, [species_all[k] for k in members], written=now[members, :2])
+            filt.check_start(p, species_all, written=now[:, :2])
         except PlacementError as exc:
             raise PlacementError(f"robot {new} ({species}) cannot join: {exc}", robot=new) from None
         k = float(self.gain[0]) if gain is None else gain
         self.gain = np.append(self.gain, gains(k, 1))
-        self.species, self.access, self.active = species_all, acc, active
+        self.species, self.access = species_all, acc
+        self.active = np.append(self.active, True)
+        self._held = np.vstack([self._held, row])
         self.start = np.vstack([self.start, row])
         self.n += 1
         self._now = now
@@ -554,19 +561,6 @@ _ROWS: dict[str, Any] = {
     "speed_limited": False,
     "barrier_active": False,
 }
-
-
-def _scatter(
-    n: int, rows: NDArray[np.intp], out: Any, points: NDArray[np.float64]
-) -> dict[str, NDArray[Any]]:
-    """The filter's rows of the working robots spread over all ``n`` (:data:`_ROWS`)."""
-    spread: dict[str, NDArray[Any]] = {"positions": points}
-    for key, fill in _ROWS.items():
-        x = getattr(out, key)
-        y = np.full((n, *x.shape[1:]), fill, dtype=x.dtype)
-        y[rows] = x
-        spread[key] = y
-    return spread
 
 
 def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:

@@ -355,12 +355,17 @@ class SafetyFilter:
         positions: NDArray[np.float64],
         nominal: NDArray[np.float64],
         predict: Predict | None = None,
+        still: NDArray[np.bool_] | None = None,
     ) -> FilterOutput:
         """Filter the nominal inputs ``(n, 2)`` at ``positions`` ``(n, 2)``.
 
         ``predict(u)`` gives the steered points after one step under ``u``; by default the
         single integrator's ``positions + dt u``. With another (a unicycle's), ``h`` is checked
         on the predicted points and inputs are scaled down where it would go negative.
+
+        ``still`` marks robots that cannot move (failed robots kept as obstacles): their input
+        is held at 0, so a collision pair with one of them is the other robot's alone. Give them
+        a nominal input of 0.
         """
         if not self.config.enabled:
             u = _scale_to(nominal, self.config.speed_limit)
@@ -376,7 +381,7 @@ class SafetyFilter:
             if self.collisions is not None
             else np.empty((0, 2), dtype=np.intp)
         )
-        u, fallback, speed, barrier = self._solve(qp, positions, pairs)
+        u, fallback, speed, barrier = self._solve(qp, positions, pairs, still)
         h = h_own
         if len(pairs) and self.collisions is not None:
             h = np.minimum(h, self.collisions.per_robot(positions))
@@ -403,7 +408,11 @@ class SafetyFilter:
             )
 
     def _solve(
-        self, qp: BatchQP, positions: NDArray[np.float64], pairs: NDArray[np.intp]
+        self,
+        qp: BatchQP,
+        positions: NDArray[np.float64],
+        pairs: NDArray[np.intp],
+        still: NDArray[np.bool_] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
         """Decoupled robots by the batch solver, clusters of neighbours by one QP each.
 
@@ -438,7 +447,7 @@ class SafetyFilter:
                 fallback[bad] = True
         for c in range(int(cluster.max()) + 1 if len(pairs) else 0):
             members = np.flatnonzero(cluster == c)
-            coupled = self._coupled(qp, positions, pairs, members)
+            coupled = self._coupled(qp, positions, pairs, members, still)
             try:
                 x = solve_qp(coupled)
             except SafetyFilterError as exc:
@@ -462,6 +471,7 @@ class SafetyFilter:
                 at += int(qp.mask[r].sum())
                 kinds[at : at + self.config.speed_polygon] = True
                 at += self.config.speed_polygon
+                at += 4 if still is not None and still[r] else 0  # the rows holding it still
             speed[members] |= (touches & (tight & kinds)[:, None]).any(axis=0)
             barrier[members] |= (touches & (tight & ~kinds)[:, None]).any(axis=0)
         return u, fallback, speed, barrier
@@ -472,8 +482,10 @@ class SafetyFilter:
         positions: NDArray[np.float64],
         pairs: NDArray[np.intp],
         members: NDArray[np.intp],
+        still: NDArray[np.bool_] | None = None,
     ) -> QP:
-        """The QP of one cluster: own rows, pair rows and polygonal speed limits."""
+        """The QP of one cluster: own rows, pair rows and polygonal speed limits (and, for a
+        robot that cannot move, rows that hold its input at 0)."""
         if self.collisions is None:
             raise SafetyFilterError("no collision barrier")
         k = len(members)
@@ -496,6 +508,13 @@ class SafetyFilter:
                 row[2 * i : 2 * i + 2] = -nrm
                 rows.append(row)
                 lower.append(-v_in)
+            if still is not None and still[r]:  # u_r >= 0 and -u_r >= 0: held still
+                for axis in (0, 1):
+                    for sign in (1.0, -1.0):
+                        row = np.zeros(2 * k)
+                        row[2 * i + axis] = sign
+                        rows.append(row)
+                        lower.append(0.0)
         mine = pairs[np.isin(pairs[:, 0], members)]
         _, g, bb = self.collisions.rows(positions, mine)
         for (i, j), gi, bi in zip(mine, g, bb, strict=True):

@@ -1,7 +1,8 @@
 """Robots that fail or join during a run: the ``schedule`` of a scenario, and its settings.
 
 A :class:`Schedule` is a time-ordered tuple of events: :class:`Fail` (robot ``i`` stops at
-``time`` and leaves the partition; its cell is shared out among the others at the next sample)
+``time`` and leaves the partition, its cell shared out among the others at the next sample; it
+stays an obstacle for the others' collision barriers)
 and :class:`Join` (a robot of a species appears at a position at ``time``, validated like a
 start, and takes a cell at once). Robots are numbered as in the run: the team first, then the
 joining robots in the order they join, so a joined robot can fail later.
