@@ -8,8 +8,9 @@ covariances do not change. :meth:`MovingDensity.at` gives the ordinary static
 partitions and the compiled kernels ever see; evaluated as a :class:`Density` itself it is
 ``phi(0)`` (so a world built with it is the world at the start).
 
-A "schedule of densities" is the special case of waypoints two at a time: two waypoints
-``dt`` apart with the same mean and different weights fade one component out and another in.
+A "schedule of densities" is written with the same waypoints: two waypoints close in time with
+the same mean and different weights fade a component up or down (weights stay positive, so a
+weight of 1e-6 beside weights of 1 stands for one that is gone).
 """
 
 from __future__ import annotations
