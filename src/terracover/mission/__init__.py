@@ -1,0 +1,21 @@
+"""Missions beyond the static picture: events that arrive, robots dispatched to service them.
+
+:mod:`~terracover.mission.events` declares the ``events`` section (:class:`EventsConfig`) and
+draws Poisson arrivals; :mod:`~terracover.mission.paths` finds shortest paths inside an
+accessible domain; :mod:`~terracover.mission.dispatch` decides, sample by sample, which robot
+serves which event and the nominal velocity that takes it there (the live
+:class:`~terracover.control.Controller` asks it before its safety filter).
+"""
+
+from terracover.mission.dispatch import Dispatcher, EventLog
+from terracover.mission.events import DISPATCH_RULES, EventsConfig, draw_arrivals
+from terracover.mission.paths import DomainPaths
+
+__all__ = [
+    "DISPATCH_RULES",
+    "Dispatcher",
+    "DomainPaths",
+    "EventLog",
+    "EventsConfig",
+    "draw_arrivals",
+]

@@ -1,0 +1,188 @@
+"""Events to service: the ``events`` section of a scenario and its Poisson arrivals.
+
+The paper's motivation is servicing events: something happens at a point ``q`` drawn from the
+density ``phi``, and a robot that can reach ``q`` should get there fast. :class:`EventsConfig`
+declares the section once (see :mod:`terracover.settings`); :func:`draw_arrivals` draws the
+arrival times (a Poisson process of rate ``rate``) and points (from ``phi``, or the section's own
+density) from the declared seed, the same draws for the same seed on every machine.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from terracover.errors import ArgumentError
+from terracover.settings import setting, validate
+from terracover.world.arena import Arena
+from terracover.world.density import Density
+
+__all__ = ["DISPATCH_RULES", "MAX_EVENTS", "EventsConfig", "draw_arrivals"]
+
+#: How a robot is chosen for an event (see :class:`EventsConfig`).
+DISPATCH_RULES: tuple[str, ...] = ("owner", "nearest")
+#: Most events one run may draw (a larger ``rate * duration`` is refused as a mistake).
+MAX_EVENTS = 100_000
+#: Raster cells along the arena's longer side used to bound the density for rejection sampling.
+_BOUND_CELLS = 256
+
+
+@dataclass(frozen=True)
+class EventsConfig:
+    """The ``events`` section: arrivals, service radius and dispatch rule.
+
+    Events arrive as a Poisson process of ``rate`` per second, at points drawn from ``density``
+    (``None``: the scenario's ``phi``) restricted to the arena, from ``seed``. Each goes to one
+    robot that can reach it: with ``dispatch: owner`` the robot whose cell holds the event point
+    (among the robots whose accessible domain holds it; where no cell does, as with the paper's
+    cells, the nearest such robot by travel distance); with ``nearest`` the capable robot with
+    the shortest path to it. A robot serves its events one at a time, in order of arrival; it
+    leaves coverage, follows the shortest path inside its accessible domain through the same
+    safety filter, counts as having served the event once within ``radius`` of it (or of the
+    nearest point the filter lets it reach), stays ``service_time`` and returns to coverage.
+    An event no robot can reach (on water, with no turtle) is counted unreachable.
+
+    Examples
+    --------
+    >>> EventsConfig(rate=0.5, seed=3).enabled, EventsConfig().enabled
+    (True, False)
+    >>> try:
+    ...     EventsConfig(dispatch="closest")
+    ... except ArgumentError as exc:
+    ...     print(exc)
+    EventsConfig.dispatch: expected one of owner, nearest, found 'closest'
+    """
+
+    rate: float = setting(
+        0.0,
+        "Poisson arrival rate of events (0: no events).",
+        unit="1/s",
+        minimum=0.0,
+        maximum=1000.0,
+        alias="event_rate",
+    )
+    seed: int = setting(
+        0, "Seed of the arrivals (their times and points).", minimum=0, maximum=1_000_000
+    )
+    radius: float = setting(
+        0.05,
+        "An event is served once its robot is this close to it (or to the nearest point of the "
+        "robot's domain, kept clear of the barrier, where the event lies closer to the edge).",
+        unit="m",
+        positive=True,
+        maximum=10.0,
+        alias="service_radius",
+    )
+    dispatch: str = setting(
+        "owner",
+        "'owner': the robot whose cell holds the event point, among the robots whose accessible "
+        "domain holds it; 'nearest': the capable robot with the shortest path to it.",
+        choices=DISPATCH_RULES,
+        alias="dispatch",
+    )
+    service_time: float = setting(
+        0.0,
+        "Time a robot stays at an event to service it before it returns to coverage.",
+        unit="s",
+        minimum=0.0,
+        maximum=1e6,
+    )
+    density: Density | None = setting(
+        None,
+        "The density events are drawn from (default: the scenario's density phi).",
+        kind="variant",
+        ref="density",
+        base=Density,
+        choices=("gaussian", "mixture", "uniform"),
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    @property
+    def enabled(self) -> bool:
+        """Whether events arrive on their own (``rate > 0``)."""
+        return self.rate > 0.0
+
+
+def draw_arrivals(
+    config: EventsConfig, density: Density, arena: Arena, duration: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The events of a run of ``duration`` seconds: arrival times ``(m,)`` and points ``(m, 2)``.
+
+    Times are a Poisson process of rate ``config.rate`` on ``[0, duration)`` (exponential gaps);
+    points are independent draws from ``config.density`` (else ``density``) restricted to the
+    arena, by rejection from uniform proposals: a proposal ``q`` is kept with probability
+    ``phi(q) / M``, ``M`` 1.25 times the largest value of ``phi`` on a 256-cell raster of the
+    arena and at the density's own mean where it has one (an upper bound: a Gaussian of standard
+    deviation ``s`` changes by less than a factor ``exp(-d^2 / 2 s^2)`` over ``d``; the smallest
+    ``s`` a scenario allows is 1e-3 of the arena's side, where a raster of 256 cells would not
+    bound it, so the mean is probed too). Both come from one generator seeded with
+    ``config.seed``: the same seed gives the same events.
+
+    Raises
+    ------
+    ArgumentError
+        ``duration`` negative or not finite, or more than :data:`MAX_EVENTS` events expected.
+
+    Examples
+    --------
+    >>> from terracover.world.density import Uniform
+    >>> box = Arena(0.0, 2.0, 0.0, 1.0)
+    >>> t, q = draw_arrivals(EventsConfig(rate=2.0, seed=1), Uniform(), box, 10.0)
+    >>> len(t) == len(q), bool(np.all(np.diff(t) > 0)), bool(t.max() < 10.0)
+    (True, True, True)
+    >>> bool(np.all((q[:, 0] >= 0) & (q[:, 0] <= 2) & (q[:, 1] >= 0) & (q[:, 1] <= 1)))
+    True
+    >>> np.array_equal(q, draw_arrivals(EventsConfig(rate=2.0, seed=1), Uniform(), box, 10.0)[1])
+    True
+    """
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
+        raise ArgumentError(f"duration must be a finite number >= 0 (s), got {duration!r}")
+    if config.rate * duration > MAX_EVENTS / 2:
+        raise ArgumentError(
+            f"events.rate {config.rate:g}/s over {duration:g} s expects more than "
+            f"{MAX_EVENTS // 2} events; expected fewer"
+        )
+    rng = np.random.default_rng(config.seed)
+    times: list[float] = []
+    t = 0.0
+    if config.rate > 0:
+        while True:
+            t += float(rng.exponential(1.0 / config.rate))
+            if t >= duration:
+                break
+            times.append(t)
+    phi = config.density if config.density is not None else density
+    points = _sample(phi, arena, len(times), rng)
+    return np.array(times, dtype=float), points
+
+
+def _sample(
+    phi: Density, arena: Arena, count: int, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """``count`` points from ``phi`` restricted to ``arena``, by rejection (see above)."""
+    out = np.empty((0, 2))
+    if count == 0:
+        return out
+    low = np.array([arena.xmin, arena.ymin])
+    size = np.array([arena.width, arena.height])
+    cells = np.maximum(2, np.ceil(_BOUND_CELLS * size / size.max())).astype(int)
+    gx, gy = (np.linspace(low[k], low[k] + size[k], cells[k] + 1) for k in range(2))
+    probe = np.column_stack([a.ravel() for a in np.meshgrid(gx, gy)])
+    mean = getattr(phi, "mean", None)
+    if mean is not None:
+        probe = np.vstack([probe, np.clip(np.asarray(mean, float).reshape(1, 2), low, low + size)])
+    bound = 1.25 * float(np.max(phi(probe)))
+    chunks = []
+    got = 0
+    while got < count:
+        q = low + size * rng.random((max(64, 2 * (count - got)), 2))
+        keep = q[rng.random(len(q)) * bound < phi(q)]
+        chunks.append(keep)
+        got += len(keep)
+    out = np.vstack(chunks)[:count]
+    return out
