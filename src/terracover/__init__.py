@@ -50,6 +50,10 @@ if TYPE_CHECKING:
         parse_expression,
         parse_inequality,
     )
+    from terracover.mission import (
+        EventLog,
+        EventsConfig,
+    )
     from terracover.partition import (
         Partition,
         make_partitioner,
@@ -102,6 +106,8 @@ _LAZY = {
     "Unicycle": "terracover.dynamics",
     "parse_expression": "terracover.expr",
     "parse_inequality": "terracover.expr",
+    "EventLog": "terracover.mission",
+    "EventsConfig": "terracover.mission",
     "Partition": "terracover.partition",
     "make_partitioner": "terracover.partition",
     "partition": "terracover.partition",
@@ -164,6 +170,8 @@ __all__ = [
     "Controller",
     "ControllerConfig",
     "Cubic",
+    "EventLog",
+    "EventsConfig",
     "ExpressionError",
     "FilterConfig",
     "Gaussian",

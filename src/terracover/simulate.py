@@ -21,6 +21,8 @@ from terracover.control.controller import Controller
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import ArgumentError, PlacementError
+from terracover.mission.dispatch import EventLog
+from terracover.mission.events import EventsConfig, draw_arrivals
 from terracover.partition import DEFINITIONS, Partition, make_partitioner
 from terracover.partition.base import BACKENDS
 from terracover.partition.grid import DEFAULT_SHAPE
@@ -183,6 +185,8 @@ class Result:
     cost_samples : dict by cell definition of (C,) sample numbers (see :meth:`cost_times`)
     initial, final : the driving partition at the first and last sample
     dynamics : SingleIntegrator or Unicycle
+    events : EventLog or None: the run's events and what became of each (``None``: the run had
+    none; see :mod:`terracover.mission`)
     """
 
     world: World
@@ -210,6 +214,7 @@ class Result:
     final: Partition
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
     poses: NDArray[np.float64] | None = None
+    events: EventLog | None = None
 
     @property
     def n(self) -> int:
@@ -322,12 +327,16 @@ class Sample:
 
 @dataclass(frozen=True, eq=False)
 class RunEnd:
-    """What recorders are told after the last sample (:meth:`Recorder.end`)."""
+    """What recorders are told after the last sample (:meth:`Recorder.end`).
+
+    ``events`` is the run's :class:`~terracover.mission.EventLog` (``None``: it had none).
+    """
 
     steps: int
     converged: bool
     initial: Partition
     final: Partition
+    events: EventLog | None = None
 
 
 class Recorder:
@@ -451,6 +460,7 @@ class History(Recorder):
             final=run.final,
             dynamics=info.dynamics,
             poses=stack("poses", (n, 3)) if info.unicycle else None,
+            events=run.events,
         )
 
     def result(self) -> Result:
@@ -549,6 +559,7 @@ def simulate_world(
     progress: Callable[[int, int], None] | None = None,
     recorders: Sequence[Recorder] = (),
     keep: int | None = None,
+    events: EventsConfig | None = None,
 ) -> Result:
     """Run the safe coverage controller (paper, eq. 4) of a team in a world, from ``positions``.
 
@@ -565,7 +576,8 @@ def simulate_world(
     and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
     the filter keeps them at least ``lookahead + body_radius`` inside their domains and the
     walls (the larger of that and ``filter_config.margin``), so the whole body stays on its
-    terrain. ``recorders`` and ``keep`` are those of :func:`simulate`.
+    terrain. ``recorders`` and ``keep`` are those of :func:`simulate`; ``events`` the events
+    to service (see :func:`_run`).
     """
     config = config if config is not None else SimulationConfig()
     dynamics = dynamics if dynamics is not None else SingleIntegrator()
@@ -588,6 +600,7 @@ def simulate_world(
         definition=config.definition,
         backend=config.backend,
         partition_options=config.partition_options(),
+        events=events,
     )
     return _run(ctrl, config, progress, recorders, keep)
 
@@ -599,7 +612,13 @@ def _run(
     recorders: Sequence[Recorder] = (),
     keep: int | None = None,
 ) -> Result:
-    """The loop: the controller's command, the record, one step of the dynamics."""
+    """The loop: the controller's command, the record, one step of the dynamics.
+
+    With events (``ctrl.events.rate > 0``) their arrivals on ``[0, steps dt)`` are drawn from
+    the declared seed (:func:`~terracover.mission.draw_arrivals`) and given to the controller
+    at the first sample at or after each arrival; such a run takes all its steps (events keep
+    arriving, so convergence does not end it).
+    """
     for r in recorders:
         if not isinstance(r, Recorder):
             raise ArgumentError(f"recorders must be Recorder objects, got {type(r).__name__}")
@@ -610,6 +629,8 @@ def _run(
     watch = {
         d: make_partitioner(world, config.backend, d, **config.partition_options()) for d in others
     }
+    arrivals = draw_arrivals(ctrl.events, world.density, world.arena, config.steps * config.dt)
+    due = 0
     history = History(keep)
     sinks: list[Recorder] = [history, *recorders]
     info = RunInfo(
@@ -626,11 +647,15 @@ def _run(
             r.begin(info)
         initial: Partition | None = None
         for step in range(config.steps + 1):
+            while due < len(arrivals[0]) and arrivals[0][due] <= config.dt * step:
+                ctrl.add_event(arrivals[1][due], float(arrivals[0][due]))
+                due += 1
             cmd = ctrl.step(state)
             p, part = cmd.positions, cmd.partition
             initial = initial if initial is not None else part
-            converged = len(p) == 0 or bool(
-                np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
+            converged = not ctrl.events.enabled and (
+                len(p) == 0
+                or bool(np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance)
             )
             last = converged or step == config.steps  # the last sample: its command is not applied
             parts = [(config.definition, part)]
@@ -667,6 +692,7 @@ def _run(
             converged=converged,
             initial=initial if initial is not None else part,
             final=part,
+            events=ctrl.dispatcher.log(config.dt * step) if ctrl.events.enabled else None,
         )
         for r in sinks:
             r.end(end)
@@ -729,6 +755,7 @@ def replay(result: Result, recorders: Sequence[Recorder]) -> None:
             converged=result.converged,
             initial=result.initial,
             final=result.final,
+            events=result.events,
         )
         for r in recorders:
             r.end(end)

@@ -30,6 +30,8 @@ from terracover.errors import (
     SafetyFilterError,
     ScenarioError,
 )
+from terracover.mission.dispatch import Dispatcher, EventLog, clearance
+from terracover.mission.events import EventsConfig
 from terracover.partition import Partition, Partitioner, make_partitioner
 from terracover.world.world import World
 
@@ -55,7 +57,8 @@ class Command:
     positions : (n, 2) array
         The steered points the command was computed at.
     nominal : (n, 2) array
-        The coverage input ``u_hat = -k (p - c)`` (eq. 3) before the filter.
+        The input before the filter: the coverage input ``u_hat = -k (p - c)`` (eq. 3), or for
+        a robot on an event (``busy``) the input toward it along its path.
     h : (n,) array
         Each robot's smallest barrier value at ``positions`` (``inf``: no barrier).
     intervened, fallback, corrected : (n,) bool arrays
@@ -88,6 +91,10 @@ class Command:
     partition: Partition
     poses: NDArray[np.float64]
     dynamics: SingleIntegrator | Unicycle = field(default_factory=SingleIntegrator)
+    #: ``(n,)`` bool: the robots on an event (travelling to it or servicing it), whose
+    #: ``nominal`` is the go-to-event input instead of the coverage input; ``None``: all on
+    #: coverage.
+    busy: NDArray[np.bool_] | None = None
 
     @property
     def n(self) -> int:
@@ -151,6 +158,11 @@ class Controller:
     partition_options : mapping, optional
         The backend's options: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``
         (``SimulationConfig.partition_options()`` gives them); the backend's defaults if omitted.
+    events : EventsConfig, optional
+        How events given to :meth:`add_event` are served (service radius, dispatch rule,
+        service time; see :mod:`terracover.mission`). A robot dispatched to an event leaves
+        coverage and follows the shortest path inside its accessible domain to it, through the
+        same safety filter, then returns to coverage.
 
     Raises
     ------
@@ -221,6 +233,7 @@ class Controller:
         definition: str = "capable",
         backend: str = "exact",
         partition_options: Mapping[str, object] | None = None,
+        events: EventsConfig | None = None,
     ) -> None:
         if not isinstance(world, World):
             given = [
@@ -235,6 +248,7 @@ class Controller:
                     ("definition", definition, "capable"),
                     ("backend", backend, "exact"),
                     ("partition_options", partition_options, None),
+                    ("events", events, None),
                 )
                 if value is not default
             ]
@@ -281,6 +295,17 @@ class Controller:
         self.filter_config = filter_config
         self.partitioner: Partitioner = make_partitioner(world, backend, definition, **options)
         self.filter = SafetyFilter(world, self.access, filter_config, self.dt)
+        self.events = events if events is not None else EventsConfig()
+        self.dispatcher = Dispatcher(
+            world,
+            self.species,
+            self.access,
+            self.events,
+            clearance(filter_config.margin, filter_config.speed_limit, self.dt, world.tolerance),
+            filter_config.speed_limit,
+            self.dt,
+        )
+        self._samples = 0
         # The steered points must be in the arena (as world.locate has it) before any partition.
         a, tol = world.arena, world.locate_tolerance
         self._low = np.array([a.xmin - tol, a.ymin - tol])
@@ -333,10 +358,34 @@ class Controller:
             robot=i,
         )
 
+    @property
+    def time(self) -> float:
+        """The time (s) of the next :meth:`step` by the controller's own clock (steps x dt)."""
+        return self._samples * self.dt
+
+    def add_event(self, point: ArrayLike, time: float | None = None) -> int:
+        """An event at ``point`` ``(2,)``, arrived at ``time`` (s; default :attr:`time`).
+
+        The next :meth:`step` dispatches a robot to it (``events.dispatch``), unless no robot's
+        accessible domain holds it (then it is recorded as unreachable). Returns its number in
+        :meth:`event_log`.
+
+        Raises
+        ------
+        ArgumentError
+            ``point`` not two finite numbers inside the arena.
+        """
+        return self.dispatcher.add(point, self.time if time is None else time)
+
+    def event_log(self) -> EventLog:
+        """The events given so far and what became of each (up to :attr:`time`)."""
+        return self.dispatcher.log(self.time)
+
     def step(self, poses: ArrayLike) -> Command:
         """Safe commands for the team at ``poses`` ``(n, 2)`` or ``(n, 3)`` (paper, eq. 4).
 
-        Partition the steered points (``definition``), take ``u_hat = -k (p - c)`` (eq. 3) and
+        Partition the steered points (``definition``), take ``u_hat = -k (p - c)`` (eq. 3),
+        replace it for robots on an event by the input toward it (:meth:`add_event`), and
         filter it. For unicycles the filter checks each barrier at the look-ahead points one step
         of ``dt`` ahead from these poses and scales inputs down where it would go negative.
 
@@ -356,12 +405,16 @@ class Controller:
         try:
             part = self.partitioner(p, self.access)
             predict = _predictor(self.dynamics, state, self.dt) if self._unicycle else None
-            out = self.filter(p, coverage_input(part, self.gain), predict)
+            nominal, busy = self.dispatcher.steer(
+                p, coverage_input(part, self.gain), part, self.time
+            )
+            out = self.filter(p, nominal, predict)
         except (PartitionError, SafetyFilterError):
             self._check_placement(p, np.ones(self.n, dtype=bool))  # a robot out is the cause
             raise
         if self.n and out.h.min() < 0.0:
             self._check_placement(p, out.h < 0.0)
+        self._samples += 1
         return Command(
             out.u,
             p,
@@ -375,6 +428,7 @@ class Controller:
             part,
             state,
             self.dynamics,
+            busy if busy.any() else None,
         )
 
     def _check_placement(self, p: NDArray[np.float64], suspects: NDArray[np.bool_]) -> None:
@@ -422,6 +476,7 @@ def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:
         "definition": sim.definition,
         "backend": sim.backend,
         "partition_options": sim.partition_options(),
+        "events": scenario.events,
     }
 
 
