@@ -150,7 +150,7 @@ YAML_CASES = [
     (
         "unknown-top",
         edit("simulation:", "simulaton:"),
-        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, dynamics, controller, filter, simulation); did you mean 'simulation'?",
+        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, dynamics, controller, filter, simulation, events); did you mean 'simulation'?",
     ),
     (
         "unknown-filter",

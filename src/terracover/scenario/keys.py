@@ -21,6 +21,7 @@ from terracover.control.alpha import Cubic, Linear
 from terracover.control.coverage import ControllerConfig
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
+from terracover.mission.events import EventsConfig
 from terracover.scenario.limits import (
     LIMITS,
     MAX_COORDINATE,
@@ -82,6 +83,12 @@ CONFIGS: dict[str, tuple[str, type, str]] = {
     ),
     "filter": ("filter", FilterConfig, "The safety filter (paper, eq. 4)."),
     "simulation": ("simulation", SimulationConfig, "How to run."),
+    "events": (
+        "events",
+        EventsConfig,
+        "Events to service: Poisson arrivals drawn from a density, a service radius and a "
+        "dispatch rule (see docs/scenarios.md#events).",
+    ),
 }
 
 #: Keys whose value is a mapping with a ``kind``: family -> its classes (``cls.kind`` names
@@ -117,7 +124,7 @@ def _declared(cls: type) -> tuple[Key, ...]:
     """The settings of ``cls``; variant keys learn their kinds from :data:`VARIANTS`."""
     out = []
     for key in keys_of(cls):
-        if key.kind == "variant":
+        if key.kind == "variant" and key.ref in VARIANTS:
             kinds = tuple(c.kind for c in VARIANTS[key.ref])
             key = dataclasses.replace(key, choices=kinds)
         out.append(key)
@@ -209,6 +216,7 @@ _STRUCTURE = [
             Key("controller", "section", "The coverage controller.", ref="controller"),
             Key("filter", "section", "The safety filter (barrier functions).", ref="filter"),
             Key("simulation", "section", "How to run the simulation.", ref="simulation"),
+            Key("events", "section", "Events to service (default: none).", ref="events"),
         ),
     ),
     Section(

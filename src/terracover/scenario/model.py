@@ -29,6 +29,7 @@ from terracover.errors import (
     TerracoverError,
     TerrainError,
 )
+from terracover.mission.events import EventsConfig
 from terracover.scenario.keys import CONFIGS
 from terracover.scenario.limits import LIMITS, MIN_SEPARATION
 from terracover.scenario.yamlsource import Located, Path, path_text
@@ -115,6 +116,8 @@ class Scenario:
     #: Where map terrains came from, as scenario data: ``{"raster": {...}}`` or
     #: ``{"map": {terrain: {...}}}`` (for :meth:`to_data`).
     sources: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: The ``events`` section (none arrive by default).
+    events: EventsConfig = field(default_factory=EventsConfig)
 
     def __post_init__(self) -> None:
         if not self.team:
@@ -347,7 +350,15 @@ class Scenario:
             "controller": to_data(self.controller),
             "filter": to_data(self.filter),
             "simulation": to_data(self.simulation),
-        }
+        } | self._events_data()
+
+    def _events_data(self) -> dict[str, Any]:
+        if self.events == EventsConfig():
+            return {}
+        data = to_data(self.events)
+        if self.events.density is not None:
+            data["density"] = density_to_data(self.events.density)
+        return {"events": data}
 
 
 def density_to_data(d: Density) -> dict[str, Any]:

@@ -12,6 +12,7 @@ Checks that need the geometry run when :attr:`Scenario.world` is first built and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path as FsPath
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from terracover.errors import ArgumentError, PartitionError
+from terracover.mission.events import EventsConfig
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.limits import (
     LIMITS,
@@ -105,7 +107,18 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         located,
         dynamics=dynamics,
         sources=sources,
+        events=_events(r, top.get("events", {}), arena),
     )
+
+
+def _events(r: Reader, value: Any, arena: Arena) -> EventsConfig:
+    """The ``events`` section: its settings, and the density its events are drawn from."""
+    t = r.table(("events",), value, "events")
+    config = r.config(("events",), {k: v for k, v in t.items() if k != "density"}, "events")
+    if "density" not in t:
+        return config
+    density = _density(r, ("events", "density"), t["density"], arena)
+    return dataclasses.replace(config, density=density)
 
 
 def _longer_side(arena: Arena) -> float:
