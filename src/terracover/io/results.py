@@ -16,6 +16,7 @@ from typing import IO, Any
 
 from terracover import __version__
 from terracover.errors import ArgumentError, OutputError
+from terracover.io.events import write_events_csv
 from terracover.io.trajectory import (
     BASE_COLUMNS,
     CHUNK_ROWS,
@@ -125,7 +126,9 @@ class ResultsWriter(Recorder):
 
     The trajectory in ``trajectory`` format (``parquet``, ``csv``, or ``none`` for no file;
     see :mod:`terracover.io.trajectory`), ``cost.csv`` (:class:`CostWriter`) and, at the end,
-    ``summary.json`` (:class:`~terracover.metrics.SummaryRecorder`); :attr:`summary` is the
+    ``summary.json`` (:class:`~terracover.metrics.SummaryRecorder`), and for a run with events
+    ``events.csv`` (:func:`~terracover.io.events.write_events_csv`) and an ``events`` block in
+    the summary (:meth:`~terracover.mission.EventLog.summary`); :attr:`summary` is the
     run's :class:`~terracover.metrics.RunSummary` and :attr:`data` the summary's JSON data.
     The folder is expected to be a staged one (:func:`terracover.io.output.staged_folder`):
     files of a run that fails are incomplete, and the folder is dropped.
@@ -178,6 +181,9 @@ class ResultsWriter(Recorder):
         assert summary is not None
         self.summary = summary
         self.data = _summary_data(self._info, self.scenario, summary)
+        if run.events is not None:  # a run with events: events.csv and their statistics
+            write_events_csv(run.events, self.folder / "events.csv")
+            self.data["events"] = run.events.summary()
         path = self.folder / "summary.json"
         try:
             path.write_text(json.dumps(self.data, indent=2) + "\n", encoding="utf-8")
@@ -197,7 +203,10 @@ def summary_data(
     if summary is not None and not isinstance(summary, RunSummary):
         raise ArgumentError(f"summary must be a RunSummary, got {type(summary).__name__}")
     summary = summary if summary is not None else summarize(result)
-    return _summary_data(RunInfo.of(result), scenario, summary)
+    data = _summary_data(RunInfo.of(result), scenario, summary)
+    if result.events is not None:
+        data["events"] = result.events.summary()
+    return data
 
 
 def write_results(
