@@ -243,6 +243,8 @@ def _setting_params() -> tuple[ParamDef, ...]:
     for sp in setting_paths().values():
         if sp.key.kind not in (*_COLUMNS, "choice", "variant") or sp.path in out:
             continue
+        if sp.key.kind == "variant" and sp.key.ref not in VARIANTS:
+            continue  # a density (events.density): set in the base scenario, not varied
         name = sp.key.alias or sp.path
         column = _COLUMNS.get(sp.key.kind, "str")
         unit = f" ({sp.key.unit})" if sp.key.unit else ""

@@ -135,6 +135,27 @@ def run_metrics(result: Result, summary: RunSummary, species: tuple[str, ...]) -
         "corrected": int(summary.corrected),
         "max_centroid_distance": _finite(summary.max_centroid_distance),
     }
+    return out | _event_metrics(result, species)
+
+
+def _event_metrics(result: Result, species: tuple[str, ...]) -> dict[str, Any]:
+    """The ``events`` metric group, from the run's event log (all ``None`` without one)."""
+    names = [f"events_{k}" for k in ("arrived", "served", "unreachable", "pending")]
+    names += [f"response_{k}_s" for k in ("mean", "median", "p95")] + ["busy_fraction"]
+    out: dict[str, Any] = dict.fromkeys(names + [f"response_mean_s_{s}" for s in species])
+    if result.events is None:
+        return out
+    s = result.events.summary()
+    out["events_arrived"] = s["events"]
+    out |= {f"events_{k}": s[k] for k in ("served", "unreachable", "pending")}
+    for k in ("mean", "median", "p95"):
+        out[f"response_{k}_s"] = s["response_s"][k] if s["response_s"] else None
+    out["busy_fraction"] = s["busy_fraction"]
+    for name in species:
+        block = s["species"].get(name)
+        out[f"response_mean_s_{name}"] = (
+            block["response_s"]["mean"] if block and block["response_s"] else None
+        )
     return out
 
 

@@ -94,6 +94,10 @@ METRICS: dict[str, str] = {
     "fallbacks": "robot-steps held still because the filter's QP was infeasible",
     "corrected": "robot-steps scaled down by the discrete-time guard",
     "centroid_distance": "max |p_i - c_i| at the end (m)",
+    "events": "events (scenario section `events`): how many arrived, were served, were "
+    "unreachable (no capable robot) or still pending; response time (s) of the served ones, "
+    "mean, median and 95th percentile, overall and by the dispatched robot's species; the "
+    "share of robot-time spent on events (empty without events)",
 }
 
 
@@ -122,6 +126,12 @@ def metric_columns(groups: Sequence[str], species: Sequence[str]) -> list[tuple[
         "fallbacks": [("fallbacks", "int")],
         "corrected": [("corrected", "int")],
         "centroid_distance": [("max_centroid_distance", "float")],
+        "events": [
+            *((f"events_{k}", "int") for k in ("arrived", "served", "unreachable", "pending")),
+            *((f"response_{k}_s", "float") for k in ("mean", "median", "p95")),
+            ("busy_fraction", "float"),
+            *((f"response_mean_s_{s}", "float") for s in species),
+        ],
     }
     return [col for g in METRICS if g in groups for col in table[g]]
 
