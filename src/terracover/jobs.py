@@ -149,7 +149,9 @@ def write_figures(
     if figures:
         from terracover.viz import save_figures
 
-        paths += save_figures(result, folder, progress=progress(f"{prefix}figures", 3, "figure"))
+        count = 3 if result.events is None else 4
+        update = progress(f"{prefix}figures", count, "figure")
+        paths += save_figures(result, folder, progress=update)
     if animation:
         from terracover.viz import animate, animation_file, frame_indices
 

@@ -71,6 +71,8 @@ class EventLog:
         Seconds each robot spent on events (travelling or servicing).
     duration : float
         The run's length (s).
+    origin : (m, 2) array, optional
+        Where each event's robot set out (NaN where none did).
     """
 
     points: NDArray[np.float64]
@@ -84,6 +86,7 @@ class EventLog:
     species: tuple[str, ...]
     busy_time: NDArray[np.float64]
     duration: float
+    origin: NDArray[np.float64] | None = None
 
     @property
     def m(self) -> int:
@@ -220,6 +223,7 @@ class Dispatcher:
         self._straight: list[float] = []
         self._path: list[float] = []
         self._travel: list[float] = []
+        self._origin: list[NDArray[np.float64]] = []
         self._new: deque[int] = deque()
         # Per robot.
         self._queue: list[deque[int]] = [deque() for _ in range(n)]
@@ -280,6 +284,7 @@ class Dispatcher:
         self._straight.append(np.nan)
         self._path.append(np.nan)
         self._travel.append(np.nan)
+        self._origin.append(np.full(2, np.nan))
         if len(capable):
             self._new.append(e)
         return e
@@ -386,6 +391,7 @@ class Dispatcher:
         self._straight[e] = float(np.linalg.norm(q - at))
         self._path[e] = path.length if path is not None else np.nan
         self._travel[e] = 0.0
+        self._origin[e] = np.array(at, dtype=float)
         self._last[i] = at
 
     def _toward(self, i: int, at: NDArray[np.float64], goal: NDArray[np.float64]) -> Any:
@@ -420,4 +426,5 @@ class Dispatcher:
             species=self.species,
             busy_time=self._busy.copy(),
             duration=float(duration),
+            origin=np.array(self._origin, dtype=float).reshape(m, 2),
         )

@@ -457,8 +457,9 @@ def save_figures(
 ) -> list[Path]:
     """Write the three panels of the paper's Fig. 6/7 for a run into an existing folder.
 
-    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c); existing ones are
-    replaced. ``progress``, if given, is called after each with (figures written, 3).
+    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c), and for a run with
+    events ``events.png`` (:func:`terracover.viz.events.plot_events`); existing ones are
+    replaced. ``progress``, if given, is called after each with (figures written, figures).
 
     Each figure is made at ``dpi``, laid out once and drawn once: the layout that placed the
     legend is the one saved.
@@ -482,6 +483,10 @@ def save_figures(
         ("final", plot_final, map_figsize(result.world), True),
         ("cost", plot_cost, FIGSIZE_COST, False),
     ]
+    if result.events is not None:
+        from terracover.viz.events import plot_events
+
+        kinds.append(("events", plot_events, map_figsize(result.world), True))
     paths = []
     for done, (name, make, size, laid_out) in enumerate(kinds):
         fig, ax = new_figure(size, dpi=dpi)
