@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import shapely
@@ -161,7 +163,6 @@ def test_random_events_keep_the_terrain_guarantee(
 
 def test_a_simulated_run_with_events_writes_them(tmp_path, exp2: Scenario) -> None:
     import csv
-    import json
 
     from terracover.io.results import write_results
 
@@ -223,3 +224,31 @@ def test_events_are_a_study_parameter_and_read_back(exp2: Scenario) -> None:
     data = sc.to_data()
     assert data["events"]["rate"] == sc.events.rate
     assert "events" not in exp2.to_data()
+
+
+def test_the_command_line_writes_events_and_refuses_bad_ones(tmp_path, capsys) -> None:
+    from terracover.cli import main
+
+    out = tmp_path / "run"
+    code = main(["run", "paper-exp2-events", "--out", str(out), "--steps", "200", "--quiet",
+                 "--no-viewer", "--trajectory", "none"])  # fmt: skip
+    assert code == 0
+    assert {"events.csv", "events.png", "summary.json"} <= {p.name for p in out.iterdir()}
+    header = (out / "events.csv").read_text(encoding="utf-8").splitlines()[0]
+    assert header.startswith("event,x,y,t_arrival,robot,species,t_served,travel_m,status")
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert summary["events"]["events"] == len((out / "events.csv").read_text().splitlines()) - 1
+    assert {"served", "unreachable", "pending", "response_s", "species"} <= set(summary["events"])
+    capsys.readouterr()
+    bad = tmp_path / "bad.yaml"
+    from importlib import resources
+
+    base = (resources.files("terracover.scenario") / "builtin" / "paper-exp2.yaml").read_text(
+        "utf-8"
+    )
+    bad.write_text(base + "events: {rate: 1, radius: -0.1}\n", encoding="utf-8")
+    code = main(["run", str(bad), "--out", str(tmp_path / "no"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "events.radius: expected a number > 0" in err
+    assert not (tmp_path / "no").exists()

@@ -32,6 +32,7 @@ __all__ = [
     "draw_cell_boundaries",
     "draw_centroids",
     "draw_robots",
+    "draw_trajectories",
     "draw_world",
     "draws_pixels",
     "geometry_path",
@@ -286,6 +287,27 @@ def draw_world(
     ax.set_ylabel("y (m)", fontsize=9)
     ax.tick_params(labelsize=8)
     return handles
+
+
+def draw_trajectories(
+    ax: Axes,
+    positions: NDArray[np.float64],
+    colors: Sequence[str],
+    lw: float = 1.3,
+    alpha: float = 0.95,
+) -> None:
+    """Each robot's path through ``positions`` ``(T, n, 2)``, a line of its colour."""
+    for i in range(positions.shape[1]):
+        ax.plot(
+            positions[:, i, 0],
+            positions[:, i, 1],
+            color=colors[i],
+            lw=lw,
+            alpha=alpha,
+            solid_capstyle="round",
+            zorder=4,
+            gid="trajectory",
+        )
 
 
 def draw_robots(

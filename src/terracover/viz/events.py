@@ -14,6 +14,7 @@ from terracover.errors import ArgumentError
 from terracover.simulate import Result
 from terracover.viz.drawing import (
     draw_robots,
+    draw_trajectories,
     draw_world,
     legend_above,
     map_figsize,
@@ -70,16 +71,7 @@ def plot_events(
     fig, ax = target_axes(ax, map_figsize(world, colorbar=density))
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
-    for i in range(result.n):
-        ax.plot(
-            result.positions[:, i, 0],
-            result.positions[:, i, 1],
-            color=palette[result.species[i]],
-            lw=0.8,
-            alpha=0.7,
-            zorder=4,
-            gid="trajectory",
-        )
+    draw_trajectories(ax, result.positions, [palette[s] for s in result.species], 0.8, 0.7)
     draw_robots(ax, result.positions[-1], result.species, palette, labels=True)
     origin = log.origin if log.origin is not None else np.full((log.m, 2), np.nan)
     for e in range(log.m):

@@ -29,6 +29,7 @@ from terracover.viz.drawing import (
     draw_cell_boundaries,
     draw_centroids,
     draw_robots,
+    draw_trajectories,
     draw_world,
     draws_pixels,
     geometry_path,
@@ -218,17 +219,7 @@ def plot_final(
     palette = species_colors(world.species_names, robot_colors)
     if cells:
         draw_cell_boundaries(ax, result.final)
-    for i in range(result.n):
-        ax.plot(
-            result.positions[:, i, 0],
-            result.positions[:, i, 1],
-            color=palette[result.species[i]],
-            lw=1.3,
-            alpha=0.95,
-            solid_capstyle="round",
-            zorder=4,
-            gid="trajectory",
-        )
+    draw_trajectories(ax, result.positions, [palette[s] for s in result.species])
     draw_robots(ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True)
     p = result.positions[-1]
     draw_robots(ax, p, result.species, palette, labels=labels)
