@@ -289,6 +289,7 @@ def _summary_table(
     for c in ("interventions", "speed_limited", "barrier_active"):
         if c in cols:
             spec.append((c.replace("_", " "), c, "stats"))
+    spec += _event_spec(cols)
     head = [*varied, *(s[0] for s in spec)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in keys:
@@ -312,6 +313,26 @@ def _summary_table(
                     cells.append(str(sum(vals)))
         lines.append("| " + " | ".join(cells) + " |")
     return lines
+
+
+def _event_spec(cols: set[str]) -> list[tuple[str, str, Any]]:
+    """The summary table's columns of the ``events`` metric group (none without it)."""
+    spec: list[tuple[str, str, Any]] = []
+    for label, c, how in (
+        ("events", "events_arrived", "sum"),
+        ("served", "events_served", "sum"),
+        ("unreachable", "events_unreachable", "sum"),
+        ("response mean (s)", "response_mean_s", "stats"),
+        ("response p95 (s)", "response_p95_s", "stats"),
+    ):
+        if c in cols:
+            spec.append((label, c, how))
+    prefix = "response_mean_s_"
+    for c in sorted(c for c in cols if c.startswith(prefix)):
+        spec.append((f"response mean, {c[len(prefix) :]}s (s)", c, "stats"))
+    if "busy_fraction" in cols:
+        spec.append(("busy share", "busy_fraction", "stats"))
+    return spec
 
 
 def write_report(folder: str | Path, out: str | Path | None = None) -> Path:
