@@ -120,13 +120,24 @@ def test_arrivals_are_poisson_and_follow_the_seed(exp2: Scenario) -> None:
     assert abs(len(t) - 4000) < 4 * np.sqrt(4000)  # Poisson count: mean 4000, sd 63
     gaps = np.diff(t)
     assert abs(gaps.mean() - 0.5) < 0.03
-    # Points from phi = N(0, 0.3 I) restricted to the arena: the mean is ~0, x's variance < 0.3.
-    assert np.all(np.abs(q.mean(axis=0)) < 0.05)
-    assert 0.15 < q[:, 0].var() < 0.3
+    # Points from phi = N(0, 0.3 I) restricted to the arena: with a diagonal covariance x and y
+    # are independent normals truncated to the arena's sides (scipy's truncnorm the reference).
+    from scipy.stats import truncnorm
+
+    s = np.sqrt(0.3)
+    for k, (low, high) in enumerate([(-1.6, 1.6), (-1.0, 1.0)]):
+        ref = truncnorm(low / s, high / s, scale=s)
+        sd = np.sqrt(ref.var() / len(q))
+        assert abs(q[:, k].mean()) < 4 * sd
+        assert abs(q[:, k].var() - ref.var()) < 4 * ref.var() * np.sqrt(2 / len(q))
     t2, q2 = draw_arrivals(cfg, exp2.world.density, exp2.arena, 2000.0)
     assert np.array_equal(t, t2) and np.array_equal(q, q2)
     other = draw_arrivals(EventsConfig(rate=2.0, seed=12), exp2.world.density, exp2.arena, 20.0)
     assert not np.array_equal(other[0], t[: len(other[0])])
+    # A shorter run sees the same first events: changing `steps` does not move them.
+    short_t, short_q = draw_arrivals(cfg, exp2.world.density, exp2.arena, 30.0)
+    assert np.array_equal(short_t, t[: len(short_t)])
+    assert np.array_equal(short_q, q[: len(short_q)])
 
 
 @settings(max_examples=6)

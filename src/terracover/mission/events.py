@@ -28,6 +28,8 @@ DISPATCH_RULES: tuple[str, ...] = ("owner", "nearest")
 MAX_EVENTS = 100_000
 #: Raster cells along the arena's longer side used to bound the density for rejection sampling.
 _BOUND_CELLS = 256
+#: Proposals per batch of the rejection sampler.
+_BATCH = 1024
 
 
 @dataclass(frozen=True)
@@ -120,8 +122,9 @@ def draw_arrivals(
     arena and at the density's own mean where it has one (an upper bound: a Gaussian of standard
     deviation ``s`` changes by less than a factor ``exp(-d^2 / 2 s^2)`` over ``d``; the smallest
     ``s`` a scenario allows is 1e-3 of the arena's side, where a raster of 256 cells would not
-    bound it, so the mean is probed too). Both come from one generator seeded with
-    ``config.seed``: the same seed gives the same events.
+    bound it, so the mean is probed too). Times and points come from two generators spawned
+    from ``config.seed``, the points' proposals in fixed batches: the same seed gives the same
+    events, and a longer run the same events first (its draws extend a shorter run's).
 
     Raises
     ------
@@ -137,8 +140,9 @@ def draw_arrivals(
     (True, True, True)
     >>> bool(np.all((q[:, 0] >= 0) & (q[:, 0] <= 2) & (q[:, 1] >= 0) & (q[:, 1] <= 1)))
     True
-    >>> np.array_equal(q, draw_arrivals(EventsConfig(rate=2.0, seed=1), Uniform(), box, 10.0)[1])
-    True
+    >>> t2, q2 = draw_arrivals(EventsConfig(rate=2.0, seed=1), Uniform(), box, 20.0)
+    >>> np.array_equal(t, t2[: len(t)]), np.array_equal(q, q2[: len(q)])
+    (True, True)
     """
     if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
         raise ArgumentError(f"duration must be a finite number >= 0 (s), got {duration!r}")
@@ -147,17 +151,17 @@ def draw_arrivals(
             f"events.rate {config.rate:g}/s over {duration:g} s expects more than "
             f"{MAX_EVENTS // 2} events; expected fewer"
         )
-    rng = np.random.default_rng(config.seed)
+    clock, place = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(2))
     times: list[float] = []
     t = 0.0
     if config.rate > 0:
         while True:
-            t += float(rng.exponential(1.0 / config.rate))
+            t += float(clock.exponential(1.0 / config.rate))
             if t >= duration:
                 break
             times.append(t)
     phi = config.density if config.density is not None else density
-    points = _sample(phi, arena, len(times), rng)
+    points = _sample(phi, arena, len(times), place)
     return np.array(times, dtype=float), points
 
 
@@ -179,8 +183,8 @@ def _sample(
     bound = 1.25 * float(np.max(phi(probe)))
     chunks = []
     got = 0
-    while got < count:
-        q = low + size * rng.random((max(64, 2 * (count - got)), 2))
+    while got < count:  # fixed batches: the first points do not depend on ``count``
+        q = low + size * rng.random((_BATCH, 2))
         keep = q[rng.random(len(q)) * bound < phi(q)]
         chunks.append(keep)
         got += len(keep)
