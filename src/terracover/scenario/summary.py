@@ -63,6 +63,13 @@ def describe(scenario: Scenario) -> str:
         f"backend {sim.backend}; filter: speed limit {f.speed_limit:g} m/s, combine {f.combine}, "
         f"walls {'on' if f.walls else 'off'}"
     )
+    ev = scenario.events
+    if ev.enabled:
+        drawn = "its own density" if ev.density is not None else "phi"
+        lines.append(
+            f"events: {ev.rate:g}/s from {drawn} (seed {ev.seed}), radius {ev.radius:g} m, "
+            f"dispatch {ev.dispatch}, service {ev.service_time:g} s"
+        )
     return "\n".join(lines)
 
 
