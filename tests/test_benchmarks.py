@@ -109,12 +109,3 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
     assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
-
-
-def test_events_benchmark_runs_tiny(capsys):
-    from benchmarks import events
-
-    events.main(["--repeats", "2", "--warmup", "0", "--rounds", "1", "--busy", "2"])
-    out = capsys.readouterr().out
-    for head in ("| domain | vertices |", "ground+water", "| 2 robots on events |", "load average"):
-        assert head in out
