@@ -1,8 +1,8 @@
 """The parameters a study may set or vary: the team's, and every setting of the scenario.
 
 The team parameters (``team_size``, ``mix``, ``starts``...) are declared here; every other
-parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation`` or
-``dynamics``, derived from its declaration (:mod:`terracover.settings`) and checked by the
+parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation``, ``events``
+or ``dynamics`` (but ``events.density``), derived from its declaration (:mod:`terracover.settings`) and checked by the
 scenario reader's own checks. A parameter is named by the setting's alias where it has one
 (``speed_limit``), else by its path (``filter.margin``); the path names it too.
 """
