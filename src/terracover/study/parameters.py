@@ -2,9 +2,10 @@
 
 The team parameters (``team_size``, ``mix``, ``starts``...) are declared here; every other
 parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation``, ``events``
-or ``dynamics`` (but ``events.density``), derived from its declaration (:mod:`terracover.settings`) and checked by the
-scenario reader's own checks. A parameter is named by the setting's alias where it has one
-(``speed_limit``), else by its path (``filter.margin``); the path names it too.
+or ``dynamics`` (but ``events.density``), derived from its declaration
+(:mod:`terracover.settings`) and checked by the scenario reader's own checks. A parameter is
+named by the setting's alias where it has one (``speed_limit``), else by its path
+(``filter.margin``); the path names it too.
 """
 
 from __future__ import annotations
