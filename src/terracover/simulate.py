@@ -21,6 +21,8 @@ from terracover.control.controller import Controller
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.errors import ArgumentError, PlacementError
+from terracover.mission.dispatch import EventLog
+from terracover.mission.events import EventsConfig, draw_arrivals
 from terracover.partition import DEFINITIONS, Partition, Partitioner, make_partitioner
 from terracover.partition.base import BACKENDS
 from terracover.partition.grid import DEFAULT_SHAPE
@@ -191,6 +193,8 @@ class Result:
         The roster is the team and then the joining robots (see :mod:`terracover.mission.run`).
     mission : MissionConfig or None
         The mission's metrics settings, for a run with a schedule or a moving density.
+    events : EventLog or None: the run's events and what became of each (``None``: the run had
+    none; see :mod:`terracover.mission`)
     """
 
     world: World
@@ -220,6 +224,7 @@ class Result:
     poses: NDArray[np.float64] | None = None
     status: NDArray[np.int8] | None = None
     mission: MissionConfig | None = None
+    events: EventLog | None = None
 
     @property
     def n(self) -> int:
@@ -344,12 +349,16 @@ class Sample:
 
 @dataclass(frozen=True, eq=False)
 class RunEnd:
-    """What recorders are told after the last sample (:meth:`Recorder.end`)."""
+    """What recorders are told after the last sample (:meth:`Recorder.end`).
+
+    ``events`` is the run's :class:`~terracover.mission.EventLog` (``None``: it had none).
+    """
 
     steps: int
     converged: bool
     initial: Partition
     final: Partition
+    events: EventLog | None = None
 
 
 class Recorder:
@@ -477,6 +486,7 @@ class History(Recorder):
             poses=stack("poses", (n, 3)) if info.unicycle else None,
             status=stack("status", (n,), np.int8) if rows["status"] else None,
             mission=info.mission,
+            events=run.events,
         )
 
     def result(self) -> Result:
@@ -575,6 +585,7 @@ def simulate_world(
     progress: Callable[[int, int], None] | None = None,
     recorders: Sequence[Recorder] = (),
     keep: int | None = None,
+    events: EventsConfig | None = None,
 ) -> Result:
     """Run the safe coverage controller (paper, eq. 4) of a team in a world, from ``positions``.
 
@@ -591,7 +602,8 @@ def simulate_world(
     and ``headings`` their angles (default 0); the controller steers the look-ahead points, and
     the filter keeps them at least ``lookahead + body_radius`` inside their domains and the
     walls (the larger of that and ``filter_config.margin``), so the whole body stays on its
-    terrain. ``recorders`` and ``keep`` are those of :func:`simulate`.
+    terrain. ``recorders`` and ``keep`` are those of :func:`simulate`; ``events`` the events
+    to service (see :func:`_run`).
     """
     config = config if config is not None else SimulationConfig()
     dynamics = dynamics if dynamics is not None else SingleIntegrator()
@@ -614,6 +626,7 @@ def simulate_world(
         definition=config.definition,
         backend=config.backend,
         partition_options=config.partition_options(),
+        events=events,
     )
     return _run(ctrl, config, progress, recorders, keep)
 
@@ -631,6 +644,11 @@ def _run(
     With a ``mission`` its events are applied before the sample they are due at, the
     samples cover its whole roster, and the run does not stop as converged before the last
     event and the end of the density's motion.
+
+    With events (``ctrl.events.rate > 0``) their arrivals on ``[0, steps dt)`` are drawn from
+    the declared seed (:func:`~terracover.mission.draw_arrivals`) and given to the controller
+    at the first sample at or after each arrival; such a run takes all its steps (events keep
+    arriving, so convergence does not end it).
     """
     for r in recorders:
         if not isinstance(r, Recorder):
@@ -641,6 +659,8 @@ def _run(
     others = [d for d in DEFINITIONS if d != config.definition]
     watch: dict[str, Partitioner] = {}
     watched: tuple[int, int] | None = None  # the team the others were made for
+    arrivals = draw_arrivals(ctrl.events, world.density, world.arena, config.steps * config.dt)
+    due = 0
     history = History(keep)
     sinks: list[Recorder] = [history, *recorders]
     settled = mission.end if mission is not None else 0.0
@@ -660,14 +680,18 @@ def _run(
         initial: Partition | None = None
         for step in range(config.steps + 1):
             time = config.dt * step
+            while due < len(arrivals[0]) and arrivals[0][due] <= time:
+                ctrl.add_event(arrivals[1][due], float(arrivals[0][due]))
+                due += 1
             if mission is not None:
                 state = mission.apply(ctrl, state, time)
             cmd = ctrl.step(state, time)
             members = cmd.members
             p, part = cmd.positions[members], cmd.partition
             initial = initial if initial is not None else part
-            converged = len(p) == 0 or bool(
-                np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance
+            converged = not ctrl.events.enabled and (
+                len(p) == 0
+                or bool(np.max(np.linalg.norm(p - part.centroid, axis=1)) < config.tolerance)
             )
             converged = converged and time >= settled
             last = converged or step == config.steps  # the last sample: its command is not applied
@@ -717,6 +741,7 @@ def _run(
             converged=converged,
             initial=initial if initial is not None else part,
             final=part,
+            events=ctrl.dispatcher.log(config.dt * step) if ctrl.events.enabled else None,
         )
         for r in sinks:
             r.end(end)
@@ -799,6 +824,7 @@ def replay(result: Result, recorders: Sequence[Recorder]) -> None:
             converged=result.converged,
             initial=result.initial,
             final=result.final,
+            events=result.events,
         )
         for r in recorders:
             r.end(end)

@@ -22,6 +22,7 @@ from terracover.control.coverage import ControllerConfig
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
 from terracover.geo.frame import GeoFrame
+from terracover.mission.events import EventsConfig
 from terracover.mission.schedule import MissionConfig
 from terracover.scenario.limits import (
     LIMITS,
@@ -85,6 +86,12 @@ CONFIGS: dict[str, tuple[str, type, str]] = {
     "filter": ("filter", FilterConfig, "The safety filter (paper, eq. 4)."),
     "simulation": ("simulation", SimulationConfig, "How to run."),
     "mission": ("mission", MissionConfig, "The metrics of a mission that changes."),
+    "events": (
+        "events",
+        EventsConfig,
+        "Events to service: Poisson arrivals drawn from a density, a service radius and a "
+        "dispatch rule (see docs/scenarios.md#events).",
+    ),
 }
 
 #: Keys whose value is a mapping with a ``kind``: family -> its classes (``cls.kind`` names
@@ -120,7 +127,7 @@ def _declared(cls: type) -> tuple[Key, ...]:
     """The settings of ``cls``; variant keys learn their kinds from :data:`VARIANTS`."""
     out = []
     for key in keys_of(cls):
-        if key.kind == "variant":
+        if key.kind == "variant" and key.ref in VARIANTS:
             kinds = tuple(c.kind for c in VARIANTS[key.ref])
             key = dataclasses.replace(key, choices=kinds)
         out.append(key)
@@ -241,6 +248,7 @@ _STRUCTURE = [
                 "The metrics of a mission that changes (a schedule, a moving density).",
                 ref="mission",
             ),
+            Key("events", "section", "Events to service (default: none).", ref="events"),
         ),
     ),
     Section(

@@ -30,6 +30,7 @@ from terracover.errors import (
     TerrainError,
 )
 from terracover.geo.frame import GeoFrame
+from terracover.mission.events import EventsConfig
 from terracover.mission.schedule import Fail, MissionConfig, Schedule
 from terracover.scenario.keys import CONFIGS
 from terracover.scenario.limits import LIMITS, MIN_SEPARATION
@@ -128,6 +129,8 @@ class Scenario:
     #: Robots that fail or join during the run, and the settings of the metrics of such runs.
     schedule: Schedule = field(default_factory=Schedule)
     mission: MissionConfig = field(default_factory=MissionConfig)
+    #: The ``events`` section (none arrive by default).
+    events: EventsConfig = field(default_factory=EventsConfig)
 
     def __post_init__(self) -> None:
         if not self.team:
@@ -351,27 +354,39 @@ class Scenario:
 
     def to_data(self) -> dict[str, Any]:
         """Plain data that :func:`parse_scenario` turns back into an equal scenario."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
-            "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
-            **self._terrain_data(),
-            "species": {s.name: {"terrains": list(s.terrains)} for s in self.species},
-            "density": density_to_data(self.density, self.sources.get("density")),
-            "team": [
-                {"species": r.species, "position": list(r.position)}
-                | ({} if r.gain is None else {"gain": r.gain})
-                | ({} if r.heading is None else {"heading": r.heading})
-                for r in self.team
-            ],
-            **({"geo": to_data(self.frame)} if self.frame is not None else {}),
-            "dynamics": variant_data(self.dynamics),
-            "controller": to_data(self.controller),
-            "filter": to_data(self.filter),
-            "simulation": to_data(self.simulation),
-            "mission": to_data(self.mission),
-        } | schedule_data(self.schedule)
+        return (
+            {
+                "name": self.name,
+                "description": self.description,
+                "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
+                "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
+                **self._terrain_data(),
+                "species": {s.name: {"terrains": list(s.terrains)} for s in self.species},
+                "density": density_to_data(self.density, self.sources.get("density")),
+                "team": [
+                    {"species": r.species, "position": list(r.position)}
+                    | ({} if r.gain is None else {"gain": r.gain})
+                    | ({} if r.heading is None else {"heading": r.heading})
+                    for r in self.team
+                ],
+                **({"geo": to_data(self.frame)} if self.frame is not None else {}),
+                "dynamics": variant_data(self.dynamics),
+                "controller": to_data(self.controller),
+                "filter": to_data(self.filter),
+                "simulation": to_data(self.simulation),
+                "mission": to_data(self.mission),
+            }
+            | schedule_data(self.schedule)
+            | self._events_data()
+        )
+
+    def _events_data(self) -> dict[str, Any]:
+        if self.events == EventsConfig():
+            return {}
+        data = to_data(self.events)
+        if self.events.density is not None:
+            data["density"] = density_to_data(self.events.density)
+        return {"events": data}
 
     def mission_run(self, ctrl: Controller) -> MissionRun | None:
         """The schedule played on ``ctrl`` (``None`` without one or a moving density); join

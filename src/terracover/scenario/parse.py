@@ -12,6 +12,7 @@ Checks that need the geometry run when :attr:`Scenario.world` is first built and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
@@ -19,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from terracover.errors import ArgumentError, PartitionError
+from terracover.mission.events import EventsConfig
 from terracover.scenario.density_raster import raster_density
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.limits import (
@@ -119,6 +121,7 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         frame=frame,
         schedule=schedule,
         mission=mission,
+        events=_events(r, top.get("events", {}), arena),
     )
 
 
@@ -137,6 +140,16 @@ def _terrains(
     if "terrains" in top:
         return terrains_section(r, top["terrains"], base, sources, site)
     raise r.fail((), "missing required key 'terrains' (or 'raster')")
+
+
+def _events(r: Reader, value: Any, arena: Arena) -> EventsConfig:
+    """The ``events`` section: its settings, and the density its events are drawn from."""
+    t = r.table(("events",), value, "events")
+    config = r.config(("events",), {k: v for k, v in t.items() if k != "density"}, "events")
+    if "density" not in t:
+        return config
+    density = _density(r, ("events", "density"), t["density"], arena)
+    return dataclasses.replace(config, density=density)
 
 
 def _longer_side(arena: Arena) -> float:

@@ -30,6 +30,7 @@ from terracover.viz.drawing import (
     draw_cell_boundaries,
     draw_centroids,
     draw_robots,
+    draw_trajectories,
     draw_world,
     draws_pixels,
     geometry_path,
@@ -222,17 +223,7 @@ def plot_final(
     palette = species_colors(world.species_names, robot_colors)
     if cells:
         draw_cell_boundaries(ax, result.final)
-    for i in range(result.n):
-        ax.plot(
-            result.positions[:, i, 0],
-            result.positions[:, i, 1],
-            color=palette[result.species[i]],
-            lw=1.3,
-            alpha=0.95,
-            solid_capstyle="round",
-            zorder=4,
-            gid="trajectory",
-        )
+    draw_trajectories(ax, result.positions, [palette[s] for s in result.species])
     draw_robots(ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True)
     p = result.positions[-1]
     draw_robots(ax, p, result.species, palette, labels=labels)
@@ -463,8 +454,9 @@ def save_figures(
 ) -> list[Path]:
     """Write the three panels of the paper's Fig. 6/7 for a run into an existing folder.
 
-    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c); existing ones are
-    replaced. ``progress``, if given, is called after each with (figures written, 3).
+    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c), and for a run with
+    events ``events.png`` (:func:`terracover.viz.events.plot_events`); existing ones are
+    replaced. ``progress``, if given, is called after each with (figures written, figures).
 
     Each figure is made at ``dpi``, laid out once and drawn once: the layout that placed the
     legend is the one saved.
@@ -488,6 +480,10 @@ def save_figures(
         ("final", plot_final, map_figsize(result.world), True),
         ("cost", plot_cost, FIGSIZE_COST, False),
     ]
+    if result.events is not None:
+        from terracover.viz.events import plot_events
+
+        kinds.append(("events", plot_events, map_figsize(result.world), True))
     paths = []
     for done, (name, make, size, laid_out) in enumerate(kinds):
         fig, ax = new_figure(size, dpi=dpi)
