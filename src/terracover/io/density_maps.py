@@ -3,8 +3,8 @@
 :func:`read_density_raster` reads the pixel values (row 0 at the top of the image, as for the
 terrain label images of :mod:`terracover.io.maps`) and, where the file carries them, the
 extent and CRS name; :class:`~terracover.world.raster_density.RasterDensity` checks the values.
-Which function reads a file is chosen by its suffix in :data:`READERS`; GeoTIFF reading is
-:mod:`terracover.geo`'s and is looked up in :func:`read_geotiff_density`.
+Which function reads a file is chosen by its suffix in :data:`READERS`; a GeoTIFF is read by
+:mod:`terracover.geo` and placed in a geographic site's frame (:func:`read_geotiff_density`).
 """
 
 from __future__ import annotations
@@ -12,12 +12,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError, ScenarioError
 from terracover.world.arena import Arena
+
+if TYPE_CHECKING:
+    from terracover.geo.frame import GeoFrame
 
 __all__ = ["READERS", "DensityImage", "read_density_raster", "read_geotiff_density"]
 
@@ -74,32 +78,61 @@ def _png(path: Path) -> DensityImage:
     return DensityImage(arr.astype(np.float64))
 
 
-def read_geotiff_density(path: Path) -> DensityImage:
-    """A GeoTIFF's first band, with its extent and CRS: the reader of :mod:`terracover.geo`.
+def read_geotiff_density(path: Path, frame: GeoFrame | None = None) -> DensityImage:
+    """A GeoTIFF's first band placed in a geographic site's ``frame`` (its extent in frame
+    metres, its CRS).
+
+    The pixels stay rectangles only in the CRS they were made in, so the GeoTIFF must be in the
+    frame's projected CRS (``geo.crs``: e.g. its UTM zone, or the same EPSG code), with
+    axis-aligned pixels; no-data pixels weigh 0.
 
     Raises
     ------
     ScenarioError
-        Always, until the GeoTIFF reader of :mod:`terracover.geo` is installed here.
+        No ``frame`` (a scenario without ``geo``), a file GDAL cannot read, rotated pixels, or
+        a CRS other than the frame's.
     """
-    raise ScenarioError(
-        "GeoTIFF densities need terracover's GeoTIFF reader (terracover.geo), which this "
-        "version does not have; save the raster as .npy or a grayscale PNG",
-        str(path),
-    )
+    source = str(path)
+    if frame is None:
+        raise ScenarioError("a GeoTIFF density needs a 'geo' section (the site's frame)", source)
+    from terracover.geo.frame import geo_module
+    from terracover.geo.geotiff import read_geotiff
+
+    raster = read_geotiff(path)
+    if not raster.axis_aligned:
+        raise ScenarioError("the GeoTIFF's pixels are rotated or sheared; warp it first", source)
+    pyproj = geo_module("pyproj")
+    if pyproj.CRS.from_user_input(raster.crs) != pyproj.CRS.from_user_input(frame.projected):
+        raise ScenarioError(
+            f"the GeoTIFF is in {raster.crs}, the site's frame in {frame.projected}: its pixels "
+            "are rectangles only in its own CRS; set geo.crs to it, or reproject the file "
+            "(gdalwarp -t_srs)",
+            source,
+        )
+    values = np.asarray(raster.values, dtype=np.float64)
+    if raster.nodata is not None:
+        values = np.where(values == raster.nodata, 0.0, values)
+    a, _, _, _, e, _ = raster.transform
+    values = values[:, ::-1] if a < 0 else values
+    values = values[::-1] if e > 0 else values  # row 0 at the top (north)
+    left, bottom, right, top = raster.bounds
+    dx, dy = (float(v) for v in frame.offset)
+    extent = Arena(left - dx, right - dx, bottom - dy, top - dy)
+    return DensityImage(np.ascontiguousarray(values), extent, raster.crs)
 
 
 #: The reader of each file suffix (lower case).
-READERS: dict[str, Callable[[Path], DensityImage]] = {
-    ".png": _png,
-    ".npy": _npy,
+READERS: dict[str, Callable[[Path, GeoFrame | None], DensityImage]] = {
+    ".png": lambda path, frame: _png(path),
+    ".npy": lambda path, frame: _npy(path),
     ".tif": read_geotiff_density,
     ".tiff": read_geotiff_density,
 }
 
 
-def read_density_raster(path: str | Path) -> DensityImage:
-    """The pixel values of a density raster file (row 0 at the top), by its suffix.
+def read_density_raster(path: str | Path, frame: GeoFrame | None = None) -> DensityImage:
+    """The pixel values of a density raster file (row 0 at the top), by its suffix; a GeoTIFF
+    is placed in a geographic site's ``frame`` (:func:`read_geotiff_density`).
 
     Raises
     ------
@@ -128,4 +161,4 @@ def read_density_raster(path: str | Path) -> DensityImage:
         )
     if not path.is_file():
         raise ScenarioError("density file does not exist", source)
-    return reader(path)
+    return reader(path, frame)

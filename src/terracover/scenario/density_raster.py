@@ -8,7 +8,7 @@ is located at ``density.file`` (or ``density.extent``).
 from __future__ import annotations
 
 from pathlib import Path as FsPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from terracover.errors import ArgumentError, ScenarioError
 from terracover.scenario.reader import Reader
@@ -16,6 +16,9 @@ from terracover.scenario.terrains import _map_file, raster_extent
 from terracover.scenario.yamlsource import Path
 from terracover.world.arena import Arena
 from terracover.world.raster_density import RasterDensity
+
+if TYPE_CHECKING:
+    from terracover.geo.frame import GeoFrame
 
 __all__ = ["raster_density"]
 
@@ -27,18 +30,20 @@ def raster_density(
     arena: Arena,
     base: FsPath | None,
     sources: dict[str, Any],
+    frame: GeoFrame | None = None,
 ) -> RasterDensity:
     """The raster density of section ``t`` (already checked against ``density.raster``).
 
-    The extent is the section's, else the file's own (GeoTIFF), else the arena.
+    The extent is the section's, else the file's own (a GeoTIFF, placed in a geographic site's
+    ``frame``), else the arena.
     """
     from terracover.io.density_maps import read_density_raster
 
     fp: Path = (*path, "file")
     file = _map_file(r, fp, t["file"], base)
     try:
-        image = read_density_raster(file)
-    except ScenarioError as exc:
+        image = read_density_raster(file, frame)
+    except (ScenarioError, ArgumentError) as exc:
         raise r.fail(fp, exc.message) from None
     default = image.extent if image.extent is not None else arena
     extent = raster_extent(r, path, t, default)

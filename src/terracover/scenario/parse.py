@@ -48,6 +48,7 @@ from terracover.world.species import Species
 from terracover.world.terrain import TerrainSpec
 
 if TYPE_CHECKING:
+    from terracover.geo.frame import GeoFrame
     from terracover.scenario.site import GeoSite
 
 __all__ = ["parse_scenario"]
@@ -88,7 +89,7 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
         terrains = _terrains(r, top, arena, base, sources, None)
     species = _species(r, top["species"], [t.name for t in terrains])
-    density = _density(r, ("density",), top["density"], arena, base, sources)
+    density = _density(r, ("density",), top["density"], arena, base, sources, frame)
     controller = r.config(("controller",), top.get("controller", {}), "controller")
     team = _team(r, top["team"], [s.name for s in species])
     filt = r.config(("filter",), top.get("filter", {}), "filter")
@@ -267,6 +268,7 @@ def _density(
     arena: Arena,
     base: FsPath | None = None,
     sources: dict[str, Any] | None = None,
+    frame: GeoFrame | None = None,
 ) -> Density:
     t = r.mapping(path, value)
     kinds = SECTIONS["scenario"].key("density").choices
@@ -282,7 +284,7 @@ def _density(
     elif kind == "uniform":
         return Uniform(r.value(path, section, t, "value"))
     elif kind == "raster":
-        density = raster_density(r, path, t, arena, base, {} if sources is None else sources)
+        density = raster_density(r, path, t, arena, base, {} if sources is None else sources, frame)
         total = density.total_mass
     elif kind == "moving":
         density = moving_density(r, path, t, arena)
