@@ -38,6 +38,7 @@ def test_run_shows_the_figures_and_every_frame(tmp_path, monkeypatch):
     text = term.getvalue()
     assert code == 0, text
     assert _bars(text) == {
+        "compiled kernels (once per machine)": "1/1",  # ten robots: the quadrature's stage
         "paper-exp2": "6/6",
         "paper-exp2: figures": "3/3",
         "paper-exp2: animation": "7/7",  # 6 steps: 7 samples, one frame each

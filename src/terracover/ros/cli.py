@@ -17,7 +17,6 @@ from terracover.errors import ArgumentError, PlacementError
 
 if TYPE_CHECKING:
     from terracover.control.controller import Controller
-    from terracover.partition.warmup import compile_kernels, kernel_stages
     from terracover.scenario.model import Scenario
 
 __all__ = ["add_commands", "controller_for", "namespaces"]
@@ -70,6 +69,7 @@ def controller_for(args: argparse.Namespace) -> tuple[Scenario, Controller]:
     """
     from terracover.cli import _scenario
     from terracover.control.controller import Controller
+    from terracover.partition.warmup import compile_kernels, kernel_stages
 
     rate = _positive(args.rate, "--rate")
     scenario = _scenario(args).with_settings({"dt": 1.0 / rate})
