@@ -389,6 +389,37 @@ class Partitioner(ABC):
         PartitionError
             The geometry backend failed.
         """
+        return self._compute(*self._checked(positions, access))
+
+    def limited(self, positions: ArrayLike, access: ArrayLike, radius: ArrayLike) -> Partition:
+        """The r-limited partition: each robot's cell cut to ``B(p_i, radius_i / 2)``.
+
+        What robots that hear only the robots within ``radius_i`` compute exactly (see
+        :mod:`terracover.partition.limited`); ``radius`` is ``(n,)`` (m, ``inf`` for none).
+        :class:`~terracover.partition.limited.LimitedPartitioner` is the partitioner that calls
+        it.
+
+        Raises
+        ------
+        ArgumentError
+            As for a call, or radii that are not ``n`` positive numbers.
+        """
+        p, acc = self._checked(positions, access)
+        r = np.asarray(radius, dtype=float)
+        if r.shape != (len(p),) or not bool((r > 0).all()):
+            raise ArgumentError(f"radius must be {len(p)} numbers > 0 (m), got {radius!r}")
+        return self._limited(p, acc, r)
+
+    def _limited(
+        self, positions: NDArray[np.float64], access: NDArray[np.intp], radius: NDArray[np.float64]
+    ) -> Partition:
+        """:meth:`limited` of validated inputs; backends with r-limited cells override it."""
+        raise ArgumentError(f"the {self.backend!r} backend has no r-limited cells")
+
+    def _checked(
+        self, positions: ArrayLike, access: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """``positions`` and ``access`` validated, as arrays."""
         p = _points(positions, "positions")
         try:
             acc = np.asarray(access, dtype=np.intp).reshape(-1)
@@ -398,7 +429,7 @@ class Partitioner(ABC):
             raise ArgumentError(f"access has shape {acc.shape}, expected ({len(p)},)")
         if len(acc) and (acc.min() < 0 or acc.max() >= len(self.world.domains)):
             raise ArgumentError("access holds an index that is not an accessible domain")
-        return self._compute(p, acc)
+        return p, acc
 
     @abstractmethod
     def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:

@@ -41,6 +41,7 @@ from terracover.partition.base import (
 )
 from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
+from terracover.partition.limited import limited_regions
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
     Moments,
@@ -278,6 +279,34 @@ class ExactPartitioner(Partitioner):
                 fragments, mom, owners = self._paper(positions, access, reach)
         except shapely.errors.GEOSException as exc:
             raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
+        return self._partition(positions, access, fragments, mom, owners)
+
+    def _limited(
+        self, positions: NDArray[np.float64], access: NDArray[np.intp], radius: NDArray[np.float64]
+    ) -> Partition:
+        # Each robot's cell from the robots within its radius (terracover.partition.limited).
+        got = limited_regions(
+            self.world,
+            positions,
+            access,
+            radius,
+            self.definition,
+            lambda atom: self._piece_index((atom,)),
+            max_edge=self.max_edge,
+            order=self.order,
+        )
+        return self._partition(positions, access, got.fragments, got.moments, got.owners)
+
+    def _partition(
+        self,
+        positions: NDArray[np.float64],
+        access: NDArray[np.intp],
+        fragments: FragmentSource | NDArray[np.object_],
+        mom: Moments,
+        owners: NDArray[np.float64],
+    ) -> ExactPartition:
+        """The partition of fragments with moments ``mom`` and owner rows ``owners``."""
+        reach = self.world.domain_atoms[access]
         mass, centroid, cost, empty = cell_statistics(
             positions, mom.mass, mom.first, mom.second, owners
         )

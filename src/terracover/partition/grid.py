@@ -35,6 +35,7 @@ from terracover.partition.base import (
     merge_sites,
 )
 from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
+from terracover.partition.limited import masked_labels
 from terracover.partition.pieces import OUTSIDE, PieceIndex
 from terracover.partition.raster import OwnerRaster, check_shape, pixel_boxes, pixel_of
 from terracover.partition.voronoi import Rings
@@ -319,6 +320,18 @@ class GridPartitioner(Partitioner):
             rows, sums, labels = self._capable(positions, reach)
         else:
             rows, sums, labels = self._paper(positions, reach)
+        return self._partition(positions, access, rows, sums, labels)
+
+    def _partition(
+        self,
+        positions: NDArray[np.float64],
+        access: NDArray[np.intp],
+        rows: FloatArray,
+        sums: FloatArray,
+        labels: IntArray | Callable[[], IntArray],
+    ) -> GridPartition:
+        """The partition of fragments with raster ``sums`` ``(6, k)``, owners ``rows``."""
+        reach = self.world.domain_atoms[access]
         n_frag = sums.shape[1]
         second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(n_frag, 2, 2)
         first = np.stack([sums[1], sums[2]], axis=-1)
@@ -339,6 +352,18 @@ class GridPartitioner(Partitioner):
             raster_shape=self.shape,
             label_source=labels,
         )
+
+    def _limited(
+        self, positions: NDArray[np.float64], access: NDArray[np.intp], radius: FloatArray
+    ) -> Partition:
+        # The raster partition cut to the discs: by the lemma of terracover.partition.limited,
+        # what each robot computes from the robots within its radius.
+        part = self._compute(positions, access)
+        assert isinstance(part, GridPartition) and part.owners is not None
+        labels, sums = masked_labels(
+            self.points, self.weight, part.labels, part.owners, positions, radius
+        )
+        return self._partition(positions, access, part.owners, sums, labels)
 
     def _cells_of(self, atoms: tuple[int, ...]) -> NDArray[np.intp]:
         return np.concatenate([self._by_atom[k] for k in atoms])

@@ -1,0 +1,421 @@
+"""Limited communication: r-limited cells, each computed from the robots within r.
+
+A robot that hears only the robots within its communication radius ``r_i`` can still compute
+its *r-limited cell* exactly (Cortés, Martínez and Bullo, "Spatially-distributed coverage
+optimization and control with limited-range interactions", 2005), here constrained by the
+terrains as the centralised cells are (``capable`` or ``paper``, see
+:mod:`terracover.partition.base`)::
+
+    V_i^r = V_i ∩ B(p_i, r_i / 2)
+
+where ``V_i`` is robot i's cell of the centralised partition of the whole team.
+
+**Lemma (exactness).** Let ``N_i = {j : |p_j - p_i| <= r_i}``. Then ``V_i^r`` is the same set
+whether ``V_i`` is the cell of the whole team or of ``{i} ∪ N_i`` only.
+*Proof.* Both cells are sets of points ``q`` of robot i's accessible domain that are not nearer
+to a competing robot ``j`` (under ``capable``: a robot whose accessible domain holds ``q``;
+under ``paper``: any robot). Leaving robots out can only remove such conditions, so the cell of
+the sub-team holds the whole team's. Conversely let ``q`` be in the sub-team's cell and in
+``B(p_i, r_i/2)``, and suppose a robot ``j`` is nearer to ``q``: ``|q - p_j| < |q - p_i|``.
+Then ``|p_j - p_i| <= |p_j - q| + |q - p_i| < 2 |q - p_i| <= r_i``, so ``j`` is in ``N_i`` and
+already excluded ``q``: a contradiction. (Ties, ``|q - p_j| = |q - p_i|``, are boundaries of
+zero area and the same argument gives ``|p_j - p_i| <= r_i``.) Robots within
+:data:`~terracover.partition.base.MERGE_DISTANCE` of ``p_i`` share what they both can reach, as
+in the centralised partition; they are in ``N_i`` too. ∎
+
+So with ``r_i`` at least twice the arena's diagonal every disc holds the arena and the r-limited
+cells are the centralised ones; as ``r_i`` shrinks no cell reaches farther than ``r_i / 2`` from
+its robot. The robots within ``r`` are found with a k-d tree
+(:func:`communication_graph`: ``scipy.spatial.cKDTree.sparse_distance_matrix``, ``O(n log n)``
+for bounded degree), never by all pairs.
+
+**The disc.** ``B(p_i, R)`` is integrated as its inscribed regular polygon with
+:func:`disc_sides` vertices: the least number for which the sagitta ``R (1 - cos(pi / N))`` is
+at most :data:`DISC_TOLERANCE` ``* R`` (71 sides). Every point of the polygon lies in the disc
+(so no cell reaches beyond ``r_i / 2``), and every point of the disc is within ``1e-3 R`` of
+the polygon: the polygon's area is ``N sin(2 pi / N) / (2 pi) = 1 - 1.3e-3`` of the disc's.
+Only robots whose sub-team cell reaches beyond ``R`` get the polygon at all: for the others the
+disc cuts nothing and the cell is computed as it is.
+
+**How the exact cells are computed.** For each robot ``i`` and each atom ``a`` of its
+accessible domain that the disc's box meets (the "jobs"), the half-planes of the competitors
+``j in N_i`` (under ``capable`` those that reach ``a``) clip the arena's box; if the result
+reaches beyond ``R`` the disc polygon is clipped instead. That convex region either lies in the
+atom (it is then integrated as it is) or the atom's boundary rings near it are clipped by the
+region's edges (:func:`terracover.partition.clip.clip_rings`); the moments follow by Green's
+theorem on the closed polylines (:func:`terracover.partition.quadrature.oriented_ring_moments`),
+the same integrator as the centralised ``exact`` cells'. The ``grid`` backend masks its own
+raster partition by the discs instead (by the lemma, the same set).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from terracover.errors import ArgumentError
+from terracover.partition.base import MERGE_DISTANCE, Partition, Partitioner
+from terracover.partition.clip import clip_rings
+from terracover.partition.pieces import INSIDE, MIXED, PieceIndex
+from terracover.partition.quadrature import Moments, oriented_ring_moments, polygon_moments
+from terracover.world.world import World
+
+__all__ = [
+    "DISC_TOLERANCE",
+    "LimitedPartitioner",
+    "Regions",
+    "communication_graph",
+    "disc_sides",
+    "limited_regions",
+    "radii",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Largest gap between the disc ``B(p, R)`` and its polygon, as a fraction of ``R``.
+DISC_TOLERANCE = 1e-3
+
+
+def disc_sides(tolerance: float = DISC_TOLERANCE) -> int:
+    """Sides of the inscribed regular polygon within ``tolerance * R`` of a disc of radius R.
+
+    Examples
+    --------
+    >>> disc_sides(), disc_sides(0.01)
+    (71, 23)
+    """
+    return max(8, math.ceil(math.pi / math.acos(1.0 - tolerance)))
+
+
+def radii(radius: ArrayLike | None, n: int) -> FloatArray:
+    """Each robot's communication radius ``(n,)``: a number for all, one per robot, or ``None``.
+
+    ``None`` (or ``inf``) entries mean "hears everyone" (centralised).
+
+    Raises
+    ------
+    ArgumentError
+        Radii that are not positive numbers, or not one per robot.
+
+    Examples
+    --------
+    >>> radii(0.5, 2).tolist(), radii([1.0, None], 2).tolist()
+    ([0.5, 0.5], [1.0, inf])
+    """
+    if radius is None:
+        return np.full(n, np.inf)
+    try:
+        arr = np.array(radius, dtype=object)
+        arr = np.where(np.equal(arr, None), np.inf, arr).astype(float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"communication radius must be numbers (m): {exc}") from None
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ArgumentError(
+            f"communication radius must be a number or one per robot ({n}), got shape {arr.shape}"
+        )
+    bad = np.flatnonzero(~(arr > 0.0))  # NaN too
+    if len(bad):
+        raise ArgumentError(
+            f"communication radius of robot {int(bad[0])}: expected a number > 0 (m), found "
+            f"{arr[bad[0]]!r}"
+        )
+    return arr
+
+
+def communication_graph(positions: ArrayLike, radius: ArrayLike | None) -> IntArray:
+    """Who hears whom: ``(m, 2)`` rows ``(i, j)``, ``i != j``, with ``|p_i - p_j| <= r_i``.
+
+    Sorted by ``i``, then ``j``. With one radius for all the graph is symmetric; with radii per
+    robot (per species) a robot hears those within its own radius. A k-d tree per distinct
+    finite radius finds the pairs (no all-pairs distances); robots of infinite radius hear all.
+
+    Examples
+    --------
+    >>> communication_graph([[0.0, 0.0], [0.3, 0.0], [1.0, 0.0]], 0.5).tolist()
+    [[0, 1], [1, 0]]
+    >>> communication_graph([[0.0, 0.0], [0.3, 0.0], [1.0, 0.0]], [2.0, 0.5, 0.5]).tolist()
+    [[0, 1], [0, 2], [1, 0]]
+    """
+    p = np.asarray(positions, dtype=float).reshape(-1, 2)
+    n = len(p)
+    r = radii(radius, n)
+    if n < 2:
+        return np.empty((0, 2), dtype=np.intp)
+    everyone = cKDTree(p)
+    parts = []
+    for value in np.unique(r):
+        rows = np.flatnonzero(r == value)
+        if np.isinf(value):
+            i = np.repeat(rows, n)
+            j = np.tile(np.arange(n), len(rows))
+        else:
+            got = cKDTree(p[rows]).sparse_distance_matrix(everyone, value, output_type="ndarray")
+            i, j = rows[got["i"]], got["j"].astype(np.intp)
+        keep = i != j
+        parts.append(np.column_stack([i[keep], j[keep]]))
+    pairs = np.concatenate(parts).astype(np.intp)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+@dataclass(frozen=True, eq=False)
+class Regions:
+    """The fragments of r-limited cells and their moments (what a backend wraps as a partition).
+
+    ``owners`` rows are ``(fragment, robot, share)`` as in :class:`Partition`; ``fragments``
+    makes the fragments' polygons when called.
+    """
+
+    moments: Moments
+    owners: FloatArray
+    fragments: Callable[[], NDArray[np.object_]]
+
+
+def _disc_ring(centre: FloatArray, radius: FloatArray, sides: int) -> FloatArray:
+    """The inscribed regular polygons, counter-clockwise, ``(len(centre) * sides, 2)``."""
+    t = 2.0 * np.pi * np.arange(sides) / sides
+    unit = np.column_stack([np.cos(t), np.sin(t)])
+    return (centre[:, None, :] + radius[:, None, None] * unit[None]).reshape(-1, 2)
+
+
+def _starts(rid: IntArray, k: int) -> IntArray:
+    """``first[r] .. first[r + 1]``: the vertices of ring ``r`` of ``k`` (rings in order)."""
+    return np.searchsorted(rid, np.arange(k + 1)).astype(np.intp)
+
+
+def limited_regions(
+    world: World,
+    positions: FloatArray,
+    access: IntArray,
+    radius: FloatArray,
+    definition: str,
+    index: Callable[[int], PieceIndex],
+    *,
+    max_edge: float | None = None,
+    order: int = 4,
+) -> Regions:
+    """The exact r-limited cells' fragments: one per robot and atom of its domain it meets.
+
+    ``index(a)`` is the :class:`PieceIndex` of atom ``a`` (the backend keeps them); see the
+    module docstring for the method.
+    """
+    n = len(positions)
+    a = world.arena
+    diagonal = math.hypot(a.width, a.height)
+    big = 2.0 * diagonal  # a disc this large holds the arena: the same as none
+    R = 0.5 * np.minimum(radius, 2.0 * big)
+    reach = world.domain_atoms[access]
+    atoms = [t.geometry for t in world.atoms]
+    abox = shapely.bounds(np.array(atoms, dtype=object))
+    lo, hi = positions - R[:, None], positions + R[:, None]
+    meets = (
+        (lo[:, None, 0] <= abox[None, :, 2])
+        & (hi[:, None, 0] >= abox[None, :, 0])
+        & (lo[:, None, 1] <= abox[None, :, 3])
+        & (hi[:, None, 1] >= abox[None, :, 1])
+    )
+    job_robot, job_atom = np.nonzero(reach & meets)
+    k = len(job_robot)
+    # Each job's competitors: the robots its robot hears (that reach its atom, under capable).
+    graph = communication_graph(positions, np.minimum(radius, 2.0 * big))
+    indptr = np.searchsorted(graph[:, 0], np.arange(n + 1))
+    deg = np.diff(indptr)[job_robot]
+    at = np.repeat(indptr[job_robot] - np.cumsum(deg) + deg, deg) + np.arange(int(deg.sum()))
+    nb_job = np.repeat(np.arange(k), deg)
+    nb = graph[at, 1]
+    pi, pj = positions[job_robot[nb_job]], positions[nb]
+    near = np.hypot(*(pj - pi).T) <= MERGE_DISTANCE
+    competes = reach[nb, job_atom[nb_job]] if definition == "capable" else np.ones(len(nb), bool)
+    # Robots at one place share what several of them can reach.
+    tied = near & reach[nb, job_atom[nb_job]]
+    share = 1.0 / (1.0 + np.bincount(nb_job[tied], minlength=k))
+    use = competes & ~near
+    p_job, p_nb = nb_job[use], nb[use]
+    normal = positions[p_nb] - positions[job_robot[p_job]]
+    offset = 0.5 * (np.einsum("ij,ij->i", positions[p_nb], positions[p_nb]) - np.einsum(
+        "ij,ij->i", positions[job_robot[p_job]], positions[job_robot[p_job]]
+    ))
+    plane_n = np.bincount(p_job, minlength=k).astype(np.intp)
+    plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
+    # The competitors' cell in the arena's box; the disc polygon where that reaches beyond R.
+    box = np.array([[a.xmin, a.ymin], [a.xmax, a.ymin], [a.xmax, a.ymax], [a.xmin, a.ymax]])
+    cell, cell_rid = clip_rings(
+        np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
+    )
+    centre = positions[job_robot]
+    far = np.zeros(k)
+    if len(cell_rid):
+        np.maximum.at(far, cell_rid, np.hypot(*(cell - centre[cell_rid]).T))
+    cut = np.flatnonzero(far > R[job_robot])
+    sides = disc_sides()
+    disc, disc_rid = clip_rings(
+        _disc_ring(centre[cut], R[job_robot[cut]], sides),
+        np.repeat(np.arange(len(cut)), sides),
+        plane_lo[cut],
+        plane_n[cut],
+        normal,
+        offset,
+    )
+    keep = ~np.isin(cell_rid, cut)
+    region = np.concatenate([cell[keep], disc])
+    region_rid = np.concatenate([cell_rid[keep], cut[disc_rid]])
+    by = np.argsort(region_rid, kind="stable")
+    region, region_rid = region[by], region_rid[by]
+    first = _starts(region_rid, k)
+    has = np.diff(first) >= 3
+    bounds = np.full((k, 4), np.nan)
+    if len(region):
+        s = first[:-1][has]
+        bounds[has] = np.column_stack(
+            [
+                np.minimum.reduceat(region[:, 0], s),
+                np.minimum.reduceat(region[:, 1], s),
+                np.maximum.reduceat(region[:, 0], s),
+                np.maximum.reduceat(region[:, 1], s),
+            ]
+        )
+    # Each region's edges as half-planes (its ring runs counter-clockwise): to clip atoms by.
+    nxt = np.arange(1, len(region) + 1)
+    if len(region):
+        nxt[first[1:][first[1:] > first[:-1]] - 1] = first[:-1][first[1:] > first[:-1]]
+    step = region[nxt] - region
+    e_normal = np.column_stack([step[:, 1], -step[:, 0]])
+    e_offset = np.einsum("ij,ij->i", e_normal, region)
+    status = np.zeros(k, dtype=np.int8)
+    lines: list[tuple[FloatArray, IntArray, IntArray]] = []  # (coords, local rid, owner job)
+    for atom in np.unique(job_atom[has]):
+        jobs = np.flatnonzero(has & (job_atom == atom))
+        idx = index(int(atom))
+        status[jobs] = idx.classify(bounds[jobs])
+        inside = jobs[status[jobs] == INSIDE]
+        if len(inside):
+            sel = np.isin(region_rid, inside)
+            rid = np.searchsorted(inside, region_rid[sel])
+            lines.append((region[sel], rid, inside))
+        mixed = jobs[status[jobs] == MIXED]
+        if len(mixed):
+            coords, rid, box_of = idx.tree.near(bounds[mixed])
+            job = mixed[box_of]
+            out, crid = clip_rings(
+                coords,
+                rid,
+                first[job],
+                np.diff(first)[job],
+                e_normal,
+                e_offset,
+                bounds[job],
+            )
+            lines.append((out, crid, job))
+    if lines and world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None:
+        base = np.cumsum([0] + [len(o) for _, _, o in lines[:-1]])
+        moments = oriented_ring_moments(
+            np.concatenate([c for c, _, _ in lines]),
+            np.concatenate([r + b for (_, r, _), b in zip(lines, base, strict=True)]),
+            np.concatenate([o for _, _, o in lines]),
+            k,
+            world.density,
+            max_edge=max_edge,
+            order=order,
+        )
+    else:
+        moments = Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
+
+    def fragments() -> NDArray[np.object_]:
+        out = np.empty(k, dtype=object)
+        out[:] = [shapely.Polygon()] * k
+        ok = np.flatnonzero(has & ((status == INSIDE) | (status == MIXED)))
+        if len(ok):
+            sel = np.isin(region_rid, ok)
+            rings = shapely.linearrings(region[sel], indices=np.searchsorted(ok, region_rid[sel]))
+            out[ok] = shapely.polygons(rings)
+            mixed = ok[status[ok] == MIXED]
+            geoms = np.array(atoms, dtype=object)[job_atom[mixed]]
+            out[mixed] = shapely.intersection(out[mixed], geoms)
+        return out
+
+    if lines and world.density.x_primitives(np.zeros(1), np.zeros(1)) is None:
+        moments = polygon_moments(fragments(), world.density, max_edge=max_edge, order=order)
+    owners = np.column_stack([np.arange(k), job_robot, share]).astype(float)
+    return Regions(moments, owners, fragments)
+
+
+class LimitedPartitioner(Partitioner):
+    """A backend's partitioner whose robots hear only the robots within their radius.
+
+    Each call returns the backend's r-limited partition (:meth:`Partitioner.limited`):
+    robot i's cell is its terrain-aware cell cut to ``B(p_i, r_i / 2)``.
+
+    Parameters
+    ----------
+    inner : Partitioner
+        The backend's partitioner (``exact`` or ``grid``).
+    radius : float or (n,) array
+        The communication radius (m), one for all or one per robot (``None``/``inf``:
+        centralised).
+
+    Examples
+    --------
+    >>> from terracover import Arena, Species, TerrainSpec, Uniform, build_world
+    >>> from terracover.partition import make_partitioner
+    >>> world = build_world([TerrainSpec("ground", rest=True)], [Species("r", ("ground",))],
+    ...                     Uniform(1.0), Arena(0.0, 2.0, 0.0, 1.0))
+    >>> p = [[0.5, 0.5], [1.5, 0.5]]
+    >>> part = LimitedPartitioner(make_partitioner(world), 0.6)(p, world.locate(["r"] * 2, p))
+    >>> [round(c.area, 4) for c in part.cells]  # discs of radius 0.3 (as 71-gons) in the cells
+    [0.2824, 0.2824]
+    """
+
+    def __init__(self, inner: Partitioner, radius: ArrayLike) -> None:
+        if not isinstance(inner, Partitioner):
+            raise ArgumentError(f"LimitedPartitioner needs a Partitioner, got {inner!r}")
+        super().__init__(inner.world, inner.definition)
+        self.inner = inner
+        self.backend = inner.backend
+        self.radius = radius
+
+    def _compute(self, positions: FloatArray, access: IntArray) -> Partition:
+        return self.inner.limited(positions, access, radii(self.radius, len(positions)))
+
+
+def masked_labels(
+    points: FloatArray,
+    weight: FloatArray,
+    labels: IntArray,
+    owners: FloatArray,
+    positions: FloatArray,
+    radius: FloatArray,
+) -> tuple[IntArray, FloatArray]:
+    """A raster partition's fragment labels cut to the discs, and the fragments' raster sums.
+
+    ``labels`` give each raster cell's fragment (``-1`` none), ``owners`` the ``(fragment,
+    robot, share)`` rows; a raster cell stays in its fragment if its centre is within
+    ``radius / 2`` of the fragment's robot (of the smallest radius among robots that share it,
+    robots at one place). Returns the new labels and ``(6, k)`` sums of ``weight * [1, x, y,
+    x x, x y, y y]`` per fragment.
+    """
+    frag = owners[:, 0].astype(np.intp)
+    robot = owners[:, 1].astype(np.intp)
+    k = int(frag.max()) + 1 if len(frag) else 0
+    half = np.full(k, np.inf)
+    np.minimum.at(half, frag, 0.5 * radius[robot])
+    centre = np.zeros((k, 2))
+    centre[frag] = positions[robot]  # robots sharing a fragment are at one place
+    ok = labels >= 0
+    f = labels[ok]
+    d2 = ((points[ok] - centre[f]) ** 2).sum(axis=1)
+    out = labels.copy()
+    out[np.flatnonzero(ok)[d2 > half[f] ** 2]] = -1
+    keep = out >= 0
+    x, y, w, g = points[keep, 0], points[keep, 1], weight[keep], out[keep]
+    sums = np.stack(
+        [np.bincount(g, w * v, minlength=k) for v in (np.ones_like(x), x, y, x * x, x * y, y * y)]
+    )
+    return out, sums
