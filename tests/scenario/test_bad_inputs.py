@@ -172,7 +172,18 @@ YAML_CASES = [
     (
         "unknown-no-hint",
         edit("controller: {gain: 1.0}", "controller: {gain: 1.0, zzz: 1}"),
-        "s.yaml:19:25: controller.zzz: unknown key 'zzz' (allowed: gain)",
+        "s.yaml:19:25: controller.zzz: unknown key 'zzz' (allowed: gain, communication_radius)",
+    ),
+    (
+        "communication-radius-negative",
+        edit("controller: {gain: 1.0}", "controller: {gain: 1.0, communication_radius: -0.5}"),
+        "s.yaml:19:47: controller.communication_radius: expected a number > 0 and <= 1e+06, "
+        "found -0.5",
+    ),
+    (
+        "communication-radius-text",
+        edit("controller: {gain: 1.0}", "controller: {gain: 1.0, communication_radius: near}"),
+        "s.yaml:19:47: controller.communication_radius: expected a number, found a string ('near')",
     ),
     # missing keys
     (

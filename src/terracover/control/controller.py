@@ -31,6 +31,7 @@ from terracover.errors import (
     ScenarioError,
 )
 from terracover.partition import Partition, Partitioner, make_partitioner
+from terracover.partition.limited import LimitedPartitioner, radii
 from terracover.world.world import World
 
 if TYPE_CHECKING:
@@ -151,6 +152,9 @@ class Controller:
     partition_options : mapping, optional
         The backend's options: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``
         (``SimulationConfig.partition_options()`` gives them); the backend's defaults if omitted.
+    communication_radius : float or (n,) array, optional
+        Each robot's communication radius (m; ``None`` entries: hears all): its cell is then its
+        r-limited cell (:mod:`terracover.partition.limited`). Centralised if omitted.
 
     Raises
     ------
@@ -221,6 +225,7 @@ class Controller:
         definition: str = "capable",
         backend: str = "exact",
         partition_options: Mapping[str, object] | None = None,
+        communication_radius: ArrayLike | None = None,
     ) -> None:
         if not isinstance(world, World):
             given = [
@@ -235,6 +240,7 @@ class Controller:
                     ("definition", definition, "capable"),
                     ("backend", backend, "exact"),
                     ("partition_options", partition_options, None),
+                    ("communication_radius", communication_radius, None),
                 )
                 if value is not default
             ]
@@ -280,6 +286,10 @@ class Controller:
             filter_config = dataclasses.replace(filter_config, margin=dynamics.margin)
         self.filter_config = filter_config
         self.partitioner: Partitioner = make_partitioner(world, backend, definition, **options)
+        if communication_radius is not None:  # decentralised: r-limited cells
+            self.partitioner = LimitedPartitioner(
+                self.partitioner, radii(communication_radius, self.n)
+            )
         self.filter = SafetyFilter(world, self.access, filter_config, self.dt)
         # The steered points must be in the arena (as world.locate has it) before any partition.
         a, tol = world.arena, world.locate_tolerance
@@ -422,6 +432,7 @@ def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:
         "definition": sim.definition,
         "backend": sim.backend,
         "partition_options": sim.partition_options(),
+        "communication_radius": scenario.communication_radii,
     }
 
 

@@ -26,6 +26,17 @@ class ControllerConfig:
     """
 
     gain: float = setting(1.0, "The gain k.", unit="1/s", positive=True, alias="gain")
+    communication_radius: float | None = setting(
+        None,
+        "Each robot hears only the robots within this distance and its cell is cut to the disc "
+        "of half this radius around it (the r-limited cells: a decentralised controller); none "
+        "for the centralised partition.",
+        unit="m",
+        kind="number",
+        positive=True,
+        maximum=1e6,
+        alias="communication_radius",
+    )
 
     def __post_init__(self) -> None:
         validate(self)

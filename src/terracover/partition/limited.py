@@ -112,8 +112,9 @@ def radii(radius: ArrayLike | None, n: int) -> FloatArray:
     if radius is None:
         return np.full(n, np.inf)
     try:
-        arr = np.array(radius, dtype=object)
-        arr = np.where(np.equal(arr, None), np.inf, arr).astype(float)
+        obj = np.array(radius, dtype=object)
+        arr = np.array([np.inf if v is None else v for v in obj.ravel()], dtype=float)
+        arr = arr.reshape(obj.shape)
     except (TypeError, ValueError) as exc:
         raise ArgumentError(f"communication radius must be numbers (m): {exc}") from None
     if arr.ndim == 0:
@@ -240,9 +241,10 @@ def limited_regions(
     use = competes & ~near
     p_job, p_nb = nb_job[use], nb[use]
     normal = positions[p_nb] - positions[job_robot[p_job]]
-    offset = 0.5 * (np.einsum("ij,ij->i", positions[p_nb], positions[p_nb]) - np.einsum(
-        "ij,ij->i", positions[job_robot[p_job]], positions[job_robot[p_job]]
-    ))
+    offset = 0.5 * (
+        np.einsum("ij,ij->i", positions[p_nb], positions[p_nb])
+        - np.einsum("ij,ij->i", positions[job_robot[p_job]], positions[job_robot[p_job]])
+    )
     plane_n = np.bincount(p_job, minlength=k).astype(np.intp)
     plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
     # The competitors' cell in the arena's box; the disc polygon where that reaches beyond R.
@@ -415,7 +417,7 @@ def masked_labels(
     out[np.flatnonzero(ok)[d2 > half[f] ** 2]] = -1
     keep = out >= 0
     x, y, w, g = points[keep, 0], points[keep, 1], weight[keep], out[keep]
-    sums = np.stack(
+    sums: FloatArray = np.stack(
         [np.bincount(g, w * v, minlength=k) for v in (np.ones_like(x), x, y, x * x, x * y, y * y)]
-    )
+    ).astype(float)
     return out, sums

@@ -182,6 +182,12 @@ class Scenario:
         k = self.controller.gain
         return np.array([k if r.gain is None else r.gain for r in self.team], dtype=float)
 
+    @property
+    def communication_radii(self) -> NDArray[np.float64] | None:
+        """``(n,)`` communication radii (m), ``None`` if centralised (no radius set)."""
+        r = self.controller.communication_radius
+        return None if r is None else np.full(len(self.team), r)
+
     def locate_team(self) -> NDArray[np.intp]:
         """Each robot's accessible domain; errors name the robot's entry in the file.
 

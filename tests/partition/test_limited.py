@@ -1,0 +1,176 @@
+"""r-limited cells (limited communication): against independent references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import terracover as tc
+from terracover.errors import ArgumentError
+from terracover.partition import make_partitioner
+from terracover.partition.limited import LimitedPartitioner, communication_graph, disc_sides
+from terracover.partition.quadrature import polygon_moments
+from terracover.partition.raster import pixel_centres
+
+SCENARIO = tc.load_scenario("paper-exp2")
+WORLD = SCENARIO.world
+ARENA = WORLD.arena
+DIAGONAL = math.hypot(ARENA.width, ARENA.height)
+CASES = [(b, d) for b in ("exact", "grid") for d in ("capable", "paper")]
+PARTITIONERS = {c: make_partitioner(WORLD, *c) for c in CASES}
+
+
+def team(n: int, seed: int) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """``n`` robots of paper-exp2's species, uniform in their accessible domains."""
+    rng = np.random.default_rng(seed)
+    species, points = [], []
+    for k in range(n):
+        name = ("rabbit", "turtle")[k % 2]
+        domains = [d for d in WORLD.domains if d.species == name]
+        region = shapely.buffer(domains[rng.integers(len(domains))].geometry, -1e-3)
+        x0, y0, x1, y1 = region.bounds
+        while True:
+            q = rng.uniform([x0, y0], [x1, y1])
+            if region.contains(shapely.Point(q)):
+                break
+        species.append(name)
+        points.append(q)
+    p = np.array(points)
+    return species, p, WORLD.locate(species, p)
+
+
+def polygon_disc(centre: np.ndarray, radius: float) -> shapely.Polygon:
+    """The inscribed regular polygon the module integrates, built here from its definition."""
+    n = disc_sides()
+    t = 2.0 * np.pi * np.arange(n) / n
+    return shapely.Polygon(centre + radius * np.column_stack([np.cos(t), np.sin(t)]))
+
+
+@pytest.mark.parametrize(("backend", "definition"), CASES)
+def test_a_radius_beyond_twice_the_diagonal_is_the_centralised_partition(
+    backend: str, definition: str
+) -> None:
+    _, p, acc = team(24, 1)
+    inner = PARTITIONERS[(backend, definition)]
+    central = inner(p, acc)
+    limited = LimitedPartitioner(inner, 2.0 * DIAGONAL * 1.0001)(p, acc)
+    np.testing.assert_allclose(limited.mass, central.mass, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(limited.centroid, central.centroid, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(limited.cost, central.cost, rtol=1e-10, atol=1e-13)
+
+
+@pytest.mark.parametrize("definition", ["capable", "paper"])
+@pytest.mark.parametrize("radius", [1.5, 0.6, 0.25])
+def test_exact_cells_are_the_centralised_cells_cut_to_the_disc(
+    definition: str, radius: float
+) -> None:
+    _, p, acc = team(20, 2)
+    inner = PARTITIONERS[("exact", definition)]
+    central = inner(p, acc)
+    limited = LimitedPartitioner(inner, radius)(p, acc)
+    ref = np.array(
+        [
+            shapely.intersection(c, polygon_disc(q, radius / 2))
+            for c, q in zip(central.cells, p, strict=True)
+        ],
+        dtype=object,
+    )
+    for i, (got, want) in enumerate(zip(limited.cells, ref, strict=True)):
+        assert shapely.symmetric_difference(got, want).area <= 1e-9, i
+        # No cell reaches beyond r/2 of its robot.
+        if not got.is_empty:
+            assert shapely.hausdorff_distance(got, shapely.Point(p[i])) <= radius / 2 + 1e-12
+    m = polygon_moments(ref, WORLD.density)
+    np.testing.assert_allclose(limited.mass, m.mass, rtol=1e-7, atol=1e-12)
+
+
+@pytest.mark.parametrize("definition", ["capable", "paper"])
+def test_grid_cells_are_its_raster_cut_to_the_disc(definition: str) -> None:
+    _, p, acc = team(20, 3)
+    radius = 0.5
+    inner = PARTITIONERS[("grid", definition)]
+    central = inner(p, acc).raster().owner.ravel()
+    limited = LimitedPartitioner(inner, radius)(p, acc)
+    owner = limited.raster().owner.ravel()
+    assert limited.extent is not None and limited.raster_shape is not None
+    centres = pixel_centres(limited.extent, limited.raster_shape)
+    mine = owner >= 0
+    d = np.hypot(*(centres[mine] - p[owner[mine]]).T)
+    assert (d <= radius / 2 + 1e-12).all()
+    # Exactly the centralised raster cells within r/2 of their robot.
+    keep = central >= 0
+    keep[keep] = np.hypot(*(centres[keep] - p[central[keep]]).T) <= radius / 2
+    np.testing.assert_array_equal(owner, np.where(keep, central, -1))
+
+
+@pytest.mark.parametrize("definition", ["capable", "paper"])
+def test_each_robot_needs_only_the_robots_within_its_radius(definition: str) -> None:
+    _, p, acc = team(30, 4)
+    radius = 0.7
+    inner = PARTITIONERS[("exact", definition)]
+    full = LimitedPartitioner(inner, radius)(p, acc)
+    graph = communication_graph(p, radius)
+    for i in range(0, 30, 5):
+        local = np.concatenate([[i], graph[graph[:, 0] == i, 1]])
+        alone = LimitedPartitioner(inner, radius)(p[local], acc[local])
+        assert alone.mass[0] == pytest.approx(full.mass[i], rel=1e-9, abs=1e-14)
+        np.testing.assert_allclose(alone.centroid[0], full.centroid[i], rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 3.0), st.floats(0.0, 2.0)), min_size=0, max_size=40, unique=True
+    ),
+    st.lists(st.floats(0.05, 4.0), min_size=40, max_size=40),
+    st.booleans(),
+)
+def test_the_communication_graph_is_all_pairs_within_each_radius(
+    points: list[tuple[float, float]], radius: list[float], one: bool
+) -> None:
+    p = np.array(points, dtype=float).reshape(-1, 2)
+    r = np.full(len(p), radius[0]) if one else np.array(radius[: len(p)])
+    got = {tuple(e) for e in communication_graph(p, r).tolist()}
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    want = {(i, j) for i in range(len(p)) for j in range(len(p)) if i != j and d[i, j] <= r[i]}
+    assert got == want
+
+
+def test_bad_radii_are_refused() -> None:
+    _, p, acc = team(3, 5)
+    with pytest.raises(ArgumentError, match="robot 1"):
+        LimitedPartitioner(PARTITIONERS[("exact", "capable")], [0.5, -1.0, 0.5])(p, acc)
+    with pytest.raises(ArgumentError, match="one per robot"):
+        LimitedPartitioner(PARTITIONERS[("exact", "capable")], [0.5, 0.5])(p, acc)
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(0.05, 2.0 * DIAGONAL), st.sampled_from(CASES))
+def test_the_terrain_guarantee_holds_for_any_radius(radius: float, case: tuple[str, str]) -> None:
+    backend, definition = case
+    sc = SCENARIO.with_settings(
+        communication_radius=radius,
+        **{"simulation.backend": backend, "simulation.partition": definition},
+    )
+    ctrl = tc.Controller(sc)
+    domains = [WORLD.domains[int(d)].geometry for d in ctrl.access]
+    p = sc.positions
+    for _ in range(8):
+        cmd = ctrl.step(p)
+        assert (cmd.h >= 0.0).all()
+        p = p + ctrl.dt * cmd.velocity
+        out = shapely.distance(np.array(domains, dtype=object), shapely.points(p))
+        assert (out <= WORLD.locate_tolerance).all()  # zero terrain violations
+    # Every r-limited cell lies in its robot's accessible domain and its disc.
+    # (The grid's cells are unions of raster cells: up to a raster cell's diagonal more.)
+    slack = 1e-6 if backend == "exact" else 0.01
+    for i, cell in enumerate(cmd.partition.cells):
+        if not cell.is_empty:
+            assert shapely.difference(cell, shapely.buffer(domains[i], slack)).area <= 1e-9
+            reach = shapely.hausdorff_distance(cell, shapely.Point(cmd.partition.positions[i]))
+            assert reach <= radius / 2 + slack
