@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -16,6 +17,7 @@ from terracover.partition import make_partitioner
 from terracover.partition.limited import LimitedPartitioner, communication_graph, disc_sides
 from terracover.partition.quadrature import polygon_moments
 from terracover.partition.raster import pixel_centres
+from terracover.scenario.load import dump_scenario, scenario_from_text
 
 SCENARIO = tc.load_scenario("paper-exp2")
 WORLD = SCENARIO.world
@@ -174,3 +176,17 @@ def test_the_terrain_guarantee_holds_for_any_radius(radius: float, case: tuple[s
             assert shapely.difference(cell, shapely.buffer(domains[i], slack)).area <= 1e-9
             reach = shapely.hausdorff_distance(cell, shapely.Point(cmd.partition.positions[i]))
             assert reach <= radius / 2 + slack
+
+
+def test_a_species_radius_overrides_the_controllers() -> None:
+    text = SCENARIO.to_data()
+    text["species"]["turtle"]["communication_radius"] = 0.4
+    text["controller"]["communication_radius"] = 0.9
+    sc = scenario_from_text(json.dumps(text))
+    assert sc.species[1].communication_radius == 0.4
+    assert scenario_from_text(dump_scenario(sc)).communication_radii is not None  # round trip
+    radius = sc.communication_radii
+    assert radius is not None
+    want = [0.4 if s == "turtle" else 0.9 for s in sc.species_of_team]
+    np.testing.assert_array_equal(radius, want)
+    assert SCENARIO.communication_radii is None  # centralised unless a radius is set

@@ -185,6 +185,14 @@ YAML_CASES = [
         edit("controller: {gain: 1.0}", "controller: {gain: 1.0, communication_radius: near}"),
         "s.yaml:19:47: controller.communication_radius: expected a number, found a string ('near')",
     ),
+    (
+        "species-communication-radius-zero",
+        edit(
+            "rabbit: {terrains: [ground]}", "rabbit: {terrains: [ground], communication_radius: 0}"
+        ),
+        "s.yaml:10:54: species.rabbit.communication_radius: expected a number > 0 and <= 1e+06, "
+        "found 0",
+    ),
     # missing keys
     (
         "missing-team",

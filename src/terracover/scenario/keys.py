@@ -36,6 +36,7 @@ from terracover.settings import Key, keys_of
 from terracover.simulate import SimulationConfig
 from terracover.world.arena import ROBOTARIUM
 from terracover.world.polygonize import DEFAULT_RESOLUTION, DEFAULT_TOLERANCE
+from terracover.world.species import Species
 
 __all__ = [
     "CONFIGS",
@@ -343,6 +344,7 @@ _STRUCTURE = [
                 min_items=1,
                 max_items=LIMITS["terrains"],
             ),
+            *keys_of(Species),
         ),
     ),
     Section(

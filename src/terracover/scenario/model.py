@@ -184,9 +184,16 @@ class Scenario:
 
     @property
     def communication_radii(self) -> NDArray[np.float64] | None:
-        """``(n,)`` communication radii (m), ``None`` if centralised (no radius set)."""
-        r = self.controller.communication_radius
-        return None if r is None else np.full(len(self.team), r)
+        """``(n,)`` communication radii (m): the species' own, else ``controller``'s.
+
+        ``inf`` for a robot that hears all; ``None`` if every robot does (centralised).
+        """
+        default = self.controller.communication_radius
+        own = {s.name: s.communication_radius for s in self.species}
+        r = [own.get(t.species) or default for t in self.team]
+        if all(v is None for v in r):
+            return None
+        return np.array([np.inf if v is None else v for v in r], dtype=float)
 
     def locate_team(self) -> NDArray[np.intp]:
         """Each robot's accessible domain; errors name the robot's entry in the file.
@@ -341,7 +348,7 @@ class Scenario:
             "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
             "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
             **self._terrain_data(),
-            "species": {s.name: {"terrains": list(s.terrains)} for s in self.species},
+            "species": {s.name: {"terrains": list(s.terrains)} | to_data(s) for s in self.species},
             "density": density_to_data(self.density),
             "team": [
                 {"species": r.species, "position": list(r.position)}

@@ -181,7 +181,12 @@ def _species(r: Reader, value: Any, terrains: list[str]) -> tuple[Species, ...]:
             if tn in names:
                 raise r.fail(tp, f"expected each terrain once, found {tn!r} twice")
             names.append(tn)
-        out.append(Species(name, tuple(names)))
+        own = {
+            k.field: r.check((*p, k.name), s[k.name], k)
+            for k in SECTIONS["species"].keys[1:]  # after "terrains": Species' declared settings
+            if k.name in s
+        }
+        out.append(Species(name, tuple(names), **own))
     return tuple(out)
 
 

@@ -20,6 +20,7 @@ from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import ArgumentError, TerrainError
 from terracover.expr import Inequality
+from terracover.settings import setting, validate
 from terracover.world.terrain import Terrain, TerrainComponent, _solid
 
 __all__ = ["AccessibleDomain", "Constraint", "Species", "adjacency", "build_domains"]
@@ -37,8 +38,17 @@ class Species:
 
     name: str
     terrains: tuple[str, ...]
+    communication_radius: float | None = setting(
+        None,
+        "This species' own communication radius (default: controller.communication_radius).",
+        unit="m",
+        kind="number",
+        positive=True,
+        maximum=1e6,
+    )
 
     def __post_init__(self) -> None:
+        validate(self)
         if not isinstance(self.name, str) or not self.name.strip():
             raise TerrainError(f"a species needs a non-empty name, got {self.name!r}")
         terrains = self.terrains
