@@ -64,6 +64,7 @@ from terracover.partition.base import MERGE_DISTANCE, Partition, Partitioner
 from terracover.partition.clip import clip_rings
 from terracover.partition.pieces import INSIDE, MIXED, PieceIndex
 from terracover.partition.quadrature import Moments, oriented_ring_moments, polygon_moments
+from terracover.world.arena import Arena
 from terracover.world.world import World
 
 __all__ = [
@@ -192,6 +193,93 @@ def _starts(rid: IntArray, k: int) -> IntArray:
     return np.searchsorted(rid, np.arange(k + 1)).astype(np.intp)
 
 
+def _mask(which: IntArray, k: int) -> NDArray[np.bool_]:
+    """``(k,)``: True at ``which``."""
+    out = np.zeros(k, dtype=bool)
+    out[which] = True
+    return out
+
+
+def _ring_max(values: FloatArray, rid: IntArray, k: int) -> FloatArray:
+    """The largest of ``values`` on each of ``k`` rings (each contiguous in ``rid``), else 0."""
+    out = np.zeros(k)
+    if len(rid):
+        cut = np.flatnonzero(np.diff(rid)) + 1
+        start = np.concatenate([[0], cut])
+        out[rid[start]] = np.maximum.reduceat(values, start)
+    return out
+
+
+#: Competitors every job is first clipped by: each robot's nearest robots (see limited_regions).
+_NEAREST = 12
+
+
+def _regions(
+    positions: FloatArray,
+    R: FloatArray,
+    reach: NDArray[np.bool_],
+    job_robot: IntArray,
+    job_atom: IntArray,
+    jobs: IntArray,
+    indptr: IntArray,
+    nbrs: IntArray,
+    definition: str,
+    arena: Arena,
+) -> tuple[FloatArray, IntArray, FloatArray]:
+    """The convex regions of ``jobs`` against the candidates ``nbrs[indptr[i]:indptr[i + 1]]``
+    of their robots: the arena's box, or the disc polygon where that reaches beyond ``R``, cut
+    by the competitors' half-planes. Returns their vertices, each vertex's job (an index into
+    ``jobs``) and each job's share (robots at one place share what they can all reach)."""
+    k = len(jobs)
+    robot, atom = job_robot[jobs], job_atom[jobs]
+    deg = indptr[robot + 1] - indptr[robot]
+    at = np.repeat(indptr[robot] - np.cumsum(deg) + deg, deg) + np.arange(int(deg.sum()))
+    nb_job = np.repeat(np.arange(k), deg)
+    nb = nbrs[at]
+    pi, pj = positions[robot[nb_job]], positions[nb]
+    near = np.hypot(*(pj - pi).T) <= MERGE_DISTANCE
+    reaches = reach[nb, atom[nb_job]]
+    competes = reaches if definition == "capable" else np.ones(len(nb), dtype=bool)
+    share: FloatArray = (1.0 / (1.0 + np.bincount(nb_job[near & reaches], minlength=k))).astype(
+        float
+    )
+    use = competes & ~near
+    p_job, p_nb = nb_job[use], nb[use]
+    normal = positions[p_nb] - positions[robot[p_job]]
+    offset = 0.5 * (
+        np.einsum("ij,ij->i", positions[p_nb], positions[p_nb])
+        - np.einsum("ij,ij->i", positions[robot[p_job]], positions[robot[p_job]])
+    )
+    plane_n = np.bincount(p_job, minlength=k).astype(np.intp)
+    plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
+    a = arena
+    box = np.array([[a.xmin, a.ymin], [a.xmax, a.ymin], [a.xmax, a.ymax], [a.xmin, a.ymax]])
+    cell, cell_rid = clip_rings(
+        np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
+    )
+    centre = positions[robot]
+    far = np.zeros(k)
+    if len(cell_rid):
+        far = _ring_max(np.hypot(*(cell - centre[cell_rid]).T), cell_rid, k)
+    cut = np.flatnonzero(far > R[robot])
+    sides = disc_sides()
+    disc, disc_rid = clip_rings(
+        _disc_ring(centre[cut], R[robot[cut]], sides),
+        np.repeat(np.arange(len(cut)), sides),
+        plane_lo[cut],
+        plane_n[cut],
+        normal,
+        offset,
+    )
+    keep = ~_mask(cut, k)[cell_rid]
+    coords: FloatArray = np.concatenate([cell[keep], disc])
+    return (
+        coords,
+        np.concatenate([cell_rid[keep], cut[disc_rid]]).astype(np.intp),
+        share,
+    )
+
+
 def limited_regions(
     world: World,
     positions: FloatArray,
@@ -225,50 +313,57 @@ def limited_regions(
     )
     job_robot, job_atom = np.nonzero(reach & meets)
     k = len(job_robot)
-    # Each job's competitors: the robots its robot hears (that reach its atom, under capable).
-    graph = communication_graph(positions, np.minimum(radius, 2.0 * big))
-    indptr = np.searchsorted(graph[:, 0], np.arange(n + 1))
-    deg = np.diff(indptr)[job_robot]
-    at = np.repeat(indptr[job_robot] - np.cumsum(deg) + deg, deg) + np.arange(int(deg.sum()))
-    nb_job = np.repeat(np.arange(k), deg)
-    nb = graph[at, 1]
-    pi, pj = positions[job_robot[nb_job]], positions[nb]
-    near = np.hypot(*(pj - pi).T) <= MERGE_DISTANCE
-    competes = reach[nb, job_atom[nb_job]] if definition == "capable" else np.ones(len(nb), bool)
-    # Robots at one place share what several of them can reach.
-    tied = near & reach[nb, job_atom[nb_job]]
-    share = 1.0 / (1.0 + np.bincount(nb_job[tied], minlength=k))
-    use = competes & ~near
-    p_job, p_nb = nb_job[use], nb[use]
-    normal = positions[p_nb] - positions[job_robot[p_job]]
-    offset = 0.5 * (
-        np.einsum("ij,ij->i", positions[p_nb], positions[p_nb])
-        - np.einsum("ij,ij->i", positions[job_robot[p_job]], positions[job_robot[p_job]])
+    # Each job's competitors: the robots its robot hears (under capable, those that reach its
+    # atom). First the nearest few only; a competitor farther than twice the farthest point of
+    # the region they leave cannot cut it (its bisector is farther than that point), so only
+    # jobs whose region reaches beyond half the distance to the last of them look farther.
+    heard = np.minimum(radius, 2.0 * big)
+    tree = cKDTree(positions)
+    few = min(_NEAREST, n - 1)
+    if few > 0:
+        d, nbr = tree.query(positions, few + 1)
+        d, nbr = d.reshape(n, -1), nbr.reshape(n, -1)
+        last = np.where(few == n - 1, np.inf, d[:, -1])
+        mine = (nbr != np.arange(n)[:, None]) & (d <= heard[:, None])
+        rows, cols = np.nonzero(mine)
+        indptr = np.searchsorted(rows, np.arange(n + 1))
+        nbrs = nbr[rows, cols]
+    else:
+        last = np.full(n, np.inf)
+        indptr, nbrs = np.zeros(n + 1, dtype=np.intp), np.empty(0, dtype=np.intp)
+    jobs = np.arange(k)
+    region, region_rid, share = _regions(
+        positions, R, reach, job_robot, job_atom, jobs, indptr, nbrs, definition, a
     )
-    plane_n = np.bincount(p_job, minlength=k).astype(np.intp)
-    plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
-    # The competitors' cell in the arena's box; the disc polygon where that reaches beyond R.
-    box = np.array([[a.xmin, a.ymin], [a.xmax, a.ymin], [a.xmax, a.ymax], [a.xmin, a.ymax]])
-    cell, cell_rid = clip_rings(
-        np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
-    )
-    centre = positions[job_robot]
     far = np.zeros(k)
-    if len(cell_rid):
-        np.maximum.at(far, cell_rid, np.hypot(*(cell - centre[cell_rid]).T))
-    cut = np.flatnonzero(far > R[job_robot])
-    sides = disc_sides()
-    disc, disc_rid = clip_rings(
-        _disc_ring(centre[cut], R[job_robot[cut]], sides),
-        np.repeat(np.arange(len(cut)), sides),
-        plane_lo[cut],
-        plane_n[cut],
-        normal,
-        offset,
-    )
-    keep = ~np.isin(cell_rid, cut)
-    region = np.concatenate([cell[keep], disc])
-    region_rid = np.concatenate([cell_rid[keep], cut[disc_rid]])
+    if len(region_rid):
+        far = _ring_max(np.hypot(*(region - positions[job_robot[region_rid]]).T), region_rid, k)
+    reach_out = np.minimum(heard[job_robot], 2.0 * far)
+    again = np.flatnonzero(reach_out > last[job_robot])
+    if len(again):
+        robots, inv = np.unique(job_robot[again], return_inverse=True)
+        wide = np.zeros(len(robots))
+        np.maximum.at(wide, inv, reach_out[again])
+        found = tree.query_ball_point(positions[robots], wide, return_sorted=False)
+        count = np.zeros(n, dtype=np.intp)
+        count[robots] = [len(x) for x in found]
+        indptr = np.zeros(n + 1, dtype=np.intp)
+        np.cumsum(count, out=indptr[1:])
+        nbrs = np.concatenate([np.asarray(x, dtype=np.intp) for x in found])
+        nbrs_robot = np.repeat(np.arange(n), count)
+        keep_nb = nbrs != nbrs_robot
+        # Re-index the lists without the robots themselves.
+        count = np.bincount(nbrs_robot[keep_nb], minlength=n)
+        indptr = np.zeros(n + 1, dtype=np.intp)
+        np.cumsum(count, out=indptr[1:])
+        nbrs = nbrs[keep_nb]
+        wider, wider_rid, wider_share = _regions(
+            positions, R, reach, job_robot, job_atom, again, indptr, nbrs, definition, a
+        )
+        keep = ~_mask(again, k)[region_rid]
+        region = np.concatenate([region[keep], wider])
+        region_rid = np.concatenate([region_rid[keep], again[wider_rid]])
+        share[again] = wider_share
     by = np.argsort(region_rid, kind="stable")
     region, region_rid = region[by], region_rid[by]
     first = _starts(region_rid, k)
@@ -299,7 +394,7 @@ def limited_regions(
         status[jobs] = idx.classify(bounds[jobs])
         inside = jobs[status[jobs] == INSIDE]
         if len(inside):
-            sel = np.isin(region_rid, inside)
+            sel = _mask(inside, k)[region_rid]
             rid = np.searchsorted(inside, region_rid[sel])
             lines.append((region[sel], rid, inside))
         mixed = jobs[status[jobs] == MIXED]
@@ -335,7 +430,7 @@ def limited_regions(
         out[:] = [shapely.Polygon()] * k
         ok = np.flatnonzero(has & ((status == INSIDE) | (status == MIXED)))
         if len(ok):
-            sel = np.isin(region_rid, ok)
+            sel = _mask(ok, k)[region_rid]
             rings = shapely.linearrings(region[sel], indices=np.searchsorted(ok, region_rid[sel]))
             out[ok] = shapely.polygons(rings)
             mixed = ok[status[ok] == MIXED]
