@@ -16,6 +16,7 @@ from terracover.viz.animate import (
     require_video,
     video_available,
 )
+from terracover.viz.communication import plot_communication
 from terracover.viz.figures import (
     SPECIES_COLORS,
     TERRAIN_COLORS,
@@ -37,6 +38,7 @@ __all__ = [
     "animate",
     "animation_file",
     "frame_indices",
+    "plot_communication",
     "plot_cost",
     "plot_final",
     "plot_initial",
