@@ -210,7 +210,7 @@ def _ring_max(values: FloatArray, rid: IntArray, k: int) -> FloatArray:
     return out
 
 
-#: Competitors every job is first clipped by: each robot's nearest robots (see limited_regions).
+#: Competitors every job is first clipped by: its robot's nearest robots (see limited_regions).
 _NEAREST = 12
 
 
@@ -314,56 +314,44 @@ def limited_regions(
     job_robot, job_atom = np.nonzero(reach & meets)
     k = len(job_robot)
     # Each job's competitors: the robots its robot hears (under capable, those that reach its
-    # atom). First the nearest few only; a competitor farther than twice the farthest point of
-    # the region they leave cannot cut it (its bisector is farther than that point), so only
-    # jobs whose region reaches beyond half the distance to the last of them look farther.
+    # atom). First its robot's nearest few only: a competitor farther than twice the farthest
+    # point of the region they leave cannot cut it (its bisector is farther than that point),
+    # so only jobs whose region reaches beyond half the distance to the last of them take the
+    # nearest four times as many, and so on.
     heard = np.minimum(radius, 2.0 * big)
     tree = cKDTree(positions)
-    few = min(_NEAREST, n - 1)
-    if few > 0:
-        d, nbr = tree.query(positions, few + 1)
-        d, nbr = d.reshape(n, -1), nbr.reshape(n, -1)
-        last = np.where(few == n - 1, np.inf, d[:, -1])
-        mine = (nbr != np.arange(n)[:, None]) & (d <= heard[:, None])
-        rows, cols = np.nonzero(mine)
-        indptr = np.searchsorted(rows, np.arange(n + 1))
-        nbrs = nbr[rows, cols]
-    else:
-        last = np.full(n, np.inf)
-        indptr, nbrs = np.zeros(n + 1, dtype=np.intp), np.empty(0, dtype=np.intp)
-    jobs = np.arange(k)
-    region, region_rid, share = _regions(
-        positions, R, reach, job_robot, job_atom, jobs, indptr, nbrs, definition, a
-    )
-    far = np.zeros(k)
-    if len(region_rid):
-        far = _ring_max(np.hypot(*(region - positions[job_robot[region_rid]]).T), region_rid, k)
-    reach_out = np.minimum(heard[job_robot], 2.0 * far)
-    again = np.flatnonzero(reach_out > last[job_robot])
-    if len(again):
-        robots, inv = np.unique(job_robot[again], return_inverse=True)
-        wide = np.zeros(len(robots))
-        np.maximum.at(wide, inv, reach_out[again])
-        found = tree.query_ball_point(positions[robots], wide, return_sorted=False)
+    share = np.ones(k)
+    parts: list[tuple[FloatArray, IntArray]] = []
+    todo = np.arange(k)
+    few = _NEAREST
+    while len(todo):
+        robots = np.unique(job_robot[todo])
+        m = min(few, n - 1)
         count = np.zeros(n, dtype=np.intp)
-        count[robots] = [len(x) for x in found]
+        last = np.full(n, np.inf)
+        nbrs = np.empty(0, dtype=np.intp)
+        if m > 0:
+            d, nbr = tree.query(positions[robots], m + 1)
+            d, nbr = d.reshape(len(robots), -1), nbr.reshape(len(robots), -1)
+            if m < n - 1:
+                last[robots] = d[:, -1]
+            ok = (nbr != robots[:, None]) & (d <= heard[robots, None])
+            count[robots] = ok.sum(axis=1)
+            nbrs = nbr[ok].astype(np.intp)
         indptr = np.zeros(n + 1, dtype=np.intp)
         np.cumsum(count, out=indptr[1:])
-        nbrs = np.concatenate([np.asarray(x, dtype=np.intp) for x in found])
-        nbrs_robot = np.repeat(np.arange(n), count)
-        keep_nb = nbrs != nbrs_robot
-        # Re-index the lists without the robots themselves.
-        count = np.bincount(nbrs_robot[keep_nb], minlength=n)
-        indptr = np.zeros(n + 1, dtype=np.intp)
-        np.cumsum(count, out=indptr[1:])
-        nbrs = nbrs[keep_nb]
-        wider, wider_rid, wider_share = _regions(
-            positions, R, reach, job_robot, job_atom, again, indptr, nbrs, definition, a
+        got, rid, got_share = _regions(
+            positions, R, reach, job_robot, job_atom, todo, indptr, nbrs, definition, a
         )
-        keep = ~_mask(again, k)[region_rid]
-        region = np.concatenate([region[keep], wider])
-        region_rid = np.concatenate([region_rid[keep], again[wider_rid]])
-        share[again] = wider_share
+        far = _ring_max(np.hypot(*(got - positions[job_robot[todo[rid]]]).T), rid, len(todo))
+        more = np.minimum(heard[job_robot[todo]], 2.0 * far) > last[job_robot[todo]]
+        done = ~more[rid]
+        parts.append((got[done], todo[rid[done]]))
+        share[todo[~more]] = got_share[~more]
+        todo = todo[more]
+        few *= 4
+    region = np.concatenate([c for c, _ in parts])
+    region_rid = np.concatenate([r for _, r in parts]).astype(np.intp)
     by = np.argsort(region_rid, kind="stable")
     region, region_rid = region[by], region_rid[by]
     first = _starts(region_rid, k)
