@@ -218,3 +218,19 @@ def test_every_named_dynamics_can_be_built():
     base = load_scenario("paper-exp2")
     for kind in DYNAMICS:
         assert base.with_settings(dynamics=kind).dynamics.kind == kind
+
+
+def test_the_communication_radius_is_a_study_parameter(tmp_path):
+    study = make_study(
+        tmp_path,
+        "name: comm\nbase: paper-exp2\nfixed: {steps: 5}\n"
+        "grid:\n  communication_radius: [0.5, 1.0, 8.0]\n",
+    )
+    assert study.varied == ("communication_radius",)
+    assert [r.params["communication_radius"] for r in study.runs()] == [0.5, 1.0, 8.0]
+    with pytest.raises(ScenarioError, match=r"communication_radius\[1\]: expected a number > 0"):
+        make_study(
+            tmp_path,
+            "name: comm\nbase: paper-exp2\ngrid:\n  communication_radius: [0.5, -1.0]\n",
+            "bad.yaml",
+        )
