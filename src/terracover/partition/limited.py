@@ -25,9 +25,12 @@ in the centralised partition; they are in ``N_i`` too. ∎
 
 So with ``r_i`` at least twice the arena's diagonal every disc holds the arena and the r-limited
 cells are the centralised ones; as ``r_i`` shrinks no cell reaches farther than ``r_i / 2`` from
-its robot. The robots within ``r`` are found with a k-d tree
-(:func:`communication_graph`: ``scipy.spatial.cKDTree.sparse_distance_matrix``, ``O(n log n)``
-for bounded degree), never by all pairs.
+its robot. Neighbours are found with a k-d tree (``scipy.spatial.cKDTree``), never by all
+pairs: the cells need only the heard robots that can cut them, so each robot first takes its
+12 nearest (those within its radius), and only a robot whose region reaches farther than half
+the distance to the last of them takes 4 times as many, and so on (a robot farther than twice
+the farthest point of a region holding the cell cannot cut the cell); the whole graph, for
+figures and counts, is :func:`communication_graph`.
 
 **The disc.** ``B(p_i, R)`` is integrated as its inscribed regular polygon with
 :func:`disc_sides` vertices: the least number for which the sagitta ``R (1 - cos(pi / N))`` is
