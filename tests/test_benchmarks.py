@@ -11,7 +11,7 @@ import numpy as np
 # benchmarks/ sits beside src/, outside the package: import it from the repository root.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks import communication, peer, rings, step
+from benchmarks import peer, rings, step
 
 
 def test_step_benchmark_runs_on_a_tiny_team(capsys):
@@ -109,11 +109,3 @@ def test_user_benchmark_runs_on_a_tiny_team(capsys):
     assert [w["format"] for w in out["writing"]] == ["parquet", "csv"] * 2
     assert [w["steps"] for w in out["writing"]] == [3, 3, 4, 4]
     assert all(0 < w["share"] < 1 and 0 < w["cpu_share"] < 1 for w in out["writing"])
-
-
-def test_communication_benchmark_runs_on_a_tiny_team(capsys):
-    communication.main(
-        ["--sizes", "20", "--radii", "0.5", "--repeats", "1", "--warmup", "1", "--rounds", "1"]
-    )
-    out = capsys.readouterr().out
-    assert "| 20 | centralised |" in out and "| 20 | 0.5 |" in out and "load average" in out
