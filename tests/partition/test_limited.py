@@ -66,12 +66,16 @@ def test_a_radius_beyond_twice_the_diagonal_is_the_centralised_partition(
     np.testing.assert_allclose(limited.cost, central.cost, rtol=1e-10, atol=1e-13)
 
 
-@pytest.mark.parametrize("definition", ["capable", "paper"])
-@pytest.mark.parametrize("radius", [1.5, 0.6, 0.25])
+@settings(max_examples=15, deadline=None)
+@given(
+    st.floats(0.1, 2.5 * DIAGONAL),
+    st.sampled_from(["capable", "paper"]),
+    st.integers(0, 2**16),
+)
 def test_exact_cells_are_the_centralised_cells_cut_to_the_disc(
-    definition: str, radius: float
+    radius: float, definition: str, seed: int
 ) -> None:
-    _, p, acc = team(20, 2)
+    _, p, acc = team(20, seed)
     inner = PARTITIONERS[("exact", definition)]
     central = inner(p, acc)
     limited = LimitedPartitioner(inner, radius)(p, acc)
