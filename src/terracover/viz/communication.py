@@ -118,6 +118,12 @@ def plot_communication(
     n = ctrl.n
     graph = coo_array((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     groups, _ = connected_components(graph, directed=True, connection="weak")
-    set_title(ax, title, f"Communication graph: {len(mutual) + len(oneway)} links, {groups} groups")
+    links = len(mutual) + len(oneway)
+    set_title(
+        ax,
+        title,
+        f"Communication graph: {links} link{'s' * (links != 1)}, "
+        f"{groups} group{'s' * (groups != 1)}",
+    )
     legend_above(ax, [*handles, *species_handles(ctrl.species, palette)])
     return fig
