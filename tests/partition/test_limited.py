@@ -46,9 +46,9 @@ def team(n: int, seed: int) -> tuple[list[str], np.ndarray, np.ndarray]:
     return species, p, WORLD.locate(species, p)
 
 
-def polygon_disc(centre: np.ndarray, radius: float) -> shapely.Polygon:
-    """The inscribed regular polygon the module integrates, built here from its definition."""
-    n = disc_sides()
+def polygon_disc(centre: np.ndarray, radius: float, n: int | None = None) -> shapely.Polygon:
+    """The inscribed regular polygon the module draws (``n`` sides: another one)."""
+    n = disc_sides() if n is None else n
     t = 2.0 * np.pi * np.arange(n) / n
     return shapely.Polygon(centre + radius * np.column_stack([np.cos(t), np.sin(t)]))
 
@@ -91,8 +91,17 @@ def test_exact_cells_are_the_centralised_cells_cut_to_the_disc(
         # No cell reaches beyond r/2 of its robot.
         if not got.is_empty:
             assert shapely.hausdorff_distance(got, shapely.Point(p[i])) <= radius / 2 + 1e-12
-    m = polygon_moments(ref, WORLD.density)
-    np.testing.assert_allclose(limited.mass, m.mass, rtol=1e-7, atol=1e-12)
+    # Masses: inside an atom the disc is integrated exactly (partition.arcs), near a terrain
+    # boundary as the 71-gon; so each lies between the cell cut to the 71-gon and to the circle
+    # (a 20,000-gon here).
+    fine = [
+        shapely.intersection(c, polygon_disc(q, radius / 2, 20000))
+        for c, q in zip(central.cells, p, strict=True)
+    ]
+    low = polygon_moments(ref, WORLD.density).mass
+    high = polygon_moments(np.array(fine, dtype=object), WORLD.density).mass
+    slack = 1e-7 * high + 1e-14  # the 20,000-gon is short of the circle by 1.6e-8
+    assert (limited.mass >= low - slack).all() and (limited.mass <= high + slack).all()
 
 
 @pytest.mark.parametrize("definition", ["capable", "paper"])

@@ -32,23 +32,27 @@ the distance to the last of them takes 4 times as many, and so on (a robot farth
 the farthest point of a region holding the cell cannot cut the cell); the whole graph, for
 figures and counts, is :func:`communication_graph`.
 
-**The disc.** ``B(p_i, R)`` is integrated as its inscribed regular polygon with
-:func:`disc_sides` vertices: the least number for which the sagitta ``R (1 - cos(pi / N))`` is
-at most :data:`DISC_TOLERANCE` ``* R`` (71 sides). Every point of the polygon lies in the disc
-(so no cell reaches beyond ``r_i / 2``), and every point of the disc is within ``1e-3 R`` of
-the polygon: the polygon's area is ``N sin(2 pi / N) / (2 pi) = 1 - 1.3e-3`` of the disc's.
-Only robots whose sub-team cell reaches beyond ``R`` get the polygon at all: for the others the
-disc cuts nothing and the cell is computed as it is.
+**The disc.** Where a cell lies inside one atom (a terrain component), the cell cut to the
+disc is integrated exactly: a polygon plus circular caps, Green's theorem on the arcs
+(:mod:`terracover.partition.arcs`). Where it crosses an atom's boundary, the atom's rings are
+clipped by half-planes, so the disc there is its inscribed regular polygon with
+:func:`disc_sides` vertices: the least number for which the sagitta ``R (1 - cos(pi / N))``
+is at most :data:`DISC_TOLERANCE` ``* R`` (71 sides; its area is ``1 - 1.3e-3`` of the
+disc's). Every point of the polygon lies in the disc, so no cell reaches beyond ``r_i / 2``;
+the cells' polygons (:attr:`Partition.cells`, for figures and ``owner``) use it everywhere.
+Only robots whose cell reaches beyond ``R`` meet the disc at all: for the others it cuts
+nothing and the cell is computed as it is.
 
 **How the exact cells are computed.** For each robot ``i`` and each atom ``a`` of its
 accessible domain that the disc's box meets (the "jobs"), the half-planes of the competitors
-``j in N_i`` (under ``capable`` those that reach ``a``) clip the arena's box; if the result
-reaches beyond ``R`` the disc polygon is clipped instead. That convex region either lies in the
-atom (it is then integrated as it is) or the atom's boundary rings near it are clipped by the
-region's edges (:func:`terracover.partition.clip.clip_rings`); the moments follow by Green's
-theorem on the closed polylines (:func:`terracover.partition.quadrature.oriented_ring_moments`),
-the same integrator as the centralised ``exact`` cells'. The ``grid`` backend masks its own
-raster partition by the discs instead (by the lemma, the same set).
+``j in N_i`` (under ``capable`` those that reach ``a``) clip the arena's box to a convex cell.
+Where the cell (cut to the disc) lies in the atom it is integrated as it is, or with its caps;
+otherwise the atom's boundary rings near it are clipped by the cell's edges (or by those of
+the cell cut to the disc's polygon; :func:`terracover.partition.clip.clip_rings`). The moments
+follow by Green's theorem on the closed polylines
+(:func:`terracover.partition.quadrature.oriented_ring_moments`), the same integrator as the
+centralised ``exact`` cells'. The ``grid`` backend masks its own raster partition by the discs
+instead (by the lemma, the same set).
 """
 
 from __future__ import annotations
@@ -63,10 +67,16 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from terracover.errors import ArgumentError
+from terracover.partition.arcs import Caps, cap_moments, cut_to_disc
 from terracover.partition.base import MERGE_DISTANCE, Partition, Partitioner
 from terracover.partition.clip import clip_rings
 from terracover.partition.pieces import INSIDE, MIXED, PieceIndex
-from terracover.partition.quadrature import Moments, oriented_ring_moments, polygon_moments
+from terracover.partition.quadrature import (
+    Moments,
+    _edge_length,
+    oriented_ring_moments,
+    polygon_moments,
+)
 from terracover.world.arena import Arena
 from terracover.world.world import World
 
@@ -217,9 +227,8 @@ def _ring_max(values: FloatArray, rid: IntArray, k: int) -> FloatArray:
 _NEAREST = 12
 
 
-def _regions(
+def _cells(
     positions: FloatArray,
-    R: FloatArray,
     reach: NDArray[np.bool_],
     job_robot: IntArray,
     job_atom: IntArray,
@@ -229,10 +238,10 @@ def _regions(
     definition: str,
     arena: Arena,
 ) -> tuple[FloatArray, IntArray, FloatArray]:
-    """The convex regions of ``jobs`` against the candidates ``nbrs[indptr[i]:indptr[i + 1]]``
-    of their robots: the arena's box, or the disc polygon where that reaches beyond ``R``, cut
-    by the competitors' half-planes. Returns their vertices, each vertex's job (an index into
-    ``jobs``) and each job's share (robots at one place share what they can all reach)."""
+    """The convex cells of ``jobs`` against the candidates ``nbrs[indptr[i]:indptr[i + 1]]``
+    of their robots: the arena's box cut by the competitors' half-planes. Returns their
+    vertices (counter-clockwise), each vertex's job (an index into ``jobs``) and each job's
+    share (robots at one place share what they can all reach)."""
     k = len(jobs)
     robot, atom = job_robot[jobs], job_atom[jobs]
     deg = indptr[robot + 1] - indptr[robot]
@@ -260,27 +269,39 @@ def _regions(
     cell, cell_rid = clip_rings(
         np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
     )
-    centre = positions[robot]
-    far = np.zeros(k)
-    if len(cell_rid):
-        far = _ring_max(np.hypot(*(cell - centre[cell_rid]).T), cell_rid, k)
-    cut = np.flatnonzero(far > R[robot])
-    sides = disc_sides()
-    disc, disc_rid = clip_rings(
-        _disc_ring(centre[cut], R[robot[cut]], sides),
-        np.repeat(np.arange(len(cut)), sides),
-        plane_lo[cut],
-        plane_n[cut],
-        normal,
-        offset,
-    )
-    keep = ~_mask(cut, k)[cell_rid]
-    coords: FloatArray = np.concatenate([cell[keep], disc])
-    return (
-        coords,
-        np.concatenate([cell_rid[keep], cut[disc_rid]]).astype(np.intp),
-        share,
-    )
+    return cell, cell_rid.astype(np.intp), share
+
+
+def _edges(coords: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArray]:
+    """Each edge of counter-clockwise rings ``coords[first[r]:first[r + 1]]`` as the
+    half-plane ``normal . q <= offset`` holding the ring."""
+    nxt = np.arange(1, len(coords) + 1)
+    some = first[1:] > first[:-1]
+    nxt[first[1:][some] - 1] = first[:-1][some]
+    step = coords[nxt] - coords
+    normal = np.column_stack([step[:, 1], -step[:, 0]])
+    return normal, np.einsum("ij,ij->i", normal, coords)
+
+
+def _sorted(parts: list[tuple[FloatArray, IntArray]]) -> tuple[FloatArray, IntArray]:
+    """Vertices of rings gathered in pieces, sorted by ring (each ring stays in order)."""
+    coords = np.concatenate([c for c, _ in parts])
+    rid = np.concatenate([r for _, r in parts]).astype(np.intp)
+    by = np.argsort(rid, kind="stable")
+    return coords[by], rid[by]
+
+
+def _boxes(coords: FloatArray, first: IntArray, rings: IntArray) -> FloatArray:
+    """``(len(rings), 4)`` bounding boxes of the (non-empty) rings ``rings``."""
+    s = first[rings]
+    return np.column_stack(
+        [
+            np.minimum.reduceat(coords[:, 0], s),
+            np.minimum.reduceat(coords[:, 1], s),
+            np.maximum.reduceat(coords[:, 0], s),
+            np.maximum.reduceat(coords[:, 1], s),
+        ]
+    ).reshape(-1, 4)
 
 
 def limited_regions(
@@ -316,6 +337,7 @@ def limited_regions(
     )
     job_robot, job_atom = np.nonzero(reach & meets)
     k = len(job_robot)
+    centre, Rj = positions[job_robot], R[job_robot]
     # Each job's competitors: the robots its robot hears (under capable, those that reach its
     # atom). First its robot's nearest few only: a competitor farther than twice the farthest
     # point of the region they leave cannot cut it (its bisector is farther than that point),
@@ -343,66 +365,91 @@ def limited_regions(
             nbrs = nbr[ok].astype(np.intp)
         indptr = np.zeros(n + 1, dtype=np.intp)
         np.cumsum(count, out=indptr[1:])
-        got, rid, got_share = _regions(
-            positions, R, reach, job_robot, job_atom, todo, indptr, nbrs, definition, a
+        got, rid, got_share = _cells(
+            positions, reach, job_robot, job_atom, todo, indptr, nbrs, definition, a
         )
-        far = _ring_max(np.hypot(*(got - positions[job_robot[todo[rid]]]).T), rid, len(todo))
-        more = np.minimum(heard[job_robot[todo]], 2.0 * far) > last[job_robot[todo]]
+        far = _ring_max(np.hypot(*(got - centre[todo[rid]]).T), rid, len(todo))
+        reach_out = 2.0 * np.minimum(far, Rj[todo])  # the region is the cell cut to the disc
+        more = np.minimum(heard[job_robot[todo]], reach_out) > last[job_robot[todo]]
         done = ~more[rid]
         parts.append((got[done], todo[rid[done]]))
         share[todo[~more]] = got_share[~more]
         todo = todo[more]
         few *= 4
-    region = np.concatenate([c for c, _ in parts])
-    region_rid = np.concatenate([r for _, r in parts]).astype(np.intp)
-    by = np.argsort(region_rid, kind="stable")
-    region, region_rid = region[by], region_rid[by]
-    first = _starts(region_rid, k)
+    # The cells P (convex, counter-clockwise); the disc cuts those that reach beyond R.
+    cell, cell_rid = _sorted(parts)
+    first = _starts(cell_rid, k)
     has = np.diff(first) >= 3
+    far = _ring_max(np.hypot(*(cell - centre[cell_rid]).T), cell_rid, k)
+    cut = has & (far > Rj)
     bounds = np.full((k, 4), np.nan)
-    if len(region):
-        s = first[:-1][has]
-        bounds[has] = np.column_stack(
-            [
-                np.minimum.reduceat(region[:, 0], s),
-                np.minimum.reduceat(region[:, 1], s),
-                np.maximum.reduceat(region[:, 0], s),
-                np.maximum.reduceat(region[:, 1], s),
-            ]
+    ok = np.flatnonzero(has)
+    if len(ok):
+        bounds[ok] = _boxes(cell, first, ok)
+    disc_box = np.column_stack([centre - Rj[:, None], centre + Rj[:, None]])
+    bounds[cut, :2] = np.maximum(bounds[cut, :2], disc_box[cut, :2])
+    bounds[cut, 2:] = np.minimum(bounds[cut, 2:], disc_box[cut, 2:])
+    cell_normal, cell_offset = _edges(cell, first)
+
+    def disc_polygons(jobs: IntArray) -> tuple[FloatArray, IntArray]:
+        """The inscribed polygons of the discs of ``jobs`` cut to their cells (local rid)."""
+        sides = disc_sides()
+        return clip_rings(
+            _disc_ring(centre[jobs], Rj[jobs], sides),
+            np.repeat(np.arange(len(jobs)), sides),
+            first[jobs],
+            np.diff(first)[jobs],
+            cell_normal,
+            cell_offset,
         )
-    # Each region's edges as half-planes (its ring runs counter-clockwise): to clip atoms by.
-    nxt = np.arange(1, len(region) + 1)
-    if len(region):
-        nxt[first[1:][first[1:] > first[:-1]] - 1] = first[:-1][first[1:] > first[:-1]]
-    step = region[nxt] - region
-    e_normal = np.column_stack([step[:, 1], -step[:, 0]])
-    e_offset = np.einsum("ij,ij->i", e_normal, region)
+
+    green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
     status = np.zeros(k, dtype=np.int8)
     lines: list[tuple[FloatArray, IntArray, IntArray]] = []  # (coords, local rid, owner job)
+    caps: list[tuple[Caps, IntArray]] = []
     for atom in np.unique(job_atom[has]):
         jobs = np.flatnonzero(has & (job_atom == atom))
         idx = index(int(atom))
         status[jobs] = idx.classify(bounds[jobs])
         inside = jobs[status[jobs] == INSIDE]
-        if len(inside):
-            sel = _mask(inside, k)[region_rid]
-            rid = np.searchsorted(inside, region_rid[sel])
-            lines.append((region[sel], rid, inside))
+        whole = inside[~cut[inside]]
+        if len(whole):
+            sel = _mask(whole, k)[cell_rid]
+            lines.append((cell[sel], np.searchsorted(whole, cell_rid[sel]), whole))
+        arcs = inside[cut[inside]]
+        if len(arcs) and green:
+            # Inside the atom the region is the cell cut to the disc, integrated exactly.
+            sel = _mask(arcs, k)[cell_rid]
+            rid = np.searchsorted(arcs, cell_rid[sel])
+            q, q_rid, cap = cut_to_disc(cell[sel], rid, centre[arcs], Rj[arcs])
+            lines.append((q, q_rid, arcs))
+            caps.append((cap, arcs))
         mixed = jobs[status[jobs] == MIXED]
         if len(mixed):
+            # Near the atom's boundary its rings are clipped by the region: the cell, or the
+            # cell cut to the disc's polygon.
+            plain, round_ = mixed[~cut[mixed]], mixed[cut[mixed]]
+            sel = _mask(plain, k)[cell_rid]
+            poly, poly_rid = disc_polygons(round_)
+            clip, clip_rid = _sorted(
+                [(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))]
+            )
+            clip_first = _starts(clip_rid, k)
+            normal, offset = _edges(clip, clip_first)
             coords, rid, box_of = idx.tree.near(bounds[mixed])
             job = mixed[box_of]
             out, crid = clip_rings(
                 coords,
                 rid,
-                first[job],
-                np.diff(first)[job],
-                e_normal,
-                e_offset,
+                clip_first[job],
+                np.diff(clip_first)[job],
+                normal,
+                offset,
                 bounds[job],
             )
             lines.append((out, crid, job))
-    if lines and world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None:
+    moments = Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
+    if lines and green:
         base = np.cumsum([0] + [len(o) for _, _, o in lines[:-1]])
         moments = oriented_ring_moments(
             np.concatenate([c for c, _, _ in lines]),
@@ -413,23 +460,33 @@ def limited_regions(
             max_edge=max_edge,
             order=order,
         )
-    else:
-        moments = Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
+        edge = _edge_length(world.density, max_edge)
+        for cap, owner in caps:
+            cm = cap_moments(cap, centre[owner], Rj[owner], owner, k, world.density, edge, order)
+            moments = Moments(
+                moments.mass + cm.mass, moments.first + cm.first, moments.second + cm.second
+            )
 
     def fragments() -> NDArray[np.object_]:
         out = np.empty(k, dtype=object)
         out[:] = [shapely.Polygon()] * k
         ok = np.flatnonzero(has & ((status == INSIDE) | (status == MIXED)))
         if len(ok):
-            sel = _mask(ok, k)[region_rid]
-            rings = shapely.linearrings(region[sel], indices=np.searchsorted(ok, region_rid[sel]))
-            out[ok] = shapely.polygons(rings)
-            mixed = ok[status[ok] == MIXED]
+            plain, round_ = ok[~cut[ok]], ok[cut[ok]]
+            sel = _mask(plain, k)[cell_rid]
+            poly, poly_rid = disc_polygons(round_)
+            coords, rid = _sorted(
+                [(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))]
+            )
+            shown = np.unique(rid)
+            rings = shapely.linearrings(coords, indices=np.searchsorted(shown, rid))
+            out[shown] = shapely.polygons(rings)
+            mixed = shown[status[shown] == MIXED]
             geoms = np.array(atoms, dtype=object)[job_atom[mixed]]
             out[mixed] = shapely.intersection(out[mixed], geoms)
         return out
 
-    if lines and world.density.x_primitives(np.zeros(1), np.zeros(1)) is None:
+    if k and not green:
         moments = polygon_moments(fragments(), world.density, max_edge=max_edge, order=order)
     owners = np.column_stack([np.arange(k), job_robot, share]).astype(float)
     return Regions(moments, owners, fragments)
