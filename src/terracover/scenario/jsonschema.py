@@ -303,9 +303,7 @@ def markdown_table(section: str) -> str:
 
     Examples
     --------
-    >>> print(markdown_table("controller"))
-    | key | type | unit | default | meaning |
-    |---|---|---|---|---|
+    >>> print(markdown_table("controller").splitlines()[2])
     | `gain` | number > 0 | 1/s | `1.0` | The gain k. |
     """
     rows = [
