@@ -28,8 +28,9 @@ def update_tables(text: str) -> str:
 
     Examples
     --------
-    >>> print(update_tables("<!-- table:controller -->\\n| old |\\n\\nafter").splitlines()[-3:])
-    ['| `gain` | number > 0 | 1/s | `1.0` | The gain k. |', '', 'after']
+    >>> out = update_tables("<!-- table:controller -->\\n| old |\\n\\nafter").splitlines()
+    >>> print(out[3], out[-2:])
+    | `gain` | number > 0 | 1/s | `1.0` | The gain k. | ['', 'after']
     """
     out, lines, i = [], text.split("\n"), 0
     while i < len(lines):
