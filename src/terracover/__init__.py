@@ -50,6 +50,10 @@ if TYPE_CHECKING:
         parse_expression,
         parse_inequality,
     )
+    from terracover.mission import (
+        EventLog,
+        EventsConfig,
+    )
     from terracover.partition import (
         Partition,
         make_partitioner,
@@ -78,6 +82,9 @@ if TYPE_CHECKING:
         GaussianMixture,
         Uniform,
     )
+    from terracover.world.raster_density import (
+        RasterDensity,
+    )
     from terracover.world.species import (
         Species,
     )
@@ -102,6 +109,8 @@ _LAZY = {
     "Unicycle": "terracover.dynamics",
     "parse_expression": "terracover.expr",
     "parse_inequality": "terracover.expr",
+    "EventLog": "terracover.mission",
+    "EventsConfig": "terracover.mission",
     "Partition": "terracover.partition",
     "make_partitioner": "terracover.partition",
     "partition": "terracover.partition",
@@ -120,6 +129,7 @@ _LAZY = {
     "Gaussian": "terracover.world.density",
     "GaussianMixture": "terracover.world.density",
     "Uniform": "terracover.world.density",
+    "RasterDensity": "terracover.world.raster_density",
     "Species": "terracover.world.species",
     "TerrainSpec": "terracover.world.terrain",
     "World": "terracover.world.world",
@@ -164,6 +174,8 @@ __all__ = [
     "Controller",
     "ControllerConfig",
     "Cubic",
+    "EventLog",
+    "EventsConfig",
     "ExpressionError",
     "FilterConfig",
     "Gaussian",
@@ -173,6 +185,7 @@ __all__ = [
     "Partition",
     "PartitionError",
     "PlacementError",
+    "RasterDensity",
     "Recorder",
     "Result",
     "RobotSpec",

@@ -203,3 +203,34 @@ def test_a_species_radius_overrides_the_controllers() -> None:
     want = [0.4 if s == "turtle" else 0.9 for s in sc.species_of_team]
     np.testing.assert_array_equal(radius, want)
     assert SCENARIO.communication_radii is None  # centralised unless a radius is set
+
+
+def test_robots_that_fail_or_join_keep_their_radii() -> None:
+    sc = tc.load_scenario("paper-exp2-comm")
+    ctrl = tc.Controller(sc)
+    radius = sc.communication_radii
+    assert radius is not None
+    p = sc.positions
+    ctrl.fail(0)
+    cmd = ctrl.step(p)
+    assert cmd.partition.n == ctrl.n - 1
+    # The working robots' cells are their r-limited cells: within r_i / 2 of each.
+    for i, cell in zip(np.flatnonzero(ctrl.active), cmd.partition.cells, strict=True):
+        if not cell.is_empty:
+            assert shapely.hausdorff_distance(cell, shapely.Point(p[i])) <= radius[i] / 2 + 1e-12
+    row = ctrl.join("turtle", [0.0, -0.8])
+    assert (
+        ctrl.radius is not None and ctrl.radius[row] == radius[sc.species_of_team.index("turtle")]
+    )
+    cmd = ctrl.step(np.vstack([p, [[0.0, -0.8]]]))
+    assert (cmd.h[ctrl.active] >= 0.0).all()
+
+
+def test_a_moving_density_keeps_the_radii() -> None:
+    sc = tc.load_scenario("paper-exp2-moving").with_settings(communication_radius=0.8, steps=6)
+    result = tc.simulate(sc)
+    assert result.steps == 6
+    p = result.positions[-1]
+    for i, cell in enumerate(result.final.cells):
+        if not cell.is_empty:
+            assert shapely.hausdorff_distance(cell, shapely.Point(p[i])) <= 0.4 + 0.02

@@ -150,7 +150,7 @@ YAML_CASES = [
     (
         "unknown-top",
         edit("simulation:", "simulaton:"),
-        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, dynamics, controller, filter, simulation); did you mean 'simulation'?",
+        "s.yaml:22:1: simulaton: unknown key 'simulaton' (allowed: name, description, arena, geometry, terrains, species, density, team, raster, geo, dynamics, controller, filter, simulation, schedule, mission, events); did you mean 'simulation'?",
     ),
     (
         "unknown-filter",
@@ -207,7 +207,7 @@ YAML_CASES = [
     (
         "missing-kind",
         edit("  kind: gaussian\n", ""),
-        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform)",
+        "s.yaml:13:3: density: missing required key 'kind' (one of gaussian, mixture, uniform, raster, moving)",
     ),
     (
         "missing-regions",
@@ -223,7 +223,7 @@ YAML_CASES = [
     (
         "enum-density-kind",
         edit("kind: gaussian", "kind: gauss"),
-        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, found 'gauss'; did you mean 'gaussian'?",
+        "s.yaml:13:9: density.kind: expected one of gaussian, mixture, uniform, raster, moving, found 'gauss'; did you mean 'gaussian'?",
     ),
     # terrains
     (

@@ -31,7 +31,11 @@ from scipy.sparse.csgraph import connected_components
 from terracover.control.alpha import Alpha, Cubic
 from terracover.control.barriers.base import Barrier
 from terracover.control.barriers.collision import CollisionBarrier
-from terracover.control.barriers.distance import SynthesisReport, domain_barrier
+from terracover.control.barriers.distance import (
+    SynthesisReport,
+    default_spacing,
+    domain_barrier,
+)
 from terracover.control.barriers.fused import FusedRows
 from terracover.control.barriers.terrain import MinBarrier, TerrainBarrier
 from terracover.control.barriers.walls import walls
@@ -136,6 +140,22 @@ class FilterConfig:
         minimum=0.0,
         maximum=1.0,
     )
+    barrier_spacing: float | None = setting(
+        None,
+        "Node spacing of synthesised barriers (default: the arena's longer side / 640, the "
+        "Robotarium's 5 mm); their check grid is a fifth of it, their band 50 times it.",
+        kind="number",
+        unit="m",
+        positive=True,
+    )
+    memory_budget: float = setting(
+        512.0,
+        "Most memory one synthesised barrier may need; a finer one is refused, naming "
+        "barrier_spacing.",
+        unit="MB",
+        positive=True,
+        maximum=1e6,
+    )
     speed_polygon: int = setting(
         16,
         "Sides of the polygon inscribed in the speed disc in the coupled (collision) QPs.",
@@ -151,6 +171,29 @@ class FilterConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def synthesise(self, world: World, domain: int, dt: float) -> tuple[Barrier, SynthesisReport]:
+        """The synthesised barrier of ``world.domains[domain]`` under these settings.
+
+        Its lengths scale with the world: the spacing is ``barrier_spacing`` (default
+        :func:`~terracover.control.barriers.distance.default_spacing`) and the smoothing
+        ``smoothing`` (default ``max(2 speed_limit dt, 2 spacing)``: one step cannot jump over
+        a rounded corner).
+        """
+        spacing = self.barrier_spacing
+        if spacing is None:
+            spacing = default_spacing(world.arena)
+        smoothing = self.smoothing
+        if smoothing is None:
+            smoothing = max(2.0 * self.speed_limit * dt, 2.0 * spacing)
+        return domain_barrier(
+            world,
+            domain,
+            float(smoothing),
+            float(spacing),
+            erode=float(self.margin),
+            memory_budget=self.memory_budget,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,13 +276,7 @@ class SafetyFilter:
             return []  # the whole arena: walls only
         synthesise = domain.constraints is None or self.config.terrain_barriers == "synthesised"
         if synthesise or self.config.margin > 0:
-            spacing = 0.005
-            smoothing = self.config.smoothing
-            if smoothing is None:
-                smoothing = max(2.0 * self.config.speed_limit * self.dt, 2.0 * spacing)
-            barrier, report = domain_barrier(
-                self.world, d, float(smoothing), spacing, erode=float(self.config.margin)
-            )
+            barrier, report = self.config.synthesise(self.world, d, self.dt)
             self.synthesised[d] = report
             if synthesise:
                 self.from_geometry.add(d)
@@ -355,12 +392,17 @@ class SafetyFilter:
         positions: NDArray[np.float64],
         nominal: NDArray[np.float64],
         predict: Predict | None = None,
+        still: NDArray[np.bool_] | None = None,
     ) -> FilterOutput:
         """Filter the nominal inputs ``(n, 2)`` at ``positions`` ``(n, 2)``.
 
         ``predict(u)`` gives the steered points after one step under ``u``; by default the
         single integrator's ``positions + dt u``. With another (a unicycle's), ``h`` is checked
         on the predicted points and inputs are scaled down where it would go negative.
+
+        ``still`` marks robots that cannot move (failed robots kept as obstacles): their input
+        is held at 0, so a collision pair with one of them is the other robot's alone. Give them
+        a nominal input of 0.
         """
         if not self.config.enabled:
             u = _scale_to(nominal, self.config.speed_limit)
@@ -376,7 +418,7 @@ class SafetyFilter:
             if self.collisions is not None
             else np.empty((0, 2), dtype=np.intp)
         )
-        u, fallback, speed, barrier = self._solve(qp, positions, pairs)
+        u, fallback, speed, barrier = self._solve(qp, positions, pairs, still)
         h = h_own
         if len(pairs) and self.collisions is not None:
             h = np.minimum(h, self.collisions.per_robot(positions))
@@ -403,7 +445,11 @@ class SafetyFilter:
             )
 
     def _solve(
-        self, qp: BatchQP, positions: NDArray[np.float64], pairs: NDArray[np.intp]
+        self,
+        qp: BatchQP,
+        positions: NDArray[np.float64],
+        pairs: NDArray[np.intp],
+        still: NDArray[np.bool_] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
         """Decoupled robots by the batch solver, clusters of neighbours by one QP each.
 
@@ -438,7 +484,7 @@ class SafetyFilter:
                 fallback[bad] = True
         for c in range(int(cluster.max()) + 1 if len(pairs) else 0):
             members = np.flatnonzero(cluster == c)
-            coupled = self._coupled(qp, positions, pairs, members)
+            coupled = self._coupled(qp, positions, pairs, members, still)
             try:
                 x = solve_qp(coupled)
             except SafetyFilterError as exc:
@@ -462,6 +508,7 @@ class SafetyFilter:
                 at += int(qp.mask[r].sum())
                 kinds[at : at + self.config.speed_polygon] = True
                 at += self.config.speed_polygon
+                at += 4 if still is not None and still[r] else 0  # the rows holding it still
             speed[members] |= (touches & (tight & kinds)[:, None]).any(axis=0)
             barrier[members] |= (touches & (tight & ~kinds)[:, None]).any(axis=0)
         return u, fallback, speed, barrier
@@ -472,8 +519,10 @@ class SafetyFilter:
         positions: NDArray[np.float64],
         pairs: NDArray[np.intp],
         members: NDArray[np.intp],
+        still: NDArray[np.bool_] | None = None,
     ) -> QP:
-        """The QP of one cluster: own rows, pair rows and polygonal speed limits."""
+        """The QP of one cluster: own rows, pair rows and polygonal speed limits (and, for a
+        robot that cannot move, rows that hold its input at 0)."""
         if self.collisions is None:
             raise SafetyFilterError("no collision barrier")
         k = len(members)
@@ -496,6 +545,13 @@ class SafetyFilter:
                 row[2 * i : 2 * i + 2] = -nrm
                 rows.append(row)
                 lower.append(-v_in)
+            if still is not None and still[r]:  # u_r >= 0 and -u_r >= 0: held still
+                for axis in (0, 1):
+                    for sign in (1.0, -1.0):
+                        row = np.zeros(2 * k)
+                        row[2 * i + axis] = sign
+                        rows.append(row)
+                        lower.append(0.0)
         mine = pairs[np.isin(pairs[:, 0], members)]
         _, g, bb = self.collisions.rows(positions, mine)
         for (i, j), gi, bi in zip(mine, g, bb, strict=True):

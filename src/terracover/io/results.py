@@ -16,6 +16,7 @@ from typing import IO, Any
 
 from terracover import __version__
 from terracover.errors import ArgumentError, OutputError
+from terracover.io.events import write_events_csv
 from terracover.io.trajectory import (
     BASE_COLUMNS,
     CHUNK_ROWS,
@@ -25,6 +26,7 @@ from terracover.io.trajectory import (
     trajectory_file,
 )
 from terracover.metrics import RunSummary, SummaryRecorder, summarize
+from terracover.mission.metrics import MissionRecorder
 from terracover.simulate import Recorder, Result, RunEnd, RunInfo, Sample, replay
 
 __all__ = [
@@ -103,6 +105,7 @@ class CostWriter(Recorder):
 
 
 def _summary_header(info: RunInfo, scenario: str) -> dict[str, Any]:
+    frame = info.world.frame
     return {
         "scenario": scenario,
         "terracover_version": __version__,
@@ -110,13 +113,17 @@ def _summary_header(info: RunInfo, scenario: str) -> dict[str, Any]:
         "backend": info.config.backend,
         "dt": info.config.dt,
         "max_steps": info.config.steps,
-    }
+    } | ({"frame": frame.metadata()} if frame is not None else {})
 
 
-def _summary_data(info: RunInfo, scenario: str, summary: RunSummary) -> dict[str, Any]:
+def _summary_data(
+    info: RunInfo, scenario: str, summary: RunSummary, mission: dict[str, Any] | None = None
+) -> dict[str, Any]:
     domains = [info.world.domains[int(d)].name for d in info.access]
     data = _summary_header(info, scenario)
     data |= summary.to_json(info.species, domains, info.world.locate_tolerance)
+    if mission is not None:  # a run with a schedule or a moving density
+        data["mission"] = mission
     return data
 
 
@@ -125,7 +132,9 @@ class ResultsWriter(Recorder):
 
     The trajectory in ``trajectory`` format (``parquet``, ``csv``, or ``none`` for no file;
     see :mod:`terracover.io.trajectory`), ``cost.csv`` (:class:`CostWriter`) and, at the end,
-    ``summary.json`` (:class:`~terracover.metrics.SummaryRecorder`); :attr:`summary` is the
+    ``summary.json`` (:class:`~terracover.metrics.SummaryRecorder`), and for a run with events
+    ``events.csv`` (:func:`~terracover.io.events.write_events_csv`) and an ``events`` block in
+    the summary (:meth:`~terracover.mission.EventLog.summary`); :attr:`summary` is the
     run's :class:`~terracover.metrics.RunSummary` and :attr:`data` the summary's JSON data.
     The folder is expected to be a staged one (:func:`terracover.io.output.staged_folder`):
     files of a run that fails are incomplete, and the folder is dropped.
@@ -155,7 +164,12 @@ class ResultsWriter(Recorder):
         self.folder = Path(folder)
         self.scenario = scenario
         self._summary = SummaryRecorder()
-        self._parts: list[Recorder] = [CostWriter(self.folder / "cost.csv"), self._summary]
+        self._mission = MissionRecorder()
+        self._parts: list[Recorder] = [
+            CostWriter(self.folder / "cost.csv"),
+            self._summary,
+            self._mission,
+        ]
         if trajectory != "none":
             path = self.folder / trajectory_file(trajectory)
             self._parts.insert(0, TrajectoryWriter(path, trajectory, chunk_rows=chunk_rows))
@@ -177,7 +191,10 @@ class ResultsWriter(Recorder):
         summary = self._summary.summary
         assert summary is not None
         self.summary = summary
-        self.data = _summary_data(self._info, self.scenario, summary)
+        self.data = _summary_data(self._info, self.scenario, summary, self._mission.data)
+        if run.events is not None:  # a run with events: events.csv and their statistics
+            write_events_csv(run.events, self.folder / "events.csv")
+            self.data["events"] = run.events.summary()
         path = self.folder / "summary.json"
         try:
             path.write_text(json.dumps(self.data, indent=2) + "\n", encoding="utf-8")
@@ -197,7 +214,13 @@ def summary_data(
     if summary is not None and not isinstance(summary, RunSummary):
         raise ArgumentError(f"summary must be a RunSummary, got {type(summary).__name__}")
     summary = summary if summary is not None else summarize(result)
-    return _summary_data(RunInfo.of(result), scenario, summary)
+    mission = MissionRecorder()
+    if result.mission is not None:  # from the samples the result holds
+        replay(result, [mission])
+    data = _summary_data(RunInfo.of(result), scenario, summary, mission.data)
+    if result.events is not None:
+        data["events"] = result.events.summary()
+    return data
 
 
 def write_results(

@@ -44,11 +44,14 @@ from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
 from terracover.partition.limited import limited_regions
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
+    EDGE_PER_ARENA,
+    EDGE_PER_LENGTH_SCALE,
     Moments,
     oriented_ring_moments,
     polygon_moments,
     ring_moments,
 )
+from terracover.partition.static_edges import StaticEdges
 from terracover.partition.voronoi import Rings, rings_from_polygons
 from terracover.world.density import Density
 from terracover.world.world import World
@@ -83,11 +86,22 @@ class ExactPartition(Partition):
             return tuple(shapely.Polygon() for _ in range(self.n))
         frag = self.owners[:, 0].astype(np.intp)
         robot = self.owners[:, 1].astype(np.intp)
-        out = []
-        for i in range(self.n):
-            parts = shapely.get_parts(self.fragments[frag[robot == i]])
-            parts = parts[np.isin(shapely.get_type_id(parts), (3, 6))]  # (Multi)Polygon
-            out.append(shapely.unary_union(parts) if len(parts) else shapely.Polygon())
+        parts, row = shapely.get_parts(self.fragments[frag], return_index=True)
+        polygonal = shapely.get_type_id(parts) == 3  # get_parts leaves no multi-part geometry
+        parts, owner = parts[polygonal], robot[row[polygonal]]
+        count = np.bincount(owner, minlength=self.n)
+        out = np.empty(self.n, dtype=object)
+        out[:] = [shapely.Polygon()] * self.n
+        # Most robots hold one polygon (three in four at 1,000 robots on paper-exp2): it is
+        # their cell; the others' polygons are united.
+        single = count[owner] == 1
+        out[owner[single]] = parts[single]
+        many = np.flatnonzero(count > 1)
+        if len(many):
+            order = np.argsort(owner, kind="stable")
+            start = np.concatenate([[0], np.cumsum(count)])
+            for i in many:
+                out[i] = shapely.unary_union(parts[order[start[i] : start[i + 1]]])
         return tuple(out)
 
     def _owner(self, points: NDArray[np.float64]) -> NDArray[np.intp]:
@@ -214,7 +228,9 @@ class ExactPartitioner(Partitioner):
     world : World
     definition : {"capable", "paper"}
     max_edge : float, optional
-        Longest boundary sub-edge of the quadrature (m); default from the density's length scale.
+        Longest boundary sub-edge of the quadrature (m); default ``min(L / 32, 0.2 s)`` with
+        ``L`` the arena's longer side and ``s`` the density's length scale (the Robotarium's
+        0.1 m cap on its 3.2 m arena, so that a world scaled by any factor is integrated alike).
     order : int
         Gauss-Legendre points per sub-edge.
     """
@@ -233,6 +249,11 @@ class ExactPartitioner(Partitioner):
         order: int = 4,
     ) -> None:
         super().__init__(world, definition)
+        if max_edge is None:
+            longer = max(world.arena.width, world.arena.height)
+            max_edge = min(
+                longer * EDGE_PER_ARENA, EDGE_PER_LENGTH_SCALE * world.density.length_scale
+            )
         self.max_edge = max_edge
         self.order = order
         a = world.arena
@@ -241,13 +262,23 @@ class ExactPartitioner(Partitioner):
         self._box = (a.xmin, a.ymin, a.xmax, a.ymax)
         self._pieces: dict[tuple[int, ...], BaseGeometry] = {}
         self._index: dict[tuple[int, ...], PieceIndex] = {}
+        # The pieces' rings, numbered once: their whole edges' sums are kept across steps.
+        self._static = StaticEdges()
+        self._static_first: dict[tuple[int, ...], int] = {}
         self._piece_moments: dict[tuple[int, ...], Moments] = {}
         self._triangulations = Triangulations()
         self._robots: dict[tuple[int, ...], NDArray[np.intp]] = {}
+        self._density_changed()
+
+    def _density_changed(self) -> None:
+        world = self.world
         # Clipped cells are integrated by Green's theorem only: it needs the x-primitives.
         self._green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
         atoms = np.array([t.geometry for t in world.atoms], dtype=object)
-        self._atom_mass = polygon_moments(atoms, world.density, max_edge=max_edge, order=order).mass
+        self._atom_mass = polygon_moments(
+            atoms, world.density, max_edge=self.max_edge, order=self.order
+        ).mass
+        self._piece_moments = {}
 
     def _piece(self, atoms: tuple[int, ...]) -> BaseGeometry:
         if atoms not in self._pieces:
@@ -258,7 +289,9 @@ class ExactPartitioner(Partitioner):
 
     def _piece_index(self, atoms: tuple[int, ...]) -> PieceIndex:
         if atoms not in self._index:
-            self._index[atoms] = PieceIndex(self._piece(atoms), self._box)
+            index = PieceIndex(self._piece(atoms), self._box)
+            self._index[atoms] = index
+            self._static_first[atoms] = self._static.add(index.tree.successor)
         return self._index[atoms]
 
     def _whole_piece(self, atoms: tuple[int, ...]) -> Moments:
@@ -359,7 +392,9 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
+        mom = batch.integrate(
+            offset, self.world.density, self.max_edge, self.order, self._green, self._static
+        )
         return _assemble(pieces, mom)
 
     def _cull(
@@ -403,7 +438,7 @@ class ExactPartitioner(Partitioner):
             out.mixed_geoms = np.array([self._piece(atoms)], dtype=object)
             batch.known.append((out, np.array([0]), self._whole_piece(atoms)))
             return out
-        if k <= _FEW_SITES:
+        if k <= FEW_SITES:
             # Few large cells: GEOS's diagram (checked), each cell intersected with the whole
             # piece unless it lies inside it, costs less than any bookkeeping.
             cells = voronoi_cells(sites, self._extent)
@@ -444,7 +479,8 @@ class ExactPartitioner(Partitioner):
                 out.mixed_geoms = shapely.intersection(rings.polygons(which[mixed]), index.geometry)
                 batch.cut.append((out, mixed, out.mixed_geoms))
             else:
-                batch.clip.append((out, mixed, _clip_job(index, rings, which[mixed])))
+                first = self._static_first[atoms]
+                batch.clip.append((out, mixed, _clip_job(index, first, rings, which[mixed])))
         return out
 
     def _paper(
@@ -461,9 +497,7 @@ class ExactPartitioner(Partitioner):
         sites, site_of = sites[order], rank[site_of]
         k = len(sites)
         ids = site_ids(np.arange(len(positions)), site_of)
-        rings = (
-            self._triangulations.rings("team", ids, sites, self._box) if k > _FEW_SITES else None
-        )
+        rings = self._triangulations.rings("team", ids, sites, self._box) if k > FEW_SITES else None
         if rings is None:
             frags, owners = self._paper_geos(positions, access, reach)
             return (lambda: frags), self._moments(frags), owners
@@ -489,7 +523,9 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
-        mom = batch.integrate(offset, self.world.density, self.max_edge, self.order, self._green)
+        mom = batch.integrate(
+            offset, self.world.density, self.max_edge, self.order, self._green, self._static
+        )
         return _assemble(pieces, mom)
 
     def _paper_geos(
@@ -525,7 +561,7 @@ class ExactPartitioner(Partitioner):
 FragmentSource = Callable[[], NDArray[np.object_]]
 
 #: Pieces with at most this many sites take GEOS's diagram and plain intersections.
-_FEW_SITES = 16
+FEW_SITES = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -570,13 +606,15 @@ class _PieceCells:
         return out
 
 
-def _clip_job(index: PieceIndex, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
-    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by."""
+def _clip_job(index: PieceIndex, first: int, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
+    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by
+    (the piece's vertices numbered from ``first`` in the partitioner's static edges)."""
     bounds = rings.bounds[cells]
-    coords, rid, cell = index.tree.near(bounds)
+    coords, rid, cell, vertex = index.tree.near_vertices(bounds)
     normal, offset = rings.half_planes()
     return _ClipJob(
         coords,
+        vertex + first,
         rid,
         cell,
         rings.start[cells][cell],
@@ -592,6 +630,7 @@ class _ClipJob:
     """Rings to clip (``rid`` from 0), the cell (local) each belongs to, and the cells' planes."""
 
     coords: NDArray[np.float64]
+    tag: NDArray[np.intp]  # each vertex's number among the static edges
     rid: NDArray[np.intp]
     cell: NDArray[np.intp]
     plane_lo: NDArray[np.intp]
@@ -613,10 +652,16 @@ class _Batch:
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
 
     def integrate(
-        self, k: int, density: Density, max_edge: float | None, order: int, green: bool
+        self,
+        k: int,
+        density: Density,
+        max_edge: float | None,
+        order: int,
+        green: bool,
+        static: StaticEdges,
     ) -> Moments:
         """Moments of all ``k`` fragments (the pieces' offsets set); ``green``: the density has
-        x-primitives."""
+        x-primitives; ``static``: the pieces' edges, whose sums are kept."""
         mass, first, second = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2))
 
         def put(at: NDArray[np.intp], m: Moments) -> None:
@@ -626,14 +671,17 @@ class _Batch:
             put(piece.offset + idx, m)
         # Closed polylines integrated as they run, in one call: the inside cells' rings
         # (counter-clockwise) and the clipped rings.
-        lines: list[tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]] = []
+        lines: list[
+            tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
+        ] = []
         if self.inside:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
             rings = [r for _, _, r in self.inside]
             counts = np.concatenate([r.counts for r in rings])
             coords = np.concatenate([r.coords for r in rings])
             if green:
-                lines.append((coords, np.repeat(np.arange(len(counts)), counts), at))
+                rid = np.repeat(np.arange(len(counts)), counts)
+                lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -644,11 +692,13 @@ class _Batch:
             put(at, polygon_moments(geoms, density, max_edge=max_edge, order=order))
         if self.clip:
             parts: dict[str, list[NDArray[np.generic]]] = {
-                k: [] for k in ("coords", "rid", "owner", "lo", "n", "normal", "offset", "box")
+                k: []
+                for k in ("coords", "tag", "rid", "owner", "lo", "n", "normal", "offset", "box")
             }
             rings_so_far = planes_so_far = 0
             for piece, idx, job in self.clip:
                 parts["coords"].append(job.coords)
+                parts["tag"].append(job.tag)
                 parts["rid"].append(job.rid + rings_so_far)
                 parts["owner"].append(piece.offset + idx[job.cell])
                 parts["lo"].append(job.plane_lo + planes_so_far)
@@ -659,7 +709,7 @@ class _Batch:
                 rings_so_far += len(job.cell)
                 planes_so_far += len(job.offset)
             cat = {key: np.concatenate(v) for key, v in parts.items()}
-            clipped, crid = clip_rings(
+            clipped, crid, ctag = clip_rings(
                 cat["coords"],
                 cat["rid"],
                 cat["lo"],
@@ -667,18 +717,21 @@ class _Batch:
                 cat["normal"],
                 cat["offset"],
                 cat["box"],
+                cat["tag"],
             )
-            lines.append((clipped, crid, cat["owner"]))
+            lines.append((clipped, crid, cat["owner"], ctag))
         if lines:
-            ring_base = np.cumsum([0] + [len(owner) for _, _, owner in lines[:-1]])
+            ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
             m = oriented_ring_moments(
-                np.concatenate([c for c, _, _ in lines]),
-                np.concatenate([r + b for (_, r, _), b in zip(lines, ring_base, strict=True)]),
-                np.concatenate([o for _, _, o in lines]),
+                np.concatenate([line[0] for line in lines]),
+                np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
+                np.concatenate([line[2] for line in lines]),
                 k,
                 density,
                 max_edge=max_edge,
                 order=order,
+                tag=np.concatenate([line[3] for line in lines]),
+                static=static,
             )
             mass += m.mass
             first += m.first

@@ -78,6 +78,7 @@ from terracover.partition.quadrature import (
     polygon_moments,
 )
 from terracover.world.arena import Arena
+from terracover.world.density import Density
 from terracover.world.world import World
 
 __all__ = [
@@ -86,6 +87,7 @@ __all__ = [
     "Regions",
     "communication_graph",
     "disc_sides",
+    "limit",
     "limited_regions",
     "radii",
 ]
@@ -266,7 +268,7 @@ def _cells(
     plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
     a = arena
     box = np.array([[a.xmin, a.ymin], [a.xmax, a.ymin], [a.xmax, a.ymax], [a.xmin, a.ymax]])
-    cell, cell_rid = clip_rings(
+    cell, cell_rid, _ = clip_rings(
         np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
     )
     return cell, cell_rid.astype(np.intp), share
@@ -394,7 +396,7 @@ def limited_regions(
     def disc_polygons(jobs: IntArray) -> tuple[FloatArray, IntArray]:
         """The inscribed polygons of the discs of ``jobs`` cut to their cells (local rid)."""
         sides = disc_sides()
-        return clip_rings(
+        coords, rid, _ = clip_rings(
             _disc_ring(centre[jobs], Rj[jobs], sides),
             np.repeat(np.arange(len(jobs)), sides),
             first[jobs],
@@ -402,6 +404,7 @@ def limited_regions(
             cell_normal,
             cell_offset,
         )
+        return coords, rid
 
     green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
     status = np.zeros(k, dtype=np.int8)
@@ -438,7 +441,7 @@ def limited_regions(
             normal, offset = _edges(clip, clip_first)
             coords, rid, box_of = idx.tree.near(bounds[mixed])
             job = mixed[box_of]
-            out, crid = clip_rings(
+            out, crid, _ = clip_rings(
                 coords,
                 rid,
                 clip_first[job],
@@ -528,6 +531,29 @@ class LimitedPartitioner(Partitioner):
 
     def _compute(self, positions: FloatArray, access: IntArray) -> Partition:
         return self.inner.limited(positions, access, radii(self.radius, len(positions)))
+
+    def with_density(self, density: Density) -> Partitioner:
+        """The same radii over the backend's partitioner for another density."""
+        return LimitedPartitioner(self.inner.with_density(density), self.radius)
+
+    def _density_changed(self) -> None:
+        """Nothing here depends on the density: the backend's partitioner holds the caches."""
+
+
+def limit(inner: Partitioner, radius: ArrayLike | None) -> Partitioner:
+    """``inner`` if ``radius`` is ``None`` (centralised), else its :class:`LimitedPartitioner`.
+
+    Examples
+    --------
+    >>> from terracover import Arena, Species, TerrainSpec, Uniform, build_world
+    >>> from terracover.partition import make_partitioner
+    >>> world = build_world([TerrainSpec("ground", rest=True)], [Species("r", ("ground",))],
+    ...                     Uniform(1.0), Arena(0.0, 2.0, 0.0, 1.0))
+    >>> inner = make_partitioner(world)
+    >>> type(limit(inner, 0.5)).__name__, limit(inner, None) is inner
+    ('LimitedPartitioner', True)
+    """
+    return inner if radius is None else LimitedPartitioner(inner, radius)
 
 
 def masked_labels(

@@ -21,6 +21,9 @@ from terracover.control.alpha import Cubic, Linear
 from terracover.control.coverage import ControllerConfig
 from terracover.control.filter import FilterConfig
 from terracover.dynamics import SingleIntegrator, Unicycle
+from terracover.geo.frame import GeoFrame
+from terracover.mission.events import EventsConfig
+from terracover.mission.schedule import MissionConfig
 from terracover.scenario.limits import (
     LIMITS,
     MAX_COORDINATE,
@@ -83,6 +86,13 @@ CONFIGS: dict[str, tuple[str, type, str]] = {
     ),
     "filter": ("filter", FilterConfig, "The safety filter (paper, eq. 4)."),
     "simulation": ("simulation", SimulationConfig, "How to run."),
+    "mission": ("mission", MissionConfig, "The metrics of a mission that changes."),
+    "events": (
+        "events",
+        EventsConfig,
+        "Events to service: Poisson arrivals drawn from a density, a service radius and a "
+        "dispatch rule (see docs/scenarios.md#events).",
+    ),
 }
 
 #: Keys whose value is a mapping with a ``kind``: family -> its classes (``cls.kind`` names
@@ -118,7 +128,7 @@ def _declared(cls: type) -> tuple[Key, ...]:
     """The settings of ``cls``; variant keys learn their kinds from :data:`VARIANTS`."""
     out = []
     for key in keys_of(cls):
-        if key.kind == "variant":
+        if key.kind == "variant" and key.ref in VARIANTS:
             kinds = tuple(c.kind for c in VARIANTS[key.ref])
             key = dataclasses.replace(key, choices=kinds)
         out.append(key)
@@ -142,6 +152,16 @@ def _derived() -> list[Section]:
         out.append(Section(name, name, doc, _declared(cls)))
     return out
 
+
+#: The covariance of a mixture's component, moving or not.
+_COVARIANCE = Key(
+    "covariance",
+    "matrix",
+    "Covariance, as for a Gaussian density.",
+    "m^2",
+    required=True,
+    maximum=MAX_COVARIANCE,
+)
 
 _STRUCTURE = [
     Section(
@@ -183,7 +203,7 @@ _STRUCTURE = [
                 "The density phi: how much each point of the arena matters.",
                 required=True,
                 ref="density",
-                choices=("gaussian", "mixture", "uniform"),
+                choices=("gaussian", "mixture", "uniform", "raster", "moving"),
             ),
             Key(
                 "team",
@@ -201,6 +221,12 @@ _STRUCTURE = [
                 ref="raster",
             ),
             Key(
+                "geo",
+                "section",
+                "A geographic site: maps in lon/lat (or a CRS) projected to a metric frame.",
+                ref="geo",
+            ),
+            Key(
                 "dynamics",
                 "variant",
                 "How the robots move; default {kind: single-integrator} (the paper's).",
@@ -210,6 +236,56 @@ _STRUCTURE = [
             Key("controller", "section", "The coverage controller.", ref="controller"),
             Key("filter", "section", "The safety filter (barrier functions).", ref="filter"),
             Key("simulation", "section", "How to run the simulation.", ref="simulation"),
+            Key(
+                "schedule",
+                "list",
+                "Robots that fail or join during the run, each at a time.",
+                ref="event",
+                max_items=LIMITS["robots"],
+            ),
+            Key(
+                "mission",
+                "section",
+                "The metrics of a mission that changes (a schedule, a moving density).",
+                ref="mission",
+            ),
+            Key("events", "section", "Events to service (default: none).", ref="events"),
+        ),
+    ),
+    Section(
+        "event",
+        "schedule[i]",
+        "One event: at 'time', robot 'fail' stops, or a robot described by 'join' joins "
+        "(exactly one of the two).",
+        (
+            Key("time", "number", "When it happens.", "s", required=True, minimum=0.0, maximum=1e9),
+            Key(
+                "fail",
+                "integer",
+                "The robot that fails: its row in the run (the team from 0, then the joining "
+                "robots in the order they join).",
+                minimum=0,
+                maximum=LIMITS["robots"] * 2,
+            ),
+            Key("join", "section", "The robot that joins.", ref="join"),
+        ),
+    ),
+    Section(
+        "join",
+        "schedule[i].join",
+        "A robot that joins, validated like a start (arena, terrain, safe set, spacing to the "
+        "working robots at that time).",
+        (
+            Key("species", "name", "Its species (a key of 'species').", required=True),
+            Key("position", "point", "Where it appears [x, y].", "m", required=True),
+            Key(
+                "heading",
+                "number",
+                "Its heading, for a unicycle (default 0).",
+                "rad",
+                minimum=-10.0,
+                maximum=10.0,
+            ),
         ),
     ),
     Section(
@@ -294,8 +370,9 @@ _STRUCTURE = [
             Key(
                 "file",
                 "string",
-                "A GeoJSON FeatureCollection (.geojson, .json) or a WKT geometry (.wkt), "
-                "relative to the scenario file.",
+                "A GeoJSON FeatureCollection (.geojson, .json; lon/lat or its 'crs' in a geo "
+                "site) or a WKT geometry (.wkt; not in a geo site), relative to the scenario "
+                "file.",
                 required=True,
             ),
             Key(
@@ -315,12 +392,18 @@ _STRUCTURE = [
                 "file",
                 "string",
                 "A PNG (colours name terrains) or an .npy integer array (values name terrains), "
-                "relative to the scenario file; row 0 is the top.",
+                "relative to the scenario file; row 0 is the top. In a geo site: a GeoTIFF "
+                "(values name terrains; its CRS and transform place it).",
                 required=True,
             ),
             Key("colors", "colors", "PNG: terrain name -> colour '#rrggbb'."),
-            Key("values", "labels", ".npy: terrain name -> integer value."),
-            Key("extent", "section", "Where the image lies (default: the arena).", ref="arena"),
+            Key("values", "labels", ".npy, GeoTIFF: terrain name -> integer value."),
+            Key(
+                "extent",
+                "section",
+                "Where the image lies (default: the arena; not for a GeoTIFF).",
+                ref="arena",
+            ),
             Key(
                 "connectivity",
                 "integer",
@@ -329,6 +412,38 @@ _STRUCTURE = [
                 minimum=4,
                 maximum=8,
             ),
+        ),
+    ),
+    Section(
+        "geo",
+        "geo",
+        "The site's metric frame, and the arena when 'arena' is not given (in frame metres).",
+        (
+            *keys_of(GeoFrame),
+            Key(
+                "margin",
+                "number",
+                "Without 'arena' or 'area': the arena is the maps' bounds widened by this.",
+                "m",
+                default=0.0,
+                minimum=0.0,
+                maximum=MAX_COORDINATE,
+            ),
+            Key("area", "section", "The arena as a lon/lat box (instead of 'arena').", ref="area"),
+        ),
+    ),
+    Section(
+        "area",
+        "geo.area",
+        "A lon/lat box (WGS 84); the arena is the rectangle in frame metres around it.",
+        tuple(
+            Key(k, "number", f"{doc} of the box.", "deg", required=True, minimum=-lim, maximum=lim)
+            for k, doc, lim in (
+                ("west", "Smallest longitude", 180.0),
+                ("east", "Largest longitude", 180.0),
+                ("south", "Smallest latitude", 90.0),
+                ("north", "Largest latitude", 90.0),
+            )
         ),
     ),
     Section(
@@ -396,13 +511,59 @@ _STRUCTURE = [
                 positive=True,
             ),
             Key("mean", "point", "Mean [x, y].", "m", required=True, maximum=MAX_MEAN),
+            _COVARIANCE,
+        ),
+    ),
+    Section(
+        "density.moving",
+        "density (kind: moving)",
+        "A mixture of Gaussians whose means and weights move along piecewise-linear paths in "
+        "time (held before the first and after the last waypoint); the controller tracks "
+        "phi(t).",
+        (
+            _kind_key(("moving",), "'moving'."),
             Key(
-                "covariance",
-                "matrix",
-                "Covariance, as for a Gaussian density.",
-                "m^2",
+                "components",
+                "list",
+                "The moving Gaussians.",
                 required=True,
-                maximum=MAX_COVARIANCE,
+                ref="moving_component",
+                min_items=1,
+                max_items=LIMITS["mixture_components"],
+            ),
+        ),
+    ),
+    Section(
+        "moving_component",
+        "density.components[i] (kind: moving)",
+        "One moving Gaussian: a fixed covariance and a path of waypoints.",
+        (
+            _COVARIANCE,
+            Key(
+                "path",
+                "list",
+                "Waypoints in increasing time; one waypoint: a still Gaussian.",
+                required=True,
+                ref="waypoint",
+                min_items=1,
+                max_items=LIMITS["mixture_components"],
+            ),
+        ),
+    ),
+    Section(
+        "waypoint",
+        "density.components[i].path[j]",
+        "Where a moving Gaussian is at a time.",
+        (
+            Key("time", "number", "Its time.", "s", required=True, minimum=0.0, maximum=1e9),
+            Key("mean", "point", "Mean [x, y] at that time.", "m", required=True, maximum=MAX_MEAN),
+            Key(
+                "weight",
+                "number",
+                "Weight at that time (relative).",
+                default=1.0,
+                maximum=MAX_WEIGHT,
+                positive=True,
             ),
         ),
     ),
@@ -420,6 +581,30 @@ _STRUCTURE = [
                 default=1.0,
                 maximum=MAX_WEIGHT,
                 positive=True,
+            ),
+        ),
+    ),
+    Section(
+        "density.raster",
+        "density (kind: raster)",
+        "An importance map: every pixel is a rectangle of constant density (integrated "
+        "exactly on both backends).",
+        (
+            _kind_key(("raster",), "'raster'."),
+            Key(
+                "file",
+                "string",
+                "A grayscale PNG (its stored values, 8 or 16 bits), an .npy 2-D array of numbers "
+                "or a GeoTIFF (.tif), relative to the scenario file; row 0 is the top. Values "
+                "must be finite and >= 0; only their ratios matter.",
+                required=True,
+            ),
+            Key(
+                "extent",
+                "section",
+                "Where the image lies (default: the GeoTIFF's own, else the arena); outside "
+                "it the density is 0.",
+                ref="arena",
             ),
         ),
     ),

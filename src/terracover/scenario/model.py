@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,9 @@ from terracover.errors import (
     TerracoverError,
     TerrainError,
 )
+from terracover.geo.frame import GeoFrame
+from terracover.mission.events import EventsConfig
+from terracover.mission.schedule import Fail, MissionConfig, Schedule
 from terracover.scenario.keys import CONFIGS
 from terracover.scenario.limits import LIMITS, MIN_SEPARATION
 from terracover.scenario.yamlsource import Located, Path, path_text
@@ -36,9 +39,15 @@ from terracover.settings import hint, to_data, variant_data
 from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
+from terracover.world.motion import MovingDensity
+from terracover.world.raster_density import RasterDensity
 from terracover.world.species import Species
 from terracover.world.terrain import TerrainSpec
 from terracover.world.world import World, build_world
+
+if TYPE_CHECKING:
+    from terracover.control.controller import Controller
+    from terracover.mission.run import MissionRun
 
 __all__ = ["RobotSpec", "Scenario", "check_separation", "density_to_data"]
 
@@ -115,6 +124,13 @@ class Scenario:
     #: Where map terrains came from, as scenario data: ``{"raster": {...}}`` or
     #: ``{"map": {terrain: {...}}}`` (for :meth:`to_data`).
     sources: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: A geographic site's metric frame (its maps were projected into it), or ``None``.
+    frame: GeoFrame | None = None
+    #: Robots that fail or join during the run, and the settings of the metrics of such runs.
+    schedule: Schedule = field(default_factory=Schedule)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    #: The ``events`` section (none arrive by default).
+    events: EventsConfig = field(default_factory=EventsConfig)
 
     def __post_init__(self) -> None:
         if not self.team:
@@ -151,6 +167,7 @@ class Scenario:
                     self.arena,
                     tolerance=self.tolerance,
                     resolution=self.resolution,
+                    frame=self.frame,
                 )
         except TerrainError as exc:
             raise self._error(self._terrain_path(exc), str(exc)) from None
@@ -221,7 +238,8 @@ class Scenario:
         Raises
         ------
         ScenarioError
-            An empty or too large team, an unknown species or two robots on top of each other.
+            An empty or too large team, an unknown species, two robots on top of each other, or
+            a team the schedule's failures do not fit (a robot it fails does not exist).
         """
         team = tuple(team)
         if not team:
@@ -246,6 +264,13 @@ class Scenario:
                 where=team[j].where,
             ),
         )
+        problem = self.schedule.problem(len(team))
+        if problem is not None:
+            raise ScenarioError(
+                f"the schedule does not fit a team of {len(team)}: event {problem[0]}: "
+                f"{problem[1]}",
+                where=self.schedule.events[problem[0]].where,
+            )
         new = dataclasses.replace(self, team=team, team_located=False)
         if "world" in self.__dict__:
             new.__dict__["world"] = self.__dict__["world"]
@@ -342,29 +367,96 @@ class Scenario:
 
     def to_data(self) -> dict[str, Any]:
         """Plain data that :func:`parse_scenario` turns back into an equal scenario."""
+        return (
+            {
+                "name": self.name,
+                "description": self.description,
+                "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
+                "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
+                **self._terrain_data(),
+                "species": {
+                    s.name: {"terrains": list(s.terrains)} | to_data(s) for s in self.species
+                },
+                "density": density_to_data(self.density, self.sources.get("density")),
+                "team": [
+                    {"species": r.species, "position": list(r.position)}
+                    | ({} if r.gain is None else {"gain": r.gain})
+                    | ({} if r.heading is None else {"heading": r.heading})
+                    for r in self.team
+                ],
+                **({"geo": to_data(self.frame)} if self.frame is not None else {}),
+                "dynamics": variant_data(self.dynamics),
+                "controller": to_data(self.controller),
+                "filter": to_data(self.filter),
+                "simulation": to_data(self.simulation),
+                "mission": to_data(self.mission),
+            }
+            | schedule_data(self.schedule)
+            | self._events_data()
+        )
+
+    def _events_data(self) -> dict[str, Any]:
+        if self.events == EventsConfig():
+            return {}
+        data = to_data(self.events)
+        if self.events.density is not None:
+            data["density"] = density_to_data(self.events.density)
+        return {"events": data}
+
+    def mission_run(self, ctrl: Controller) -> MissionRun | None:
+        """The schedule played on ``ctrl`` (``None`` without one or a moving density); join
+        errors are located.
+
+        Raises
+        ------
+        ScenarioError
+            A join position off its species' terrains or outside the arena.
+        """
+        if not self.schedule and not self.density.settles:
+            return None
+        from terracover.mission.run import MissionRun
+
+        try:
+            return MissionRun(ctrl, self.schedule, self.mission)
+        except PlacementError as exc:
+            join = self.schedule.joins[(exc.robot or 0) - len(self.team)]
+            raise ScenarioError(str(exc), where=join.where) from None
+
+
+def schedule_data(schedule: Schedule) -> dict[str, Any]:
+    """A schedule as scenario data (nothing if it is empty)."""
+    if not schedule:
+        return {}
+    out: list[dict[str, Any]] = []
+    for e in schedule.events:
+        if isinstance(e, Fail):
+            out.append({"time": e.time, "fail": e.robot})
+        else:
+            join = {"species": e.species, "position": list(e.position)}
+            out.append(
+                {"time": e.time, "join": join | ({"heading": e.heading} if e.heading else {})}
+            )
+    return {"schedule": out}
+
+
+def density_to_data(d: Density, source: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A density as scenario data (Gaussian, mixture, uniform or moving; a raster as its
+    ``source`` section, which names its file)."""
+    if isinstance(d, RasterDensity) and source is not None:
+        return dict(source)
+    if isinstance(d, MovingDensity):
         return {
-            "name": self.name,
-            "description": self.description,
-            "arena": {k: getattr(self.arena, k) for k in ("xmin", "xmax", "ymin", "ymax")},
-            "geometry": {"tolerance": self.tolerance, "resolution": self.resolution},
-            **self._terrain_data(),
-            "species": {s.name: {"terrains": list(s.terrains)} | to_data(s) for s in self.species},
-            "density": density_to_data(self.density),
-            "team": [
-                {"species": r.species, "position": list(r.position)}
-                | ({} if r.gain is None else {"gain": r.gain})
-                | ({} if r.heading is None else {"heading": r.heading})
-                for r in self.team
+            "kind": "moving",
+            "components": [
+                {
+                    "covariance": c.covariance.tolist(),
+                    "path": [
+                        {"time": w.time, "mean": list(w.mean), "weight": w.weight} for w in c.path
+                    ],
+                }
+                for c in d.components
             ],
-            "dynamics": variant_data(self.dynamics),
-            "controller": to_data(self.controller),
-            "filter": to_data(self.filter),
-            "simulation": to_data(self.simulation),
         }
-
-
-def density_to_data(d: Density) -> dict[str, Any]:
-    """A density as scenario data (Gaussian, mixture or uniform)."""
     if isinstance(d, Gaussian):
         return {"kind": "gaussian", "mean": d.mean.tolist(), "covariance": d.covariance.tolist()}
     if isinstance(d, GaussianMixture):

@@ -12,13 +12,16 @@ Checks that need the geometry run when :attr:`Scenario.world` is first built and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path as FsPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from terracover.errors import ArgumentError, PartitionError
+from terracover.mission.events import EventsConfig
+from terracover.scenario.density_raster import raster_density
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.limits import (
     LIMITS,
@@ -32,6 +35,7 @@ from terracover.scenario.limits import (
     MIN_TOLERANCE_RATIO,
     NAME,
 )
+from terracover.scenario.mission import moving_density, schedule_section
 from terracover.scenario.model import RobotSpec, Scenario, check_separation
 from terracover.scenario.reader import Reader
 from terracover.scenario.terrains import raster_section, terrains_section
@@ -41,6 +45,10 @@ from terracover.simulate import SimulationConfig
 from terracover.world.arena import Arena
 from terracover.world.density import Density, Gaussian, GaussianMixture, Uniform
 from terracover.world.species import Species
+from terracover.world.terrain import TerrainSpec
+
+if TYPE_CHECKING:
+    from terracover.scenario.site import GeoSite
 
 __all__ = ["parse_scenario"]
 
@@ -65,23 +73,28 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         raise r.fail(
             ("description",), f"expected at most {longest} characters, found {len(description)}"
         )
-    arena = _arena(r, top.get("arena", {}))
-    tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
     sources: dict[str, Any] = {}
-    if "raster" in top and "terrains" in top:
-        raise r.fail(("raster",), "expected either 'terrains' or 'raster', found both")
-    if "raster" in top:
-        terrains = raster_section(r, top["raster"], arena, base, sources)
-    elif "terrains" in top:
-        terrains = terrains_section(r, top["terrains"], base, sources)
+    frame = None
+    if "geo" in top:  # a geographic site: the maps place the frame and may give the arena
+        from terracover.scenario.site import GeoSite
+
+        site = GeoSite.read(r, top["geo"])
+        given = _arena(r, top["arena"]) if "arena" in top else None
+        terrains = _terrains(r, top, given, base, sources, site)
+        frame, arena, terrains = site.place(r, terrains, given)
+        tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
     else:
-        raise r.fail((), "missing required key 'terrains' (or 'raster')")
+        arena = _arena(r, top.get("arena", {}))
+        tolerance, resolution = _geometry(r, top.get("geometry", {}), arena)
+        terrains = _terrains(r, top, arena, base, sources, None)
     species = _species(r, top["species"], [t.name for t in terrains])
-    density = _density(r, ("density",), top["density"], arena)
+    density = _density(r, ("density",), top["density"], arena, base, sources)
     controller = r.config(("controller",), top.get("controller", {}), "controller")
     team = _team(r, top["team"], [s.name for s in species])
     filt = r.config(("filter",), top.get("filter", {}), "filter")
     sim = _simulation(r, top.get("simulation", {}), arena)
+    schedule = schedule_section(r, top.get("schedule", []), [s.name for s in species], len(team))
+    mission = r.config(("mission",), top.get("mission", {}), "mission")
     dynamics = r.variant(
         ("dynamics",),
         top.get("dynamics", {"kind": "single-integrator"}),
@@ -105,7 +118,38 @@ def parse_scenario(located: Located, base: FsPath | None = None) -> Scenario:
         located,
         dynamics=dynamics,
         sources=sources,
+        frame=frame,
+        schedule=schedule,
+        mission=mission,
+        events=_events(r, top.get("events", {}), arena),
     )
+
+
+def _terrains(
+    r: Reader,
+    top: dict[str, Any],
+    arena: Arena | None,
+    base: FsPath | None,
+    sources: dict[str, Any],
+    site: GeoSite | None,
+) -> tuple[TerrainSpec, ...]:
+    if "raster" in top and "terrains" in top:
+        raise r.fail(("raster",), "expected either 'terrains' or 'raster', found both")
+    if "raster" in top:
+        return raster_section(r, top["raster"], arena, base, sources, site)
+    if "terrains" in top:
+        return terrains_section(r, top["terrains"], base, sources, site)
+    raise r.fail((), "missing required key 'terrains' (or 'raster')")
+
+
+def _events(r: Reader, value: Any, arena: Arena) -> EventsConfig:
+    """The ``events`` section: its settings, and the density its events are drawn from."""
+    t = r.table(("events",), value, "events")
+    config = r.config(("events",), {k: v for k, v in t.items() if k != "density"}, "events")
+    if "density" not in t:
+        return config
+    density = _density(r, ("events", "density"), t["density"], arena)
+    return dataclasses.replace(config, density=density)
 
 
 def _longer_side(arena: Arena) -> float:
@@ -218,7 +262,17 @@ def _gaussian(r: Reader, path: Path, t: dict[str, Any], arena: Arena) -> Gaussia
         raise r.fail(cp, exc.message) from None
 
 
-def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
+checked_gaussian = _gaussian
+
+
+def _density(
+    r: Reader,
+    path: Path,
+    value: Any,
+    arena: Arena,
+    base: FsPath | None = None,
+    sources: dict[str, Any] | None = None,
+) -> Density:
     t = r.mapping(path, value)
     kinds = SECTIONS["scenario"].key("density").choices
     if "kind" not in t:
@@ -232,6 +286,12 @@ def _density(r: Reader, path: Path, value: Any, arena: Arena) -> Density:
         total = 1.0
     elif kind == "uniform":
         return Uniform(r.value(path, section, t, "value"))
+    elif kind == "raster":
+        density = raster_density(r, path, t, arena, base, {} if sources is None else sources)
+        total = density.total_mass
+    elif kind == "moving":
+        density = moving_density(r, path, t, arena)
+        total = float(density.at(0.0).weights.sum())
     else:
         key = SECTIONS[section].key("components")
         comps = r.sequence(
@@ -278,13 +338,7 @@ def _team(r: Reader, value: Any, species: list[str]) -> tuple[RobotSpec, ...]:
     for i, item in enumerate(items):
         p: Path = ("team", i)
         t = r.table(p, item, "robot")
-        sp = r.string((*p, "species"), t["species"], "a species name")
-        if sp not in species:
-            raise r.fail(
-                (*p, "species"),
-                f"expected one of the species ({', '.join(species)}), found {sp[:40]!r}"
-                f"{hint(sp, species)}",
-            )
+        sp = r.species((*p, "species"), t["species"], species)
         pos = r.point((*p, "position"), t["position"])
         gain = r.value(p, "robot", t, "gain")
         heading = r.value(p, "robot", t, "heading")

@@ -9,6 +9,15 @@ from terracover.scenario.model import Scenario
 __all__ = ["describe"]
 
 
+def _frame_lines(scenario: Scenario) -> list[str]:
+    """A geographic site's frame: where x = y = 0 is, and in which projection."""
+    frame = scenario.frame
+    if frame is None:
+        return []
+    lon, lat = frame.origin
+    return [f"frame {frame.crs} ({frame.projected}), origin lon {lon:.7g}, lat {lat:.7g}"]
+
+
 def describe(scenario: Scenario) -> str:
     """Validate the scenario's world and team and describe them in a few lines.
 
@@ -27,6 +36,7 @@ def describe(scenario: Scenario) -> str:
         f"scenario {scenario.name}: valid ({scenario.source})",
         f"arena [{a.xmin:g}, {a.xmax:g}] x [{a.ymin:g}, {a.ymax:g}] m, "
         f"boundary tolerance {world.tolerance:g} m",
+        *_frame_lines(scenario),
         "terrains:",
     ]
     for t in world.terrains:
@@ -63,6 +73,13 @@ def describe(scenario: Scenario) -> str:
         f"backend {sim.backend}; filter: speed limit {f.speed_limit:g} m/s, combine {f.combine}, "
         f"walls {'on' if f.walls else 'off'}"
     )
+    ev = scenario.events
+    if ev.enabled:
+        drawn = "its own density" if ev.density is not None else "phi"
+        lines.append(
+            f"events: {ev.rate:g}/s from {drawn} (seed {ev.seed}), radius {ev.radius:g} m, "
+            f"dispatch {ev.dispatch}, service {ev.service_time:g} s"
+        )
     return "\n".join(lines)
 
 
@@ -79,12 +96,7 @@ def _check_starts(scenario: Scenario) -> None:
 
 def _synthesised(scenario: Scenario, domain: int) -> str:
     """The synthesised barrier's margin and what it gives up, as the filter would build it."""
-    from terracover.control.barriers.distance import domain_barrier
-
-    f, dt = scenario.filter, scenario.simulation.dt
-    spacing = 0.005
-    smoothing = f.smoothing if f.smoothing is not None else max(2 * f.speed_limit * dt, 2 * spacing)
-    _, rep = domain_barrier(scenario.world, domain, float(smoothing), spacing, erode=f.margin)
+    _, rep = scenario.filter.synthesise(scenario.world, domain, scenario.simulation.dt)
     return (
         f"synthesised, margin {rep.margin * 1e3:.2f} mm, smoothing {rep.smoothing * 1e3:.1f} mm, "
         f"area given up {rep.area_lost:.4f} m^2 ({100 * rep.area_lost / rep.area:.2f}%), "

@@ -1,10 +1,11 @@
 """The parameters a study may set or vary: the team's, and every setting of the scenario.
 
 The team parameters (``team_size``, ``mix``, ``starts``...) are declared here; every other
-parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation`` or
-``dynamics``, derived from its declaration (:mod:`terracover.settings`) and checked by the
-scenario reader's own checks. A parameter is named by the setting's alias where it has one
-(``speed_limit``), else by its path (``filter.margin``); the path names it too.
+parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation``, ``events``
+or ``dynamics`` (but ``events.density``), derived from its declaration
+(:mod:`terracover.settings`) and checked by the scenario reader's own checks. A parameter is
+named by the setting's alias where it has one (``speed_limit``), else by its path
+(``filter.margin``); the path names it too.
 """
 
 from __future__ import annotations
@@ -243,6 +244,8 @@ def _setting_params() -> tuple[ParamDef, ...]:
     for sp in setting_paths().values():
         if sp.key.kind not in (*_COLUMNS, "choice", "variant") or sp.path in out:
             continue
+        if sp.key.kind == "variant" and sp.key.ref not in VARIANTS:
+            continue  # a density (events.density): set in the base scenario, not varied
         name = sp.key.alias or sp.path
         column = _COLUMNS.get(sp.key.kind, "str")
         unit = f" ({sp.key.unit})" if sp.key.unit else ""

@@ -20,6 +20,7 @@ import shapely
 from numpy.typing import NDArray
 
 from terracover.errors import OutputError
+from terracover.mission.tracking import world_at
 from terracover.partition.base import Partition
 from terracover.simulate import Result
 from terracover.viz.drawing import (
@@ -29,6 +30,7 @@ from terracover.viz.drawing import (
     draw_cell_boundaries,
     draw_centroids,
     draw_robots,
+    draw_trajectories,
     draw_world,
     draws_pixels,
     geometry_path,
@@ -42,6 +44,7 @@ from terracover.viz.drawing import (
     target_axes,
     terrain_colors,
 )
+from terracover.viz.mission import final_members, mark_events, mark_failed
 from terracover.world.world import World
 
 if TYPE_CHECKING:
@@ -187,7 +190,9 @@ def plot_final(
     Each robot's trajectory is a line of its species' colour from a hollow circle (its start)
     to a disc (its final position). The final cells of the driving partition are outlined in
     white and their centroids marked with black crosses; a dotted line joins a robot to its
-    centroid when the two are visibly apart (a robot that has not converged).
+    centroid when the two are visibly apart (a robot that has not converged). In a run with a
+    schedule a failed robot is crossed out where it stopped, and a robot that joined starts
+    at its join position (:mod:`terracover.viz.mission`).
 
     Parameters
     ----------
@@ -212,29 +217,19 @@ def plot_final(
     """
     from matplotlib.lines import Line2D
 
-    world = result.world
+    world = world_at(result.world, float(result.times[-1]))  # a moving density: the last one
     fig, ax = target_axes(ax, map_figsize(world, colorbar=density))
     handles = draw_world(ax, world, density=density)
     palette = species_colors(world.species_names, robot_colors)
     if cells:
         draw_cell_boundaries(ax, result.final)
-    for i in range(result.n):
-        ax.plot(
-            result.positions[:, i, 0],
-            result.positions[:, i, 1],
-            color=palette[result.species[i]],
-            lw=1.3,
-            alpha=0.95,
-            solid_capstyle="round",
-            zorder=4,
-            gid="trajectory",
-        )
+    draw_trajectories(ax, result.positions, [palette[s] for s in result.species])
     draw_robots(ax, result.positions[0], result.species, palette, size=22, gid="start", hollow=True)
     p = result.positions[-1]
     draw_robots(ax, p, result.species, palette, labels=labels)
-    extra: list[Artist] = []
+    extra: list[Artist] = mark_failed(ax, result)
     if centroids:
-        extra.append(draw_centroids(ax, p, result.final.centroid, world))
+        extra.append(draw_centroids(ax, p[final_members(result)], result.final.centroid, world))
     extra.append(
         Line2D(
             [],
@@ -264,7 +259,8 @@ def plot_cost(
     """The coverage cost over iterations: the paper's Fig. 6c and Fig. 7c.
 
     One line per recorded cell definition: the one that drives the robots solid, the other
-    dashed (it is only evaluated along the same trajectory).
+    dashed (it is only evaluated along the same trajectory). A dotted vertical line marks
+    each failure (red) and join (green) of a run with a schedule.
 
     Parameters
     ----------
@@ -303,6 +299,7 @@ def plot_cost(
         # Plain numbers: a cost axis spans about a decade, where 6x10^-1 labels only crowd.
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
+    mark_events(ax, result)
     ax.set_xlim(0, max(result.steps, 1))
     ax.set_xlabel("iteration", fontsize=9)
     ax.set_ylabel(r"cost $\mathcal{H}$", fontsize=9)
@@ -457,8 +454,9 @@ def save_figures(
 ) -> list[Path]:
     """Write the three panels of the paper's Fig. 6/7 for a run into an existing folder.
 
-    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c); existing ones are
-    replaced. ``progress``, if given, is called after each with (figures written, 3).
+    Files: ``initial.png`` (a), ``final.png`` (b) and ``cost.png`` (c), and for a run with
+    events ``events.png`` (:func:`terracover.viz.events.plot_events`); existing ones are
+    replaced. ``progress``, if given, is called after each with (figures written, figures).
 
     Each figure is made at ``dpi``, laid out once and drawn once: the layout that placed the
     legend is the one saved.
@@ -482,6 +480,10 @@ def save_figures(
         ("final", plot_final, map_figsize(result.world), True),
         ("cost", plot_cost, FIGSIZE_COST, False),
     ]
+    if result.events is not None:
+        from terracover.viz.events import plot_events
+
+        kinds.append(("events", plot_events, map_figsize(result.world), True))
     paths = []
     for done, (name, make, size, laid_out) in enumerate(kinds):
         fig, ax = new_figure(size, dpi=dpi)
