@@ -33,6 +33,7 @@ from terracover.errors import (
 from terracover.mission.dispatch import Dispatcher, EventLog, clearance
 from terracover.mission.events import EventsConfig
 from terracover.partition import Partition, Partitioner, make_partitioner
+from terracover.partition.limited import limit, radii
 from terracover.world.density import Density
 from terracover.world.world import World
 
@@ -171,6 +172,10 @@ class Controller:
     partition_options : mapping, optional
         The backend's options: ``max_edge`` and ``order`` for ``exact``, ``shape`` for ``grid``
         (``SimulationConfig.partition_options()`` gives them); the backend's defaults if omitted.
+    communication_radius : float or (n,) array, optional
+        Each robot's communication radius (m; ``None`` entries: hears all): its cell is then its
+        r-limited cell (:mod:`terracover.partition.limited`). Centralised if omitted. A robot
+        that joins takes the radius of the first robot of its species (else hears all).
     events : EventsConfig, optional
         How events given to :meth:`add_event` are served (service radius, dispatch rule,
         service time; see :mod:`terracover.mission`). A robot dispatched to an event leaves
@@ -247,6 +252,7 @@ class Controller:
         backend: str = "exact",
         partition_options: Mapping[str, object] | None = None,
         events: EventsConfig | None = None,
+        communication_radius: ArrayLike | None = None,
     ) -> None:
         if not isinstance(world, World):
             given = [
@@ -262,6 +268,7 @@ class Controller:
                     ("backend", backend, "exact"),
                     ("partition_options", partition_options, None),
                     ("events", events, None),
+                    ("communication_radius", communication_radius, None),
                 )
                 if value is not default
             ]
@@ -313,7 +320,11 @@ class Controller:
         self._now = state
         #: Each failed robot's pose when it failed (rows of working robots are unused).
         self._held = state.copy()
-        self.partitioner: Partitioner = make_partitioner(world, backend, definition, **options)
+        #: Each robot's communication radius (m, ``inf``: hears all), ``None``: centralised.
+        self.radius = None if communication_radius is None else radii(communication_radius, self.n)
+        self.partitioner: Partitioner = limit(
+            make_partitioner(world, backend, definition, **options), self.radius
+        )
         self.filter = SafetyFilter(world, self.access, filter_config, self.dt)
         self.events = events if events is not None else EventsConfig()
         self.dispatcher = Dispatcher(
@@ -500,7 +511,8 @@ class Controller:
         return self.partitioner.world
 
     def _partitioner(self) -> Partitioner:
-        return make_partitioner(self.current_world, self.backend, self.definition, **self._options)
+        inner = make_partitioner(self.current_world, self.backend, self.definition, **self._options)
+        return limit(inner, None if self.radius is None else self.radius[self.members])
 
     def fail(self, robot: int) -> None:
         """Robot ``robot`` stops working: from the next :meth:`step` it gets no velocity.
@@ -570,6 +582,9 @@ class Controller:
             raise PlacementError(f"robot {new} ({species}) cannot join: {exc}", robot=new) from None
         k = float(self.gain[0]) if gain is None else gain
         self.gain = np.append(self.gain, gains(k, 1))
+        if self.radius is not None:  # the radius of its species' first robot, else none
+            same = [r for s, r in zip(self.species, self.radius, strict=True) if s == species]
+            self.radius = np.append(self.radius, same[0] if same else np.inf)
         self.species, self.access = species_all, acc
         self.active = np.append(self.active, True)
         self._held = np.vstack([self._held, row])
@@ -642,6 +657,7 @@ def _scenario_arguments(scenario: Any, given: list[str]) -> dict[str, Any]:
         "definition": sim.definition,
         "backend": sim.backend,
         "partition_options": sim.partition_options(),
+        "communication_radius": scenario.communication_radii,
         "events": scenario.events,
     }
 
