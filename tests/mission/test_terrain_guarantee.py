@@ -6,7 +6,7 @@ import dataclasses
 from collections.abc import Callable
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import terracover as tc
@@ -67,7 +67,13 @@ def test_random_schedules_keep_every_robot_on_its_terrain(
         path = (Waypoint(0.0, (0.0, 0.0)), Waypoint(STEPS * DT, (data.draw(st.floats(-1, 1)), 0.3)))
         density = MovingDensity((MovingComponent(np.eye(2) * 0.3, path),))
         sc = dataclasses.replace(sc, density=density)
-    result = tc.simulate(sc, steps=STEPS, **{"mission.reference_every": 0})
+    try:
+        result = tc.simulate(sc, steps=STEPS, **{"mission.reference_every": 0})
+    except tc.PlacementError as exc:
+        # A join drawn in its domain but outside its barriers' safe set (within a few mm of
+        # the shore) is refused like such a start: not a schedule this test is about.
+        assume(exc.robot is not None and exc.robot < len(exp2.team))
+        raise
     summary = summarize(result)
     tol = result.world.locate_tolerance
     # Zero terrain violations: no robot, working, waiting or failed, ever off its domain.
