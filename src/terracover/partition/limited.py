@@ -406,6 +406,13 @@ def limited_regions(
         )
         return coords, rid
 
+    def regions(jobs: IntArray) -> tuple[FloatArray, IntArray]:
+        """The regions of ``jobs``: each cell, or its disc's polygon where the disc cuts it."""
+        plain, round_ = jobs[~cut[jobs]], jobs[cut[jobs]]
+        sel = _mask(plain, k)[cell_rid]
+        poly, poly_rid = disc_polygons(round_)
+        return _sorted([(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))])
+
     green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
     status = np.zeros(k, dtype=np.int8)
     lines: list[tuple[FloatArray, IntArray, IntArray]] = []  # (coords, local rid, owner job)
@@ -431,12 +438,7 @@ def limited_regions(
         if len(mixed):
             # Near the atom's boundary its rings are clipped by the region: the cell, or the
             # cell cut to the disc's polygon.
-            plain, round_ = mixed[~cut[mixed]], mixed[cut[mixed]]
-            sel = _mask(plain, k)[cell_rid]
-            poly, poly_rid = disc_polygons(round_)
-            clip, clip_rid = _sorted(
-                [(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))]
-            )
+            clip, clip_rid = regions(mixed)
             clip_first = _starts(clip_rid, k)
             normal, offset = _edges(clip, clip_first)
             coords, rid, box_of = idx.tree.near(bounds[mixed])
@@ -475,12 +477,7 @@ def limited_regions(
         out[:] = [shapely.Polygon()] * k
         ok = np.flatnonzero(has & ((status == INSIDE) | (status == MIXED)))
         if len(ok):
-            plain, round_ = ok[~cut[ok]], ok[cut[ok]]
-            sel = _mask(plain, k)[cell_rid]
-            poly, poly_rid = disc_polygons(round_)
-            coords, rid = _sorted(
-                [(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))]
-            )
+            coords, rid = regions(ok)
             shown = np.unique(rid)
             rings = shapely.linearrings(coords, indices=np.searchsorted(shown, rid))
             out[shown] = shapely.polygons(rings)

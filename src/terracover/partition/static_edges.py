@@ -4,11 +4,11 @@ A clipped cell's boundary (:func:`terracover.partition.clip.clip_rings`) is part
 edges, which move with the robots, and part the piece's own boundary, which does not. Where a
 cell holds a whole edge of a piece's ring, that edge's ``∮ F_j dy`` is the same number at every
 step, as long as the density, the sub-edge length and the Gauss-Legendre order stay the same
-(:func:`terracover.partition.quadrature.oriented_ring_moments`). On paper-exp2 at 100 robots,
-2,523 of the 3,147 edges a step integrates are whole terrain edges (the terrains' curves are
-fine polylines, to the geometry's 1 mm tolerance; 2,430 of 8,483 at 1,000 robots), so
-summing each of them once and keeping the sums saves most of the quadrature.
-``python -m benchmarks.static_edges`` times the step with and without it.
+(:func:`terracover.partition.quadrature.oriented_ring_moments`). The terrains' curves are fine
+polylines (to the geometry's 1 mm tolerance), so at a hundred robots many of the edges a step
+integrates are such whole edges, each worth summing once.
+``python -m benchmarks.static_edges`` times the step with and without it and counts the sums
+kept (2,563 on paper-exp2 at 100 robots).
 
 :class:`StaticEdges` numbers the vertices of every registered ring set (one per piece) in one
 range, so that one table serves a batch of pieces; each vertex's successor on its ring says which
