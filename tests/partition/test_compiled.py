@@ -15,10 +15,11 @@ from hypothesis import strategies as st
 from terracover import Controller, load_scenario
 from terracover.partition import compiled
 from terracover.partition.clip import clip_rings
+from terracover.partition.kinetic import _in_order
 from terracover.partition.pieces import PieceIndex
 from terracover.partition.quadrature import oriented_ring_moments
 from terracover.partition.ringtree import RingTree
-from terracover.partition.voronoi import delaunay, fans
+from terracover.partition.voronoi import Triangulation, circumcentres, delaunay, fans
 from terracover.scenario import RobotSpec
 from terracover.world.density import Gaussian, GaussianMixture
 
@@ -60,6 +61,40 @@ def test_near_equals_the_level_walk(seed, n, boxes):
         want = tree.near_vertices(query)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
+
+
+def clipped_areas(tree, boxes, planes):
+    """The area of each box's convex region (``planes``) inside the tree's piece: the near
+    walk with the planes, the clip, the shoelace."""
+    lo, n, normal, offset = planes
+    near, nrid, cell, _ = tree.near_vertices(boxes, planes)
+    out, orid, _ = clip_rings(near, nrid, lo[cell], n[cell], normal, offset, boxes[cell])
+    nxt = np.arange(1, len(out) + 1)
+    ends = np.flatnonzero(np.diff(np.append(orid, -1)))
+    nxt[ends] = np.concatenate([[0], ends[:-1] + 1])
+    cross = out[:, 0] * out[nxt, 1] - out[nxt, 0] * out[:, 1]
+    return np.bincount(cell[orid], cross, minlength=len(boxes)) / 2
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 80), sites=st.integers(2, 30))
+def test_near_with_the_cells_planes_clips_to_the_same_cells(seed, n, sites):
+    """Leaving out what lies beyond one of a cell's half-planes changes nothing clipped."""
+    rng = np.random.default_rng(seed)
+    piece = random_polygon(rng, n)
+    tree = RingTree(piece)
+    tri = delaunay(rng.uniform(-1.0, 1.0, (sites, 2)), (-1.0, -1.0, 1.0, 1.0))
+    assert tri is not None
+    rings = tri.rings()
+    normal, offset = rings.half_planes()
+    planes = (rings.start[:-1], rings.counts, normal, offset)
+    bounds = rings.bounds
+    got = clipped_areas(tree, bounds, planes)
+    no_planes = compiled.near(tree._flat, tree._ring_level, tree.ring, tree.coords, bounds)
+    assert len(tree.near_vertices(bounds, planes)[0]) <= len(no_planes[0])
+    cells = rings.polygons()
+    want = shapely.area(shapely.intersection(cells, piece))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
 
 
 @settings(max_examples=30, deadline=None)
@@ -139,19 +174,54 @@ def test_a_controlled_run_is_the_same_either_way(definition, monkeypatch):
     np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
 
 
+def random_triangulation(rng: np.random.Generator, n: int) -> Triangulation:
+    tri = delaunay(rng.uniform(0.0, 1.0, (n, 2)), (0.0, 0.0, 1.0, 1.0))
+    assert tri is not None
+    return tri
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 200))
 def test_fans_equal_the_pointer_jumping(seed, n):
-    rng = np.random.default_rng(seed)
-    sites = rng.uniform(0.0, 1.0, (n, 2))
-    tri = delaunay(sites, (0.0, 0.0, 1.0, 1.0))
-    assert tri is not None
+    tri = random_triangulation(np.random.default_rng(seed), n)
     got = compiled.fans(tri.simplices, tri.neighbors, n)
     with numpy_only():
         want = fans(tri.simplices, tri.neighbors, n)
     assert got is not None and want is not None
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 200))
+def test_cells_in_order_and_bisectors_equal_the_numpy_code(seed, n):
+    """Circumcentres, rings in a shuffled order and their bisectors: the same numbers."""
+    rng = np.random.default_rng(seed)
+    tri = random_triangulation(rng, n)
+    local = rng.permutation(n)  # the caller's site i is the triangulation's local[i]
+    got = compiled.cells_in_order(
+        tri.points, tri.simplices, tri.start, tri.fan_tri, tri.other, local
+    )
+    np.testing.assert_array_equal(got[0], circumcentres(tri.points, tri.simplices))
+    want = _in_order(tri, local, tri.points[local], tri.points[n:])
+    np.testing.assert_array_equal(got[1], want.coords)
+    np.testing.assert_array_equal(got[2], want.start)
+    np.testing.assert_array_equal(got[3], want.other)
+    assert want.points is not None
+    normal, offset = compiled.bisectors(want.points, want.start, got[3])
+    with numpy_only():
+        w_normal, w_offset = want.half_planes()
+    np.testing.assert_allclose(normal, w_normal, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(offset, w_offset, rtol=0, atol=1e-15)
+    pick = rng.integers(0, n, rng.integers(0, 2 * n))
+    sub = want.subset(pick)
+    np.testing.assert_array_equal(compiled.ring_bounds(sub.coords, sub.start), sub.bounds)
+    with numpy_only():
+        w_sub = want.subset(pick)
+        w_bounds = w_sub.bounds
+    np.testing.assert_array_equal(sub.coords, w_sub.coords)
+    np.testing.assert_array_equal(sub.start, w_sub.start)
+    np.testing.assert_array_equal(compiled.ring_bounds(w_sub.coords, w_sub.start), w_bounds)
 
 
 def test_a_fan_that_does_not_close_is_refused():

@@ -11,7 +11,13 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
   :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
 * :func:`fans`: each site's triangles in order around it (what
-  :func:`terracover.partition.voronoi.fans` does by pointer jumping).
+  :func:`terracover.partition.voronoi.fans` does by pointer jumping);
+* :func:`cells_in_order` and :func:`bisectors`: a carried-over triangulation's circumcentres
+  and Voronoi rings in the caller's order, and the rings' edges' bisectors (what
+  :func:`terracover.partition.voronoi.circumcentres` and
+  :meth:`terracover.partition.voronoi.Rings.half_planes` do with a dozen temporaries each);
+* :func:`ring_bounds` and :func:`take_rings`: rings' boxes, and a subset of rings (what
+  :class:`terracover.partition.voronoi.Rings` does with ``reduceat`` and fancy indexing).
 
 Loops that are sequential by nature (the edge flips of :mod:`terracover.partition.kinetic`)
 are written once, compiled with :data:`jit` and called through :func:`run`, which interprets
@@ -36,6 +42,8 @@ from numpy.typing import NDArray
 
 __all__ = [
     "ENABLED",
+    "bisectors",
+    "cells_in_order",
     "classify",
     "clip_rings",
     "fans",
@@ -43,7 +51,9 @@ __all__ = [
     "gaussian_ring_sums",
     "jit",
     "near",
+    "ring_bounds",
     "run",
+    "take_rings",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -72,6 +82,10 @@ def run(kernel: Any, *args: Any) -> Any:
     """``kernel(*args)``: compiled if :data:`ENABLED`, else its Python source, interpreted."""
     return (kernel if ENABLED else getattr(kernel, "py_func", kernel))(*args)
 
+
+#: A node is outside a half-plane ``n . q <= c`` where its box's nearest corner is beyond it by
+#: more than this fraction of ``1 + |c|``: far above the rounding of the clip's own test.
+_PLANE_SLACK = 1e-12
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
@@ -408,8 +422,13 @@ def _near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
+    plane_lo: IntArray,
+    plane_n: IntArray,
+    normal: FloatArray,
+    offset: FloatArray,
 ) -> tuple[FloatArray, IntArray, IntArray, IntArray]:  # pragma: no cover - compiled
     top = len(off) - 2
+    planes = len(plane_n) > 0
     cap = 1024
     out = np.empty((cap, 2))
     rid = np.empty(cap, dtype=np.intp)
@@ -432,6 +451,14 @@ def _near(
             d = stack_d[sp]
             g = off[d] + stack_i[sp]
             beyond = nbox[g, 2] < bx0 or nbox[g, 0] > bx1 or nbox[g, 3] < by0 or nbox[g, 1] > by1
+            if planes and not beyond:
+                for h in range(plane_lo[b], plane_lo[b] + plane_n[b]):
+                    nx, ny, c = normal[h, 0], normal[h, 1], offset[h]
+                    low = nx * (nbox[g, 0] if nx > 0.0 else nbox[g, 2])
+                    low += ny * (nbox[g, 1] if ny > 0.0 else nbox[g, 3])
+                    if low > c + _PLANE_SLACK * (1.0 + abs(c)):
+                        beyond = True  # the node's box lies wholly outside this half-plane
+                        break
             if beyond and d >= ring_level:
                 continue  # whole rings beyond one side: nothing of the box inside them
             v0, v1 = lo[g], hi[g]
@@ -487,15 +514,31 @@ def near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
+    planes: tuple[IntArray, IntArray, FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
     """:meth:`terracover.partition.ringtree.RingTree.near_vertices` as one walk per box,
     depth first.
 
     ``levels`` are the tree's levels laid end to end (``off[d]`` the first node of level
-    ``d``; each node's vertex range, box, first child and child count).
+    ``d``; each node's vertex range, box, first child and child count). ``planes``: each box's
+    convex region as half-planes ``normal . q <= offset`` (box ``b``'s are ``plane_lo[b] ..
+    plane_lo[b] + plane_n[b] - 1``); a node whose box lies wholly outside one of them is
+    treated as a node beyond a side of the box (see the ringtree module).
     """
+    none = np.empty(0, dtype=np.intp)
+    lo, n, normal, offset = (
+        (none, none, np.empty((0, 2)), np.empty(0)) if planes is None else planes
+    )
     out: tuple[FloatArray, IntArray, IntArray, IntArray] = _near(
-        *levels, ring_level, ring, coords, np.ascontiguousarray(boxes, dtype=np.float64)
+        *levels,
+        ring_level,
+        ring,
+        coords,
+        np.ascontiguousarray(boxes, dtype=np.float64),
+        lo,
+        n,
+        normal,
+        offset,
     )
     return out
 
@@ -545,6 +588,146 @@ def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, Int
     """:func:`terracover.partition.voronoi.fans` as one walk around each site."""
     ok, start, fan_tri, other = _fans(simp, nbr, k)
     return (start, fan_tri, other) if ok else None
+
+
+@_jit
+def _cells_in_order(
+    pts: FloatArray,
+    simp: IntArray,
+    start: IntArray,
+    fan_tri: IntArray,
+    other: IntArray,
+    local: IntArray,
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:  # pragma: no cover - compiled
+    m = len(simp)
+    centres = np.empty((m, 2))
+    for t in range(m):
+        a, b, c = simp[t, 0], simp[t, 1], simp[t, 2]
+        ax, ay = pts[a, 0], pts[a, 1]
+        bax, bay = pts[b, 0] - ax, pts[b, 1] - ay
+        cax, cay = pts[c, 0] - ax, pts[c, 1] - ay
+        inv = 0.5 / (bax * cay - bay * cax)
+        bb = bax**2 + bay**2
+        cc = cax**2 + cay**2
+        centres[t, 0] = ax + (cay * bb - bay * cc) * inv
+        centres[t, 1] = ay + (bax * cc - cax * bb) * inv
+    k = len(local)
+    label = np.empty(len(pts), dtype=np.intp)
+    for j in range(k, len(pts)):
+        label[j] = j
+    ring_start = np.empty(k + 1, dtype=np.intp)
+    ring_start[0] = 0
+    for i in range(k):
+        label[local[i]] = i
+        ring_start[i + 1] = ring_start[i] + start[local[i] + 1] - start[local[i]]
+    coords = np.empty((ring_start[k], 2))
+    across = np.empty(ring_start[k], dtype=np.intp)
+    for i in range(k):
+        s = start[local[i]]
+        for e in range(ring_start[i + 1] - ring_start[i]):
+            t = fan_tri[s + e]
+            coords[ring_start[i] + e, 0] = centres[t, 0]
+            coords[ring_start[i] + e, 1] = centres[t, 1]
+            across[ring_start[i] + e] = label[other[s + e]]
+    return centres, coords, ring_start, across
+
+
+def cells_in_order(
+    pts: FloatArray,
+    simp: IntArray,
+    start: IntArray,
+    fan_tri: IntArray,
+    other: IntArray,
+    local: IntArray,
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:
+    """:func:`terracover.partition.voronoi.circumcentres` of the triangles and the Voronoi
+    rings in the caller's order (what ``kinetic._in_order`` does), in one pass.
+
+    Site ``i`` of the caller is site ``local[i]`` of the triangulation (``pts`` its sites then
+    its guards; ``start, fan_tri, other`` its fans). Returns the triangles' circumcentres and
+    the rings' ``coords, start`` and, for each vertex, the caller's number of the site across
+    the edge that leaves it (guards keep theirs).
+    """
+    out: tuple[FloatArray, FloatArray, IntArray, IntArray] = _cells_in_order(
+        pts, simp, start, fan_tri, other, local
+    )
+    return out
+
+
+@_jit
+def _bisectors(
+    points: FloatArray, start: IntArray, other: IntArray
+) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
+    normal = np.empty((len(other), 2))
+    offset = np.empty(len(other))
+    for i in range(len(start) - 1):
+        ox, oy = points[i, 0], points[i, 1]
+        for e in range(start[i], start[i + 1]):
+            fx, fy = points[other[e], 0], points[other[e], 1]
+            dx, dy = fx - ox, fy - oy
+            h = math.hypot(dx, dy)
+            dx, dy = dx / h, dy / h
+            normal[e, 0], normal[e, 1] = dx, dy
+            offset[e] = dx * (0.5 * (ox + fx)) + dy * (0.5 * (oy + fy))
+    return normal, offset
+
+
+def bisectors(
+    points: FloatArray, start: IntArray, other: IntArray
+) -> tuple[FloatArray, FloatArray]:
+    """:meth:`terracover.partition.voronoi.Rings.half_planes` as one loop over the edges
+    (ring ``i``'s site is ``points[i]``, its edge ``e`` lies on the bisector with
+    ``points[other[e]]``)."""
+    out: tuple[FloatArray, FloatArray] = _bisectors(points, start, other)
+    return out
+
+
+@_jit
+def _ring_bounds(coords: FloatArray, start: IntArray) -> FloatArray:  # pragma: no cover
+    out = np.empty((len(start) - 1, 4))
+    for i in range(len(start) - 1):
+        if start[i + 1] == start[i]:
+            out[i, :] = np.nan  # no vertex: nothing is known of the ring
+            continue
+        x0 = x1 = coords[start[i], 0]
+        y0 = y1 = coords[start[i], 1]
+        for v in range(start[i] + 1, start[i + 1]):
+            x, y = coords[v, 0], coords[v, 1]
+            x0, x1 = min(x0, x), max(x1, x)
+            y0, y1 = min(y0, y), max(y1, y)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, y0, x1, y1
+    return out
+
+
+def ring_bounds(coords: FloatArray, start: IntArray) -> FloatArray:
+    """:attr:`terracover.partition.voronoi.Rings.bounds` as one loop: ``xmin, ymin, xmax,
+    ymax`` of each ring (NaN for a ring without vertices)."""
+    out: FloatArray = _ring_bounds(coords, start)
+    return out
+
+
+@_jit
+def _take_rings(
+    coords: FloatArray, start: IntArray, index: IntArray
+) -> tuple[FloatArray, IntArray]:  # pragma: no cover - compiled
+    out_start = np.empty(len(index) + 1, dtype=np.intp)
+    out_start[0] = 0
+    for i in range(len(index)):
+        out_start[i + 1] = out_start[i] + start[index[i] + 1] - start[index[i]]
+    out = np.empty((out_start[-1], 2))
+    for i in range(len(index)):
+        s = start[index[i]]
+        for v in range(out_start[i + 1] - out_start[i]):
+            out[out_start[i] + v, 0] = coords[s + v, 0]
+            out[out_start[i] + v, 1] = coords[s + v, 1]
+    return out, out_start
+
+
+def take_rings(coords: FloatArray, start: IntArray, index: IntArray) -> tuple[FloatArray, IntArray]:
+    """:meth:`terracover.partition.voronoi.Rings.subset` as one loop: the rings ``index``'
+    ``coords, start``."""
+    out: tuple[FloatArray, IntArray] = _take_rings(coords, start, index)
+    return out
 
 
 @_jit

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Hashable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -113,10 +113,19 @@ class _Kept:
             fan = fans(simp, nbr, k)
             if fan is None:
                 return None
-            tri = Triangulation(pts, simp, nbr, *fan, circumcentres(pts, simp))
+            start, fan_tri, other = fan
         else:
-            tri = replace(tri, points=pts, centres=circumcentres(pts, simp))
-        return replace(self, tri=tri), _in_order(tri, local, sites, guards)
+            start, fan_tri, other = tri.start, tri.fan_tri, tri.other
+        if compiled.ENABLED:
+            centres, coords, ring_start, across = compiled.cells_in_order(
+                pts, simp, start, fan_tri, other, local
+            )
+            tri = Triangulation(pts, simp, nbr, start, fan_tri, other, centres)
+            rings = Rings(coords, ring_start, np.vstack([sites, guards]), across)
+        else:
+            tri = Triangulation(pts, simp, nbr, start, fan_tri, other, circumcentres(pts, simp))
+            rings = _in_order(tri, local, sites, guards)
+        return _Kept(tri, self.ids, self.where), rings
 
 
 #: How many times a step may be halved where it folds a triangle over.

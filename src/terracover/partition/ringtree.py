@@ -200,18 +200,31 @@ class RingTree:
         """
         return self.near_vertices(boxes)[:3]
 
-    def near_vertices(self, boxes: FloatArray) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
+    def near_vertices(
+        self,
+        boxes: FloatArray,
+        planes: tuple[IntArray, IntArray, FloatArray, FloatArray] | None = None,
+    ) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
         """:meth:`near`, and which of :attr:`coords` each vertex is.
 
         A chord's ends are vertices of the tree, so two consecutive vertices of a reduced ring
         are a whole edge of the tree's rings exactly when the second is the first's
         :attr:`successor`.
+
+        ``planes`` (``plane_lo, plane_n, normal, offset``, as for
+        :func:`~terracover.partition.clip.clip_rings`): where each box holds a convex region of
+        half-planes, the compiled walk also treats a node beyond one of them as beyond a side
+        of the box (the same argument: run and chord lie in one outer half-plane of the
+        region), so less is left to clip; the region's clipped rings wind alike. The numpy walk
+        ignores them.
         """
         none = np.empty(0, dtype=np.intp)
         if len(boxes) == 0 or self.n_rings == 0:
             return np.empty((0, 2)), none, none, none
         if compiled.ENABLED:
-            return compiled.near(self._flat, self._ring_level, self.ring, self.coords, boxes)
+            return compiled.near(
+                self._flat, self._ring_level, self.ring, self.coords, boxes, planes
+            )
         # Items in ring order: a node still to look at (open), or a final vertex range. From
         # the single root down: a node of whole rings (at or above the rings' roots) beyond one
         # side of a box winds around nothing in it and is left out; a run of one ring beyond

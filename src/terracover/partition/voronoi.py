@@ -90,6 +90,8 @@ class Rings:
         """``(n, 4)``: ``xmin, ymin, xmax, ymax`` of each cell."""
         if self.n == 0:
             return np.empty((0, 4))
+        if compiled.ENABLED:
+            return compiled.ring_bounds(self.coords, self.start)
         s = self.start[:-1]
         x, y = self.coords[:, 0], self.coords[:, 1]
         return np.column_stack(
@@ -103,6 +105,8 @@ class Rings:
 
     def subset(self, index: IntArray) -> Rings:
         """The rings ``index``, in that order (without the bisector information)."""
+        if compiled.ENABLED:
+            return Rings(*compiled.take_rings(self.coords, self.start, index))
         counts = self.counts[index]
         start = np.zeros(len(index) + 1, dtype=np.intp)
         np.cumsum(counts, out=start[1:])
@@ -117,6 +121,8 @@ class Rings:
         """
         if self.points is None or self.other is None:
             raise ValueError("these rings carry no bisectors")
+        if compiled.ENABLED:
+            return compiled.bisectors(self.points, self.start, self.other)
         own = self.points[self.ring]
         far = self.points[self.other]
         d = far - own

@@ -79,7 +79,10 @@ def _diagrams() -> None:
     kept = Triangulations()
     for _ in range(4):  # moves large enough to flip edges
         order = np.lexsort((sites[:, 1], sites[:, 0]))
-        kept.rings("warm-up", ids[order], sites[order], _BOX)
+        rings = kept.rings("warm-up", ids[order], sites[order], _BOX)
+        if rings is not None:
+            rings.half_planes()
+            rings.subset(np.arange(2)).bounds  # noqa: B018 - computed to compile its kernel
         sites = np.clip(sites + rng.normal(0.0, 0.02, sites.shape), 0.05, 0.95)
 
 
