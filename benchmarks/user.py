@@ -167,10 +167,13 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     the loop with its recorders, ``record`` the writers' time per sample (``samples`` of them),
     of which ``page cells`` is the page's cells (a few frames, whatever the length: so the part
     that grows with the steps is ``record - page cells``), ``command`` the whole command; each
-    also as CPU time of the
-    process (``cpu <name>``), which other jobs on the machine disturb less.
+    also as CPU time of the run's thread (``cpu <name>``), which other jobs on the machine
+    disturb less. ``other threads`` is the CPU time of the process's other threads during the
+    command: the trajectory's writer thread (:mod:`terracover.io.trajectory`), whose work
+    overlaps the run's on a second core.
     """
-    start, start_cpu = time.perf_counter(), time.process_time()
+    start, start_cpu = time.perf_counter(), time.thread_time()
+    start_process = time.process_time()
     import terracover.jobs as jobs
     import terracover.viewer as viewer
     from terracover.cli import main
@@ -186,11 +189,11 @@ def time_writing(argv: list[str]) -> dict[str, float]:
 
         @functools.wraps(real)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            t, c = time.perf_counter(), time.process_time()
+            t, c = time.perf_counter(), time.thread_time()
             try:
                 return real(*args, **kwargs)
             finally:
-                wall, cpu = time.perf_counter() - t, time.process_time() - c
+                wall, cpu = time.perf_counter() - t, time.thread_time() - c
                 spent[key] += wall
                 spent[f"cpu {key}"] += cpu
                 if name == "record":  # the part of the writing that grows with the steps
@@ -210,7 +213,8 @@ def time_writing(argv: list[str]) -> dict[str, float]:
     if code != 0:
         raise RuntimeError(f"terracover {' '.join(argv)} exited {code}")
     spent["command"] = time.perf_counter() - start
-    spent["cpu command"] = time.process_time() - start_cpu
+    spent["cpu command"] = time.thread_time() - start_cpu
+    spent["other threads"] = time.process_time() - start_process - spent["cpu command"]
     return spent
 
 
@@ -363,9 +367,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "| terracover run, robots x steps | trajectory | writing share of the command, wall "
             "(range) | CPU | of the process | per sample: writing / rest of the step (ms) "
             "| data files (s) | page data (s) | viewer.json + scenario.yaml (s) | simulate (s) "
-            "| command (s) | process (s) |"
+            "| command (s) | process (s) | writer thread, CPU (s) |"
         )
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for w in rows:
             lo, hi = w["share_range"]
             print(
@@ -374,7 +378,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"| {100 * w['process_share']:.1f}% "
                 f"| {w['per_sample_ms']:.2f} / {w['step_ms']:.2f} "
                 f"| {w['data files']:.2f} | {w['page data']:.2f} | {w['end files']:.2f} "
-                f"| {w['simulate']:.2f} | {w['command']:.2f} | {w['process']:.2f} |"
+                f"| {w['simulate']:.2f} | {w['command']:.2f} | {w['process']:.2f} "
+                f"| {w['other threads']:.2f} |"
             )
     return out
 

@@ -200,3 +200,14 @@ def test_bad_writer_arguments_raise_our_errors(tmp_path) -> None:
         tc.simulate_to(tc.load_scenario("paper-exp2"), [TrajectoryWriter(missing)], steps=1)
     with pytest.raises(OutputError, match="cannot read"):
         read_trajectory(tmp_path / "none.parquet")
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_a_write_that_fails_on_the_writer_thread_stops_the_run(fmt) -> None:
+    """Chunks are written on a thread of their own: a failed write (a full disk) is still
+    the run's one OutputError, raised by the next chunk or the end, and the thread stops."""
+    writer = TrajectoryWriter(Path("/dev/full"), fmt, chunk_rows=10)
+    with pytest.raises(OutputError, match=r"/dev/full: cannot write: .*No space left"):
+        tc.simulate_to(tc.load_scenario("paper-exp2"), [writer], steps=6)
+    assert writer._pool is None and writer._pending is None

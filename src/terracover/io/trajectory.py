@@ -17,10 +17,14 @@ first eleven columns are those of the ``trajectory.csv`` of earlier versions, in
 :class:`TrajectoryWriter` is a :class:`~terracover.simulate.Recorder`: it buffers
 ``chunk_rows`` rows and hands each chunk to pyarrow's writer (a Parquet row group, or a block
 of CSV lines), so its memory is flat in the number of steps. The file is the same whatever the
-chunk size. Parquet (the default of ``terracover run``) is columnar, compressed (snappy) and
-typed: pandas, polars, DuckDB, R's arrow and :func:`read_trajectory` read it. CSV holds the
-same columns as text (floats in their shortest exact form, nulls as empty fields, flags
-``true``/``false``).
+chunk size. The chunks are encoded and written on a thread of their own, one after another,
+while the run computes the next: pyarrow's writers release the interpreter's lock, so on a
+second core the writing costs the run little more than copying each sample into the buffers.
+At most two chunks are held (the one being written and the one filling); a chunk's write
+error is raised at the next chunk or at the end. Parquet (the default of ``terracover run``)
+is columnar, compressed (snappy) and typed: pandas, polars, DuckDB, R's arrow and
+:func:`read_trajectory` read it. CSV holds the same columns as text (floats in their shortest
+exact form, nulls as empty fields, flags ``true``/``false``).
 
 Examples
 --------
@@ -37,6 +41,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -85,8 +91,9 @@ FLAG_COLUMNS = ("intervened", "fallback", "corrected", "speed_limited", "barrier
 COLUMNS = (*BASE_COLUMNS, *FLAG_COLUMNS)
 #: The columns a geographic site's files add last: the steered point in WGS 84 (deg).
 LONLAT_COLUMNS = ("lon", "lat")
-#: Rows buffered before a chunk is written (about 25 MB of buffers).
-CHUNK_ROWS = 262_144
+#: Rows buffered before a chunk is written (about 6 MB of buffers; a Parquet row group). Small
+#: enough that a short run's chunks are written while it goes, on the writer thread.
+CHUNK_ROWS = 65_536
 _FLOATS = ("t", "x", "y", "ux", "uy", "ux_nominal", "uy_nominal", "h", "theta", "lon", "lat")
 _UNSAFE_CSV = (",", '"', "\n", "\r")
 
@@ -153,6 +160,8 @@ class TrajectoryWriter(Recorder):
         self.chunk_rows = chunk_rows
         self._writer: Any = None
         self._file: Any = None
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: Future[None] | None = None
 
     def begin(self, run: RunInfo) -> None:
         import pyarrow as pa
@@ -172,6 +181,7 @@ class TrajectoryWriter(Recorder):
         self._csv_quoting = "needed" if any(c in s for s in names for c in _UNSAFE_CSV) else "none"
         self._new_buffers()
         self._open()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="terracover-trajectory")
 
     def _new_buffers(self) -> None:
         k, n = self._chunk, self._n
@@ -230,27 +240,56 @@ class TrajectoryWriter(Recorder):
             for c in FLAG_COLUMNS:
                 self._flag[c][j] = getattr(sample, c)
         self._count += 1
-        if self._count == self._chunk:
+        if self._count == self._chunk or sample.last:  # the last: written while others end
             self._flush()
 
     def _flush(self) -> None:
-        import pyarrow as pa
-
-        m, n = self._count, self._n
+        """Hand the buffered samples to the writer thread (after the chunk before them)."""
+        m = self._count
         if m == 0:
             return
+        lonlat = None
+        if self._frame is not None:  # pyproj on the run's thread: its transformer stays here
+            xy = np.column_stack([self._float["x"][:m].ravel(), self._float["y"][:m].ravel()])
+            lonlat = self._frame.to_lonlat(xy)
+        chunk = _Chunk(
+            self._step[:m],
+            self._time[:m],
+            self._applied[:m],
+            {c: buf[:m] for c, buf in self._float.items()},
+            {c: buf[:m] for c, buf in self._flag.items()},
+            self._codes[:m],
+            lonlat,
+        )
+        self._new_buffers()  # the chunk's arrays are the thread's now
+        self._wait()
+        assert self._pool is not None
+        self._pending = self._pool.submit(self._write, chunk)
+
+    def _wait(self) -> None:
+        """Wait for the chunk being written; its error, if any, is raised here."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def _write(self, chunk: _Chunk) -> None:
+        """One chunk as a table, to the file (on the writer thread)."""
+        import pyarrow as pa
+
+        n = self._n
+        m = len(chunk.step)
         rows = m * n
-        idle = np.repeat(~self._applied[:m], n)  # the last sample: no input applied
+        idle = np.repeat(~chunk.applied, n)  # the last sample: no input applied
         cols: dict[str, Any] = {
-            "step": pa.array(np.repeat(self._step[:m], n)),
-            "t": pa.array(np.repeat(self._time[:m], n)),
+            "step": pa.array(np.repeat(chunk.step, n)),
+            "t": pa.array(np.repeat(chunk.time, n)),
             "robot": pa.array(np.tile(self._robot, m)),
             "species": pa.DictionaryArray.from_arrays(
                 pa.array(np.tile(self._species, m)), self._dictionary
             ),
         }
-        for c, buf in self._float.items():
-            values = buf[:m].reshape(rows)
+        for c, buf in chunk.floats.items():
+            values = buf.reshape(rows)
             if c in ("ux", "uy", "ux_nominal", "uy_nominal"):
                 cols[c] = pa.array(values, mask=idle if idle.any() else None)
             elif c == "h":
@@ -258,27 +297,26 @@ class TrajectoryWriter(Recorder):
                 cols[c] = pa.array(values, mask=bad if bad.any() else None)
             else:
                 cols[c] = pa.array(values)
-        if self._frame is not None:
-            xy = np.column_stack([cols["x"].to_numpy(), cols["y"].to_numpy()])
-            lonlat = self._frame.to_lonlat(xy)
-            cols["lon"], cols["lat"] = pa.array(lonlat[:, 0]), pa.array(lonlat[:, 1])
-        for c, buf in self._flag.items():
-            cols[c] = pa.array(buf[:m].reshape(rows), mask=idle if idle.any() else None)
+        if chunk.lonlat is not None:
+            cols["lon"], cols["lat"] = pa.array(chunk.lonlat[:, 0]), pa.array(chunk.lonlat[:, 1])
+        for c, flag in chunk.flags.items():
+            cols[c] = pa.array(flag.reshape(rows), mask=idle if idle.any() else None)
         if self._status:
             from terracover.mission.run import STATUS
 
             cols["status"] = pa.DictionaryArray.from_arrays(
-                pa.array(self._codes[:m].reshape(rows)), pa.array(STATUS, pa.string())
+                pa.array(chunk.codes.reshape(rows)), pa.array(STATUS, pa.string())
             )
         table = pa.table({name: cols[name] for name in self._schema.names}, schema=self._schema)
         try:
             self._writer.write_table(table)
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
-        self._new_buffers()
 
     def end(self, run: RunEnd) -> None:
         self._flush()
+        self._wait()
+        self._stop()
         writer, self._writer = self._writer, None
         try:
             if writer is not None:
@@ -289,14 +327,35 @@ class TrajectoryWriter(Recorder):
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
 
+    def _stop(self) -> None:
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True)
+
     def close(self) -> None:
         """Release the file (a run that failed leaves it incomplete: its folder is dropped)."""
+        with contextlib.suppress(Exception):  # the run's own error is the one to report
+            self._wait()
+        self._stop()
         writer, self._writer = self._writer, None
         file, self._file = self._file, None
         for thing in (writer, file):
             if thing is not None:
                 with contextlib.suppress(Exception):  # the run's own error is the one to report
                     thing.close()
+
+
+@dataclass(frozen=True, eq=False)
+class _Chunk:
+    """Samples buffered for one write: per sample, then ``(samples, n)`` per robot."""
+
+    step: NDArray[np.int32]
+    time: NDArray[np.float64]
+    applied: NDArray[np.bool_]
+    floats: dict[str, NDArray[np.float64]]
+    flags: dict[str, NDArray[np.bool_]]
+    codes: NDArray[np.int8]
+    lonlat: NDArray[np.float64] | None
 
 
 def read_trajectory(path: str | Path) -> dict[str, Any]:
