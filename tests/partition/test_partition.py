@@ -309,7 +309,13 @@ def test_mirror_symmetric_teams(exp1, backend, definition, raw):
     assume(min_separation(p) > 1e-6)
     access = world.locate(species, p)
     opts = {"shape": (160, 100)} if backend == "grid" else {}  # y = 0 is no raster centre
-    part = make_partitioner(world, backend, definition, **opts)(p, access)
+    partitioner = make_partitioner(world, backend, definition, **opts)
+    if backend == "grid":
+        # A raster centre equidistant from two robots goes to one of them by rounding, which
+        # the mirror image need not repeat: such teams have no mirror-exact raster partition.
+        d = np.sort(np.linalg.norm(partitioner.points[:, None] - p[None], axis=-1), axis=1)
+        assume(float((d[:, 1] - d[:, 0]).min()) > 1e-9)
+    part = partitioner(p, access)
     n = len(half)
     np.testing.assert_allclose(part.mass[:n], part.mass[n:], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(part.centroid[:n], part.centroid[n:] * [1, -1], atol=1e-9)
