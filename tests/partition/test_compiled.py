@@ -149,6 +149,35 @@ def test_edge_sums_equal_the_primitives(density, monkeypatch):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=1e-15)
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(3, 150), keep=st.floats(0.0, 1.0))
+def test_shared_edges_are_summed_once_to_the_same_moments(seed, n, keep):
+    """Twin edges run each other backwards; summing each once changes nothing but rounding,
+    whichever branch of the x-primitive each ring takes (the mixture straddles the cells)."""
+    rng = np.random.default_rng(seed)
+    tri = random_triangulation(rng, n)
+    rings = tri.rings()
+    cells = np.flatnonzero(rng.random(n) < keep)
+    twin = compiled.twin_edges(rings.start, rings.other, cells)
+    sub = rings.subset(cells)
+    has = np.flatnonzero(twin >= 0)
+    np.testing.assert_array_equal(twin[twin[has]], has)
+    np.testing.assert_array_equal(sub.coords[twin[has]], sub.coords[sub.next[has]])
+    np.testing.assert_array_equal(sub.coords[sub.next[twin[has]]], sub.coords[has])
+    density = GaussianMixture(
+        [1.0, 0.5],
+        (
+            Gaussian([0.5, 0.5], [[0.02, 0.005], [0.005, 0.03]]),
+            Gaussian([0.2, 0.8], [[0.1, 0.0], [0.0, 0.05]]),
+        ),
+    )
+    owner = rng.integers(0, 5, sub.n)
+    got = oriented_ring_moments(sub.coords, sub.ring, owner, 5, density, twin=twin)
+    want = oriented_ring_moments(sub.coords, sub.ring, owner, 5, density)
+    for name in ("mass", "first", "second"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-11, atol=1e-14)
+
+
 @pytest.mark.parametrize("definition", ["capable", "paper"])
 def test_a_controlled_run_is_the_same_either_way(definition, monkeypatch):
     """Twenty closed-loop steps of paper-exp2 with 120 robots (diagrams of more sites than

@@ -17,7 +17,9 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
   :func:`terracover.partition.voronoi.circumcentres` and
   :meth:`terracover.partition.voronoi.Rings.half_planes` do with a dozen temporaries each);
 * :func:`ring_bounds` and :func:`take_rings`: rings' boxes, and a subset of rings (what
-  :class:`terracover.partition.voronoi.Rings` does with ``reduceat`` and fancy indexing).
+  :class:`terracover.partition.voronoi.Rings` does with ``reduceat`` and fancy indexing);
+* :func:`twin_edges`: which edges two cells share, so that :func:`gaussian_ring_sums` sums
+  each once.
 
 Loops that are sequential by nature (the edge flips of :mod:`terracover.partition.kinetic`)
 are written once, compiled with :data:`jit` and called through :func:`run`, which interprets
@@ -54,6 +56,7 @@ __all__ = [
     "ring_bounds",
     "run",
     "take_rings",
+    "twin_edges",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -219,6 +222,7 @@ def gaussian_ring_sums(
     tag: IntArray,
     succ: IntArray,
     table: FloatArray,
+    twin: IntArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -233,10 +237,22 @@ def gaussian_ring_sums(
     the ``+`` branch) are column ``(e * C + c) * 2 + b`` of ``table`` (``(6, E * C * 2)``),
     computed the first time they are needed (NaN until then) and kept. With ``succ`` empty
     every edge is summed.
+
+    Edges shared by two rings are summed once: ``twin[i]`` (``-1``: none; empty: none at all)
+    is the vertex whose edge is vertex ``i``'s edge run backwards (two Voronoi cells' common
+    edge), in another ring. The first of the two sums it, per component, and the second ring
+    takes the negative where it uses the same branch of the x-primitive (else it sums its own).
     """
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
     cache = len(succ) > 0
+    twins = len(twin) > 0
+    ring_of = np.empty(len(coords) if twins else 0, dtype=np.intp)
+    if twins:
+        for r in range(len(first) - 1):
+            for i in range(first[r], first[r + 1]):
+                ring_of[i] = r
+    one = np.zeros((6, 1))
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
         ax, ay = coords[lo, 0], coords[lo, 1]
@@ -249,6 +265,31 @@ def gaussian_ring_sums(
                 continue
             n = max(math.ceil(math.hypot(dx, dy) / max_edge), 1)
             x0, y0 = coords[i, 0], coords[i, 1]
+            t = twin[i] if twins else -1
+            if t >= 0:
+                if t < i:
+                    continue  # summed with its twin, or below when the branches differ
+                tr = ring_of[t]
+                tx, ty = coords[first[tr], 0], coords[first[tr], 1]
+                for c in range(n_comp):
+                    sign = _branch(comp, c, ax, ay)
+                    for row in range(6):
+                        one[row, 0] = 0.0
+                    _component_sums(one, 0, x0, y0, dx, dy, n, dy / n, u, wu, comp, c, sign)
+                    for row in range(6):
+                        out[row, own] += one[row, 0]
+                    if _branch(comp, c, tx, ty) == sign:
+                        for row in range(6):
+                            out[row, ring_owner[tr]] -= one[row, 0]
+                    else:  # the twin's ring takes the other branch: its own sum
+                        t1 = t + 1 if t + 1 < first[tr + 1] else first[tr]
+                        tdx = coords[t1, 0] - coords[t, 0]
+                        tdy = coords[t1, 1] - coords[t, 1]
+                        _component_sums(
+                            out, ring_owner[tr], coords[t, 0], coords[t, 1], tdx, tdy, n,
+                            tdy / n, u, wu, comp, c, -sign,
+                        )  # fmt: skip
+                continue
             e = tag[i] if cache else -1
             if e < 0 or tag[j] < 0 or succ[e] != tag[j]:
                 _edge_sums(out, own, x0, y0, dx, dy, ax, ay, n, dy / n, u, wu, comp)
@@ -727,6 +768,45 @@ def take_rings(coords: FloatArray, start: IntArray, index: IntArray) -> tuple[Fl
     """:meth:`terracover.partition.voronoi.Rings.subset` as one loop: the rings ``index``'
     ``coords, start``."""
     out: tuple[FloatArray, IntArray] = _take_rings(coords, start, index)
+    return out
+
+
+@_jit
+def _twin_edges(
+    start: IntArray, other: IntArray, rings: IntArray
+) -> IntArray:  # pragma: no cover - compiled
+    k = len(start) - 1
+    pos = np.full(k, -1, dtype=np.intp)
+    sub = np.empty(len(rings) + 1, dtype=np.intp)
+    sub[0] = 0
+    for a in range(len(rings)):
+        pos[rings[a]] = a
+        sub[a + 1] = sub[a] + start[rings[a] + 1] - start[rings[a]]
+    twin = np.full(sub[-1], -1, dtype=np.intp)
+    for a in range(len(rings)):
+        i = rings[a]
+        for s in range(start[i], start[i + 1]):
+            j = other[s]
+            if j >= k or pos[j] < 0:
+                continue  # a guard, or a cell not among these rings
+            for s2 in range(start[j], start[j + 1]):
+                if other[s2] == i:
+                    twin[sub[a] + s - start[i]] = sub[pos[j]] + s2 - start[j]
+                    break
+    return twin
+
+
+def twin_edges(start: IntArray, other: IntArray, rings: IntArray) -> IntArray:
+    """For the rings ``rings`` of Voronoi cells laid end to end (as
+    :meth:`~terracover.partition.voronoi.Rings.subset` lays them), each vertex's *twin*: the
+    vertex whose edge is its edge run backwards, in the ring of the cell across it, where that
+    cell is among ``rings`` too (``-1`` otherwise).
+
+    ``start`` and ``other`` are the diagram's (:class:`~terracover.partition.voronoi.Rings`):
+    the edge leaving slot ``s`` of cell ``i`` is dual to the Delaunay edge from ``i`` to
+    ``other[s]``, and the cells around a Delaunay edge run it in opposite directions.
+    """
+    out: IntArray = _twin_edges(start, other, np.ascontiguousarray(rings, dtype=np.intp))
     return out
 
 

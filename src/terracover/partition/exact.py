@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
+from terracover.partition import compiled
 from terracover.partition.base import (
     Partition,
     Partitioner,
@@ -470,7 +471,11 @@ class ExactPartitioner(Partitioner):
         mixed = np.flatnonzero(status == MIXED)
         out.inside = inside
         if len(inside):
-            batch.inside.append((out, inside, rings.subset(which[inside])))
+            cells = which[inside]
+            twin = None
+            if compiled.ENABLED and rings.other is not None:  # edges two inside cells share
+                twin = compiled.twin_edges(rings.start, rings.other, cells)
+            batch.inside.append((out, inside, rings.subset(cells), twin))
         if len(mixed):
             out.mixed = mixed
             out.piece = index.geometry
@@ -638,7 +643,9 @@ class _Batch:
     """What all pieces of one partition need integrated: done in one call per method."""
 
     known: list[tuple[_PieceCells, NDArray[np.intp], Moments]] = field(default_factory=list)
-    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings]] = field(default_factory=list)
+    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings, NDArray[np.intp] | None]] = field(
+        default_factory=list
+    )
     cut: list[tuple[_PieceCells, NDArray[np.intp], NDArray[np.object_]]] = field(
         default_factory=list
     )
@@ -667,14 +674,21 @@ class _Batch:
         lines: list[
             tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
         ] = []
+        twin: NDArray[np.intp] | None = None  # of the inside cells' rings, laid first
         if self.inside:
-            at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
-            rings = [r for _, _, r in self.inside]
+            at = np.concatenate([p.offset + idx for p, idx, _, _ in self.inside])
+            rings = [r for _, _, r, _ in self.inside]
             counts = np.concatenate([r.counts for r in rings])
             coords = np.concatenate([r.coords for r in rings])
             if green:
                 rid = np.repeat(np.arange(len(counts)), counts)
                 lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
+                base = np.cumsum([0] + [len(r.coords) for r in rings[:-1]])
+                twins = [
+                    np.full(len(r.coords), -1, dtype=np.intp) if t is None else t + b * (t >= 0)
+                    for (_, _, r, t), b in zip(self.inside, base, strict=True)
+                ]
+                twin = np.concatenate(twins)
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -715,8 +729,11 @@ class _Batch:
             lines.append((clipped, crid, cat["owner"], ctag))
         if lines:
             ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
+            coords = np.concatenate([line[0] for line in lines])
+            if twin is not None and len(twin) < len(coords):  # the clipped rings have none
+                twin = np.concatenate([twin, np.full(len(coords) - len(twin), -1, np.intp)])
             m = oriented_ring_moments(
-                np.concatenate([line[0] for line in lines]),
+                coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
                 np.concatenate([line[2] for line in lines]),
                 k,
@@ -725,6 +742,7 @@ class _Batch:
                 order=order,
                 tag=np.concatenate([line[3] for line in lines]),
                 static=static,
+                twin=twin,
             )
             mass += m.mass
             first += m.first

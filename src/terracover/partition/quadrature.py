@@ -357,6 +357,7 @@ def oriented_ring_moments(
     order: int = 4,
     tag: IntArray | None = None,
     static: StaticEdges | None = None,
+    twin: IntArray | None = None,
 ) -> Moments:
     """Moments over closed polylines taken as they run: ``∮ F dy`` summed into ``owner`` rows.
 
@@ -369,7 +370,10 @@ def oriented_ring_moments(
 
     ``tag`` names each vertex's number in ``static`` (``-1``: none): edges that are whole
     edges of those rings reuse the sums kept there (:mod:`terracover.partition.static_edges`);
-    the moments are the same up to rounding.
+    the moments are the same up to rounding. ``twin`` names, for each vertex, the vertex whose
+    edge is its own run backwards in another ring (``-1``: none;
+    :func:`terracover.partition.compiled.twin_edges`): the compiled sums take such an edge
+    once for both rings, the same up to rounding.
     """
     order = _positive_int(order, "order")
     edge_len = _edge_length(density, max_edge)
@@ -385,8 +389,9 @@ def oriented_ring_moments(
         cache: tuple[IntArray, IntArray, FloatArray] = (none, none, np.empty((6, 0)))
         if static is not None and tag is not None and static.n:
             cache = (tag, static.successor, static.table(terms, edge_len, order))
+        pairs = none if twin is None else np.ascontiguousarray(twin, dtype=np.intp)
         sums = compiled.gaussian_ring_sums(
-            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms, *cache
+            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms, *cache, pairs
         )
         return _moments_of(sums, k)
     first = np.concatenate([[0], cut + 1])

@@ -83,6 +83,8 @@ def _diagrams() -> None:
         if rings is not None:
             rings.half_planes()
             rings.subset(np.arange(2)).bounds  # noqa: B018 - computed to compile its kernel
+            if rings.other is not None:
+                compiled.twin_edges(rings.start, rings.other, np.arange(2))
         sites = np.clip(sites + rng.normal(0.0, 0.02, sites.shape), 0.05, 0.95)
 
 
