@@ -237,12 +237,13 @@ def test_cells_in_order_and_bisectors_equal_the_numpy_code(seed, n):
     np.testing.assert_array_equal(got[2], want.start)
     np.testing.assert_array_equal(got[3], want.other)
     assert want.points is not None
-    normal, offset = compiled.bisectors(want.points, want.start, got[3])
-    with numpy_only():
-        w_normal, w_offset = want.half_planes()
-    np.testing.assert_allclose(normal, w_normal, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(offset, w_offset, rtol=0, atol=1e-15)
     pick = rng.integers(0, n, rng.integers(0, 2 * n))
+    for cells in (np.arange(n), pick):
+        normal, offset = compiled.bisectors(want.points, want.start, got[3], cells)
+        with numpy_only():
+            w_normal, w_offset = want.half_planes(cells)
+        np.testing.assert_allclose(normal, w_normal, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(offset, w_offset, rtol=0, atol=1e-15)
     sub = want.subset(pick)
     np.testing.assert_array_equal(compiled.ring_bounds(sub.coords, sub.start), sub.bounds)
     with numpy_only():

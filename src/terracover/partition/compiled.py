@@ -697,29 +697,36 @@ def cells_in_order(
 
 @_jit
 def _bisectors(
-    points: FloatArray, start: IntArray, other: IntArray
+    points: FloatArray, start: IntArray, other: IntArray, cells: IntArray
 ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
-    normal = np.empty((len(other), 2))
-    offset = np.empty(len(other))
-    for i in range(len(start) - 1):
+    size = 0
+    for i in cells:
+        size += start[i + 1] - start[i]
+    normal = np.empty((size, 2))
+    offset = np.empty(size)
+    at = 0
+    for i in cells:
         ox, oy = points[i, 0], points[i, 1]
         for e in range(start[i], start[i + 1]):
             fx, fy = points[other[e], 0], points[other[e], 1]
             dx, dy = fx - ox, fy - oy
             h = math.hypot(dx, dy)
             dx, dy = dx / h, dy / h
-            normal[e, 0], normal[e, 1] = dx, dy
-            offset[e] = dx * (0.5 * (ox + fx)) + dy * (0.5 * (oy + fy))
+            normal[at, 0], normal[at, 1] = dx, dy
+            offset[at] = dx * (0.5 * (ox + fx)) + dy * (0.5 * (oy + fy))
+            at += 1
     return normal, offset
 
 
 def bisectors(
-    points: FloatArray, start: IntArray, other: IntArray
+    points: FloatArray, start: IntArray, other: IntArray, cells: IntArray
 ) -> tuple[FloatArray, FloatArray]:
-    """:meth:`terracover.partition.voronoi.Rings.half_planes` as one loop over the edges
-    (ring ``i``'s site is ``points[i]``, its edge ``e`` lies on the bisector with
-    ``points[other[e]]``)."""
-    out: tuple[FloatArray, FloatArray] = _bisectors(points, start, other)
+    """:meth:`terracover.partition.voronoi.Rings.half_planes` of the rings ``cells`` as one
+    loop over their edges, laid end to end in that order (ring ``i``'s site is ``points[i]``,
+    its edge ``e`` lies on the bisector with ``points[other[e]]``)."""
+    out: tuple[FloatArray, FloatArray] = _bisectors(
+        points, start, other, np.ascontiguousarray(cells, dtype=np.intp)
+    )
     return out
 
 

@@ -615,8 +615,9 @@ def _clip_job(index: PieceIndex, first: int, rings: Rings, cells: NDArray[np.int
     """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by
     (the piece's vertices numbered from ``first`` in the partitioner's static edges)."""
     bounds = rings.bounds[cells]
-    normal, offset = rings.half_planes()
-    lo, n = rings.start[cells], rings.counts[cells]
+    normal, offset = rings.half_planes(cells)  # these cells' only, laid end to end
+    n = rings.counts[cells]
+    lo = np.cumsum(n) - n
     coords, rid, cell, vertex = index.tree.near_vertices(bounds, (lo, n, normal, offset))
     return _ClipJob(
         coords, vertex + first, rid, cell, lo[cell], n[cell], normal, offset, bounds[cell]

@@ -103,18 +103,23 @@ class Rings:
             ]
         )
 
+    def _vertices(self, index: IntArray) -> tuple[IntArray, IntArray]:
+        """The vertices of the rings ``index`` laid end to end, and where each ring starts."""
+        counts = self.counts[index]
+        start = np.zeros(len(index) + 1, dtype=np.intp)
+        np.cumsum(counts, out=start[1:])
+        return np.repeat(self.start[index] - start[:-1], counts) + np.arange(start[-1]), start
+
     def subset(self, index: IntArray) -> Rings:
         """The rings ``index``, in that order (without the bisector information)."""
         if compiled.ENABLED:
             return Rings(*compiled.take_rings(self.coords, self.start, index))
-        counts = self.counts[index]
-        start = np.zeros(len(index) + 1, dtype=np.intp)
-        np.cumsum(counts, out=start[1:])
-        take = np.repeat(self.start[index] - start[:-1], counts) + np.arange(start[-1])
+        take, start = self._vertices(index)
         return Rings(self.coords[take], start)
 
-    def half_planes(self) -> tuple[FloatArray, FloatArray]:
-        """Each edge's bisector as ``(normal, offset)``: the cell is ``normal . q <= offset``.
+    def half_planes(self, index: IntArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """Each edge's bisector as ``(normal, offset)``: the cell is ``normal . q <= offset``;
+        of the rings ``index`` only (laid end to end in that order), or of all.
 
         Normals are unit vectors from the cell's site towards the neighbour's, so the test is
         well-conditioned however short the edge (cocircular sites give edges of length ~0).
@@ -122,13 +127,18 @@ class Rings:
         if self.points is None or self.other is None:
             raise ValueError("these rings carry no bisectors")
         if compiled.ENABLED:
-            return compiled.bisectors(self.points, self.start, self.other)
+            cells = np.arange(self.n, dtype=np.intp) if index is None else index
+            return compiled.bisectors(self.points, self.start, self.other, cells)
         own = self.points[self.ring]
         far = self.points[self.other]
         d = far - own
         d /= np.hypot(d[:, 0], d[:, 1])[:, None]
         mid = 0.5 * (own + far)
-        return d, np.einsum("ij,ij->i", d, mid)
+        offset = np.einsum("ij,ij->i", d, mid)
+        if index is None:
+            return d, offset
+        take, _ = self._vertices(index)
+        return d[take], offset[take]
 
     def polygons(self, index: IntArray | None = None) -> NDArray[np.object_]:
         """The cells (all, or ``index``) as shapely polygons: the convex hulls of their vertices.
