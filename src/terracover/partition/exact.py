@@ -675,7 +675,8 @@ class _Batch:
         lines: list[
             tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
         ] = []
-        twin: NDArray[np.intp] | None = None  # of the inside cells' rings, laid first
+        # the inside cells' rings' twin edges (laid first: where each starts, its twins)
+        twins: list[tuple[int, NDArray[np.intp] | None]] = []
         if self.inside:
             at = np.concatenate([p.offset + idx for p, idx, _, _ in self.inside])
             rings = [r for _, _, r, _ in self.inside]
@@ -685,11 +686,7 @@ class _Batch:
                 rid = np.repeat(np.arange(len(counts)), counts)
                 lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
                 base = np.cumsum([0] + [len(r.coords) for r in rings[:-1]])
-                twins = [
-                    np.full(len(r.coords), -1, dtype=np.intp) if t is None else t + b * (t >= 0)
-                    for (_, _, r, t), b in zip(self.inside, base, strict=True)
-                ]
-                twin = np.concatenate(twins)
+                twins = [(int(b), t) for b, (*_, t) in zip(base, self.inside, strict=True)]
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -731,8 +728,12 @@ class _Batch:
         if lines:
             ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
             coords = np.concatenate([line[0] for line in lines])
-            if twin is not None and len(twin) < len(coords):  # the clipped rings have none
-                twin = np.concatenate([twin, np.full(len(coords) - len(twin), -1, np.intp)])
+            twin = None
+            if any(t is not None for _, t in twins):
+                twin = np.full(len(coords), -1, dtype=np.intp)  # the clipped rings have none
+                for b, t in twins:
+                    if t is not None:
+                        twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
             m = oriented_ring_moments(
                 coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
