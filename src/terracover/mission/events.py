@@ -116,15 +116,22 @@ def draw_arrivals(
     """The events of a run of ``duration`` seconds: arrival times ``(m,)`` and points ``(m, 2)``.
 
     Times are a Poisson process of rate ``config.rate`` on ``[0, duration)`` (exponential gaps);
-    points are independent draws from ``config.density`` (else ``density``) restricted to the
-    arena, by rejection from uniform proposals: a proposal ``q`` is kept with probability
-    ``phi(q) / M``, ``M`` 1.25 times the largest value of ``phi`` on a 256-cell raster of the
-    arena and at the density's own mean where it has one (an upper bound: a Gaussian of standard
-    deviation ``s`` changes by less than a factor ``exp(-d^2 / 2 s^2)`` over ``d``; the smallest
-    ``s`` a scenario allows is 1e-3 of the arena's side, where a raster of 256 cells would not
-    bound it, so the mean is probed too). Times and points come from two generators spawned
-    from ``config.seed``, the points' proposals in fixed batches: the same seed gives the same
-    events, and a longer run the same events first (its draws extend a shorter run's).
+    the point of an event arriving at ``t`` is drawn from ``phi(t)``, the density of that time
+    (``config.density``, else ``density``, at ``t``: a density that moves,
+    :class:`~terracover.world.motion.MovingDensity`, gives its events where it is when they
+    arrive), restricted to the arena, by rejection from uniform proposals: a proposal ``q`` is
+    kept with probability ``phi(q) / M``, ``M`` 1.25 times the largest value of ``phi`` on a
+    256-cell raster of the arena and at the density's own mean where it has one (an upper
+    bound: a Gaussian of standard deviation ``s`` changes by less than a factor
+    ``exp(-d^2 / 2 s^2)`` over ``d``; the smallest ``s`` a scenario allows is 1e-3 of the
+    arena's side, where a raster of 256 cells would not bound it, so the mean is probed too).
+    The accepted points of a batch of proposals serve the next events while the density stays
+    the same object (a static one always; a moving one before its first and after its last
+    waypoint); when it changes, the rest of the batch is dropped and ``M`` is computed anew.
+    So every point is an exact draw from its own time's density. Times and points come from
+    two generators spawned from ``config.seed``, the points' proposals in fixed batches: the
+    same seed gives the same events, and a longer run the same events first (its draws extend
+    a shorter run's).
 
     Raises
     ------
@@ -161,32 +168,36 @@ def draw_arrivals(
                 break
             times.append(t)
     phi = config.density if config.density is not None else density
-    points = _sample(phi, arena, len(times), place)
-    return np.array(times, dtype=float), points
+    return np.array(times, dtype=float), _sample(phi, arena, times, place)
 
 
 def _sample(
-    phi: Density, arena: Arena, count: int, rng: np.random.Generator
+    phi: Density, arena: Arena, times: list[float], rng: np.random.Generator
 ) -> NDArray[np.float64]:
-    """``count`` points from ``phi`` restricted to ``arena``, by rejection (see above)."""
-    out = np.empty((0, 2))
-    if count == 0:
-        return out
+    """A point per arrival time, from ``phi`` at that time restricted to ``arena`` (see above)."""
+    out = np.empty((len(times), 2))
     low = np.array([arena.xmin, arena.ymin])
     size = np.array([arena.width, arena.height])
+    current: Density | None = None
+    bound = 0.0
+    queue = np.empty((0, 2))
+    for i, t in enumerate(times):
+        now = phi.at(t)
+        if now is not current:  # another density: a new bound, and the old draws are not its
+            current, bound, queue = now, _bound(now, low, size), np.empty((0, 2))
+        while not len(queue):  # fixed batches: the first points do not depend on the count
+            q = low + size * rng.random((_BATCH, 2))
+            queue = q[rng.random(len(q)) * bound < now(q)]
+        out[i], queue = queue[0], queue[1:]
+    return out
+
+
+def _bound(phi: Density, low: NDArray[np.float64], size: NDArray[np.float64]) -> float:
+    """``M``: 1.25 times the largest value of ``phi`` on a raster of the box and at its mean."""
     cells = np.maximum(2, np.ceil(_BOUND_CELLS * size / size.max())).astype(int)
     gx, gy = (np.linspace(low[k], low[k] + size[k], cells[k] + 1) for k in range(2))
     probe = np.column_stack([a.ravel() for a in np.meshgrid(gx, gy)])
     mean = getattr(phi, "mean", None)
     if mean is not None:
         probe = np.vstack([probe, np.clip(np.asarray(mean, float).reshape(1, 2), low, low + size)])
-    bound = 1.25 * float(np.max(phi(probe)))
-    chunks = []
-    got = 0
-    while got < count:  # fixed batches: the first points do not depend on ``count``
-        q = low + size * rng.random((_BATCH, 2))
-        keep = q[rng.random(len(q)) * bound < phi(q)]
-        chunks.append(keep)
-        got += len(keep)
-    out = np.vstack(chunks)[:count]
-    return out
+    return 1.25 * float(np.max(phi(probe)))
