@@ -10,7 +10,13 @@ from terracover.scenario.model import Scenario
 from terracover.scenario.parse import parse_scenario
 from terracover.scenario.yamlsource import dump_yaml, load_yaml
 
-__all__ = ["builtin_names", "dump_scenario", "load_scenario", "scenario_from_text"]
+__all__ = [
+    "builtin_names",
+    "dump_scenario",
+    "load_scenario",
+    "scenario_folder",
+    "scenario_from_text",
+]
 
 
 def builtin_names() -> list[str]:
@@ -54,6 +60,24 @@ def dump_scenario(scenario: Scenario) -> str:
     return dump_yaml(scenario.to_data())
 
 
+def scenario_folder(source: str) -> Path:
+    """The folder a scenario's map files are relative to, from its ``source``.
+
+    A built-in's (``builtin:river``) is this installation's folder of built-ins, so that a
+    study's worker finds a built-in base's maps in its own terracover; a file's is its folder.
+
+    Examples
+    --------
+    >>> (scenario_folder("builtin:river") / "river.yaml").is_file()
+    True
+    >>> scenario_folder("/data/site/lake.yaml").as_posix()
+    '/data/site'
+    """
+    if source.startswith("builtin:"):
+        return Path(str(resources.files("terracover.scenario") / "builtin"))
+    return Path(source).resolve().parent
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a scenario file, or a built-in scenario by name (``paper-exp1``, ``paper-exp2``, ...).
 
@@ -69,9 +93,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     text_name = str(name_or_path)
     if text_name in builtin_names() and not Path(text_name).exists():
         ref = resources.files("terracover.scenario") / "builtin" / f"{text_name}.yaml"
-        return scenario_from_text(
-            ref.read_text(encoding="utf-8"), f"builtin:{text_name}", Path(str(ref)).parent
-        )
+        source = f"builtin:{text_name}"
+        return scenario_from_text(ref.read_text(encoding="utf-8"), source, scenario_folder(source))
     path = Path(name_or_path)
     if not path.exists():
         from terracover.settings import hint

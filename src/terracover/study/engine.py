@@ -306,7 +306,10 @@ def run_study(
         stored = {k for k in stored if (read_record(folder, k) or {}).get("status") == "ok"}
     todo: list[RunSpec] = [r for r in runs if r.key not in stored]
     base_data, base_hash = study.base_data, study.base_hash
-    tasks = [RunTask(r, base_hash, base_data, study.species, study.trajectories) for r in todo]
+    tasks = [
+        RunTask(r, base_hash, base_data, study.species, study.trajectories, study.base_source)
+        for r in todo
+    ]
     sink = _Sink(folder, len(tasks), progress, on_result)
     lost: list[str] = []
     try:

@@ -20,6 +20,7 @@ from terracover import __version__
 from terracover.metrics import RunSummary, summarize
 from terracover.partition.base import DEFINITIONS
 from terracover.scenario import RobotSpec, Scenario, parse_scenario
+from terracover.scenario.load import scenario_folder
 from terracover.scenario.yamlsource import Located
 from terracover.simulate import Result, simulate
 from terracover.study.parameters import PARAMETERS, START_DEFAULTS
@@ -43,12 +44,17 @@ class RunTask:
     base_data: dict[str, Any]
     species: tuple[str, ...]
     trajectories: bool
+    #: Where the base came from (``builtin:river``, or its file's absolute path): its map files
+    #: are relative to that folder (a built-in's are in the worker's own terracover).
+    base_source: str = ""
 
 
 def _base(task: RunTask) -> Scenario:
     sc = _bases.get(task.base_hash)
     if sc is None:
-        sc = parse_scenario(Located(task.base_data, f"base:{task.base_data.get('name', '?')}"))
+        folder = scenario_folder(task.base_source) if task.base_source else None
+        located = Located(task.base_data, f"base:{task.base_data.get('name', '?')}")
+        sc = parse_scenario(located, folder)
         sc.world  # noqa: B018 - built once per process, reused by every run of the study
         _bases[task.base_hash] = sc
         while len(_bases) > _CACHE_SIZE:

@@ -207,6 +207,13 @@ class Study:
     def varied(self) -> tuple[str, ...]:
         return (*self.grid, *self.sample)
 
+    @property
+    def base_source(self) -> str:
+        """Where the base came from: ``builtin:<name>``, or its file's absolute path (the
+        folder its map files are relative to; workers need that folder on a shared disk)."""
+        source = self.base.source
+        return source if source.startswith("builtin:") else str(FilePath(source).resolve())
+
     @cached_property
     def base_data(self) -> dict[str, Any]:
         """The base scenario as plain data (what workers rebuild it from)."""
