@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from terracover.errors import ArgumentError
+from terracover.errors import ArgumentError, ScenarioError
 from terracover.mission.schedule import Fail, Join, Schedule
 from terracover.scenario.keys import SECTIONS
 from terracover.scenario.reader import Reader
@@ -18,16 +18,19 @@ from terracover.scenario.yamlsource import Path
 from terracover.world.arena import Arena
 from terracover.world.motion import MovingComponent, MovingDensity, Waypoint
 
-__all__ = ["moving_density", "schedule_section"]
+__all__ = ["check_fits", "moving_density", "schedule_section"]
 
 
-def schedule_section(r: Reader, value: Any, species: list[str], team: int) -> Schedule:
-    """The ``schedule`` list: events of a run whose team has ``team`` robots at the start."""
+def schedule_section(
+    r: Reader, value: Any, species: list[str], team: int | None, path: Path = ("schedule",)
+) -> Schedule:
+    """The ``schedule`` list at ``path``: events of a run whose team has ``team`` robots at the
+    start (``None``: a team not known yet; then :func:`check_fits` once it is)."""
     key = SECTIONS["scenario"].key("schedule")
-    items = r.sequence(("schedule",), value, max_len=key.max_items or 0, what="a list of events")
+    items = r.sequence(path, value, max_len=key.max_items or 0, what="a list of events")
     events: list[Fail | Join] = []
     for k, item in enumerate(items):
-        p: Path = ("schedule", k)
+        p: Path = (*path, k)
         t = r.table(p, item, "event")
         time = float(r.value(p, "event", t, "time"))
         if ("fail" in t) == ("join" in t):
@@ -44,12 +47,27 @@ def schedule_section(r: Reader, value: Any, species: list[str], team: int) -> Sc
             Join(time, sp, position, heading or 0.0, where=r.loc.where((*jp, "position")))
         )
     schedule = Schedule(tuple(events))
+    if team is not None:
+        check_fits(schedule, team)
+    return schedule
+
+
+def check_fits(schedule: Schedule, team: int, context: str = "") -> None:
+    """Refuse a schedule that a team of ``team`` robots cannot play, located at the failure.
+
+    ``context`` is added to the message (e.g. the study's team size).
+
+    Raises
+    ------
+    ScenarioError
+        A robot that fails does not exist by then, fails twice, or is the last one working.
+    """
     problem = schedule.problem(team)
     if problem is not None:
         k, reason = problem
-        original = events.index(schedule.events[k])
-        raise r.fail(("schedule", original, "fail"), f"expected a working robot, found: {reason}")
-    return schedule
+        raise ScenarioError(
+            f"expected a working robot, found: {reason}{context}", where=schedule.events[k].where
+        )
 
 
 def _at(r: Reader, path: Path, key: str) -> str:

@@ -307,6 +307,31 @@ class Scenario:
             new.__dict__["world"] = self.__dict__["world"]
         return new
 
+    def with_sections(
+        self, sections: Mapping[str, Any], team: Sequence[RobotSpec] | None = None
+    ) -> Scenario:
+        """The same scenario with whole sections (``schedule``, ``density``) given anew as
+        data, read exactly as in a scenario file, and with ``team`` if given; the terrains are
+        shared (see :mod:`terracover.scenario.sections`).
+
+        Raises
+        ------
+        ScenarioError
+            A section refused by its reader, or a schedule the team cannot play.
+        ArgumentError
+            A section that cannot be given anew.
+
+        Examples
+        --------
+        >>> from terracover.scenario.load import load_scenario
+        >>> s = load_scenario("paper-exp2").with_sections({"schedule": [{"time": 1, "fail": 9}]})
+        >>> s.schedule.fails[0].robot, s.schedule.fails[0].time
+        (9, 1.0)
+        """
+        from terracover.scenario.sections import with_sections
+
+        return with_sections(self, sections, team)
+
     def _error(self, path: Path, message: str) -> ScenarioError:
         if self.located is not None and (self.team_located or path[:1] != ("team",)):
             return self.located.error(path, message)

@@ -321,6 +321,9 @@ def _density(
     return density
 
 
+density_section = _density
+
+
 def _mass_in_arena(density: Density, arena: Arena) -> float:
     from terracover.partition.quadrature import polygon_moments
 
