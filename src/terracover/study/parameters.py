@@ -1,11 +1,12 @@
-"""The parameters a study may set or vary: the team's, and every setting of the scenario.
+"""The parameters a study may set or vary: the team's, whole sections, every setting.
 
-The team parameters (``team_size``, ``mix``, ``starts``...) are declared here; every other
-parameter is a setting of the scenario's ``controller``, ``filter``, ``simulation``, ``events``
-or ``dynamics`` (but ``events.density``), derived from its declaration
-(:mod:`terracover.settings`) and checked by the scenario reader's own checks. A parameter is
-named by the setting's alias where it has one (``speed_limit``), else by its path
-(``filter.margin``); the path names it too.
+The team parameters (``team_size``, ``mix``, ``starts``...) are declared here; the sections a
+study may give anew (``schedule``, ``density``) and the moving density's speed are in
+:mod:`terracover.study.sections`; every other parameter is a setting of the scenario's
+``controller``, ``filter``, ``simulation``, ``mission``, ``events`` or ``dynamics`` (but
+``events.density``), derived from its declaration (:mod:`terracover.settings`) and checked by
+the scenario reader's own checks. A parameter is named by the setting's alias where it has one
+(``speed_limit``), else by its path (``filter.margin``); the path names it too.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from terracover.errors import ScenarioError
 from terracover.scenario import LIMITS
@@ -22,11 +23,15 @@ from terracover.scenario.reader import Reader
 from terracover.scenario.yamlsource import Located, Path
 from terracover.settings import describe_value, hint, variant_data
 
+if TYPE_CHECKING:
+    from terracover.scenario import Scenario
+
 __all__ = [
     "DYNAMICS",
     "PARAMETERS",
     "START_DEFAULTS",
     "Check",
+    "Checker",
     "ParamDef",
     "canonical_name",
     "param_label",
@@ -39,10 +44,14 @@ DYNAMICS: tuple[str, ...] = tuple(c.kind for c in VARIANTS["dynamics"])
 
 
 class Check:
-    """Typed checks of located values; every failure is a located :class:`ScenarioError`."""
+    """Typed checks of located values; every failure is a located :class:`ScenarioError`.
 
-    def __init__(self, located: Located) -> None:
+    ``base`` is the study's base scenario, once read: sections are read against it.
+    """
+
+    def __init__(self, located: Located, base: Scenario | None = None) -> None:
         self.loc = located
+        self.base = base
 
     def fail(self, path: Path, message: str) -> ScenarioError:
         return self.loc.error(path, message)
@@ -123,6 +132,9 @@ class ParamDef:
         Its column type in the results table (mappings are written as labels).
     team : bool
         It shapes the team or its start positions, so it feeds the run's seed.
+    section : bool
+        It gives a whole section anew (``schedule``, ``density``, ``density.speed``: see
+        :mod:`terracover.study.sections`).
     doc : str
     check : callable
         Validates a value and returns it in canonical form (floats as floats, and so on).
@@ -138,6 +150,7 @@ class ParamDef:
     #: Team parameters: the type and unit in words, for the documentation's table.
     type_text: str = ""
     unit: str = ""
+    section: bool = False
 
 
 def _float(low: float | None = None, open_: bool = False) -> Checker:
@@ -253,8 +266,9 @@ def _setting_params() -> tuple[ParamDef, ...]:
     return tuple(out.values())
 
 
-#: Every parameter by its name: the team parameters above, then every setting of the scenario's
-#: ``controller``, ``filter``, ``simulation`` and ``dynamics`` (``speed_limit``,
+#: Every parameter by its name: the team parameters above, the sections
+#: (:mod:`terracover.study.sections`), then every setting of the scenario's ``controller``,
+#: ``filter``, ``simulation``, ``mission``, ``events`` and ``dynamics`` (``speed_limit``,
 #: ``filter.margin``...), derived from their declarations.
 PARAMETERS: dict[str, ParamDef] = {}
 #: A setting's path names its parameter too: ``filter.speed_limit`` is ``speed_limit``.
@@ -263,8 +277,10 @@ _BY_PATH: dict[str, str] = {}
 
 def rebuild_parameters() -> None:
     """(Re)derive :data:`PARAMETERS` in place from the settings' declarations."""
+    from terracover.study.sections import SECTION_PARAMS
+
     PARAMETERS.clear()
-    PARAMETERS.update({p.name: p for p in (*_PARAMS, *_setting_params())})
+    PARAMETERS.update({p.name: p for p in (*_PARAMS, *SECTION_PARAMS, *_setting_params())})
     _BY_PATH.clear()
     _BY_PATH.update({p.path: p.name for p in PARAMETERS.values() if p.path})
 
@@ -304,7 +320,13 @@ def param_label(name: str, value: Any) -> Any:
     'rabbit=2,turtle=8'
     >>> param_label("alpha", {"kind": "cubic", "coefficient": 100.0})
     'cubic(100)'
+    >>> param_label("schedule", [{"time": 8.0, "fail": 3}])
+    'fail 3 at 8 s'
     """
+    if name in ("schedule", "density"):
+        from terracover.study.sections import section_label
+
+        return section_label(name, value)
     if name == "mix":
         return ",".join(f"{s}={w:g}" for s, w in value.items())
     if isinstance(value, dict) and "kind" in value:  # a variant: its kind and its settings

@@ -290,6 +290,17 @@ def _summary_table(
         if c in cols:
             spec.append((c.replace("_", " "), c, "stats"))
     spec += _event_spec(cols)
+    for label, c, how in (
+        ("unowned mass", "unowned_mass_max", "stats"),
+        ("owned again after (s)", "reowned_after_max_s", "stats"),
+        ("never owned again", "never_reowned", "sum"),
+        ("cost recovered after (s)", "cost_recovered_after_max_s", "stats"),
+        ("never recovered", "never_recovered", "sum"),
+        ("H / reference, max", "tracking_max_ratio", "stats"),
+        ("H / reference, mean", "tracking_mean_ratio", "stats"),
+    ):
+        if c in cols:
+            spec.append((label, c, how))
     head = [*varied, *(s[0] for s in spec)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in keys:

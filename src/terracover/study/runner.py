@@ -11,6 +11,7 @@ import io
 import time
 import traceback
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,13 +19,15 @@ import numpy as np
 
 from terracover import __version__
 from terracover.metrics import RunSummary, summarize
+from terracover.mission.metrics import MissionRecorder
 from terracover.partition.base import DEFINITIONS
 from terracover.scenario import RobotSpec, Scenario, parse_scenario
 from terracover.scenario.load import scenario_folder
 from terracover.scenario.yamlsource import Located
-from terracover.simulate import Result, simulate
+from terracover.simulate import Recorder, Result, simulate_to
 from terracover.study.parameters import PARAMETERS, START_DEFAULTS
-from terracover.study.spec import RunSpec
+from terracover.study.sections import run_sections
+from terracover.study.spec import RunSpec, metric_columns
 from terracover.study.starts import random_starts, start_region
 
 __all__ = ["RunTask", "execute_run", "run_metrics", "simulate_run"]
@@ -64,12 +67,13 @@ def _base(task: RunTask) -> Scenario:
     return sc
 
 
-def simulate_run(task: RunTask) -> Result:
+def simulate_run(task: RunTask, recorders: Sequence[Recorder] = ()) -> Result:
     """Rebuild a run's scenario (the base, its settings changed, its team) and simulate it.
 
-    The run's settings are applied by path (:meth:`Scenario.with_settings`), so a study changes
-    a setting exactly as the scenario file would; ``starts: base`` keeps the base team (its
-    positions, headings and own gains).
+    The run's settings are applied by path (:meth:`Scenario.with_settings`) and its sections
+    (``schedule``, ``density``) read as data (:meth:`Scenario.with_sections`), so a study
+    changes them exactly as the scenario file would; ``starts: base`` keeps the base team (its
+    positions, headings and own gains). ``recorders`` see every sample as the run goes.
 
     Raises
     ------
@@ -79,8 +83,13 @@ def simulate_run(task: RunTask) -> Result:
     base = _base(task)
     p = {**START_DEFAULTS, **task.spec.params}
     scenario = base.with_settings(
-        {name: v for name, v in task.spec.params.items() if not PARAMETERS[name].team}
+        {
+            name: v
+            for name, v in task.spec.params.items()
+            if not (PARAMETERS[name].team or PARAMETERS[name].section)
+        }
     )
+    team: list[RobotSpec] | None = None
     if p["starts"] != "base":
         species = tuple(s for s in task.species for _ in range(task.spec.counts[s]))
         regions = {}
@@ -91,13 +100,15 @@ def simulate_run(task: RunTask) -> Result:
             regions[s] = _regions[ck]
         rng = np.random.default_rng(task.spec.seed)
         positions = random_starts(regions, species, rng, min_separation=p["min_separation"])
-        scenario = scenario.with_team(
-            [
-                RobotSpec(s, (float(x), float(y)))
-                for s, (x, y) in zip(species, positions, strict=True)
-            ]
-        )
-    return simulate(scenario)
+        team = [
+            RobotSpec(s, (float(x), float(y))) for s, (x, y) in zip(species, positions, strict=True)
+        ]
+    sections = run_sections(base, task.spec.params)
+    if sections:
+        scenario = scenario.with_sections(sections, team)
+    elif team is not None:
+        scenario = scenario.with_team(team)
+    return simulate_to(scenario, recorders)
 
 
 def _finite(x: Any) -> float | None:
@@ -105,8 +116,17 @@ def _finite(x: Any) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def run_metrics(result: Result, summary: RunSummary, species: tuple[str, ...]) -> dict[str, Any]:
-    """Every metric column of a run (``metric_columns`` of all groups), JSON-ready."""
+def run_metrics(
+    result: Result,
+    summary: RunSummary,
+    species: tuple[str, ...],
+    mission: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Every metric column of a run (``metric_columns`` of all groups), JSON-ready.
+
+    ``mission`` is the run's :class:`~terracover.mission.metrics.MissionRecorder` data (the
+    ``mission`` block of ``summary.json``), for the ``mission`` group.
+    """
     tol = result.world.locate_tolerance
     sp = np.array(result.species, dtype=object)
     out: dict[str, Any] = {
@@ -141,7 +161,49 @@ def run_metrics(result: Result, summary: RunSummary, species: tuple[str, ...]) -
         "corrected": int(summary.corrected),
         "max_centroid_distance": _finite(summary.max_centroid_distance),
     }
-    return out | _event_metrics(result, species)
+    return out | _event_metrics(result, species) | mission_metrics(mission)
+
+
+def mission_metrics(mission: dict[str, Any] | None) -> dict[str, Any]:
+    """The ``mission`` metric group, from a run's ``mission`` block (all ``None`` without one).
+
+    Over the run's failures and joins: how many happened; the largest mass a failure left
+    unowned, and its fraction of what the cells held; the longest time until the cells held it
+    again and until the cost was back within ``mission.recovery`` of the new team's converged
+    static cost (``None`` if some event never got there; the ``never_`` columns count those);
+    and the largest and mean ratio of the cost to the converged static reference at the
+    reference times (``mission.reference_every``).
+
+    Examples
+    --------
+    >>> block = {"events": [{"kind": "fail", "unowned_mass": 0.2, "unowned_fraction": 0.1,
+    ...                      "reowned_after": 0.5, "cost_recovered_after": None}],
+    ...          "tracking": {"max_ratio": 1.5, "mean_ratio": 1.2}}
+    >>> m = mission_metrics(block)
+    >>> m["mission_events"], m["reowned_after_max_s"], m["cost_recovered_after_max_s"]
+    (1, 0.5, None)
+    >>> m["never_recovered"], mission_metrics(None)["unowned_mass_max"]
+    (1, None)
+    """
+    out: dict[str, Any] = dict.fromkeys(c for c, _ in metric_columns(["mission"], ()))
+    if mission is None:
+        return out
+    events = mission["events"]
+    out["mission_events"] = len(events)
+    if events:
+        out["unowned_mass_max"] = max(e["unowned_mass"] for e in events)
+        out["unowned_fraction_max"] = max(e["unowned_fraction"] for e in events)
+    for key, column, never in (
+        ("reowned_after", "reowned_after_max_s", "never_reowned"),
+        ("cost_recovered_after", "cost_recovered_after_max_s", "never_recovered"),
+    ):
+        times = [e[key] for e in events]
+        out[never] = sum(t is None for t in times)
+        if times and out[never] == 0:
+            out[column] = max(times)
+    out["tracking_max_ratio"] = mission["tracking"]["max_ratio"]
+    out["tracking_mean_ratio"] = mission["tracking"]["mean_ratio"]
+    return out
 
 
 def _event_metrics(result: Result, species: tuple[str, ...]) -> dict[str, Any]:
@@ -211,8 +273,10 @@ def execute_run(task: RunTask) -> tuple[dict[str, Any], bytes | None]:
     blob = None
     start = time.perf_counter()
     try:
-        result = simulate_run(task)
-        record["metrics"] = run_metrics(result, summarize(result), task.species)
+        mission = MissionRecorder()
+        result = simulate_run(task, [mission])
+        summary = summarize(result)
+        record["metrics"] = run_metrics(result, summary, task.species, mission.data)
         if task.trajectories:
             blob = _trajectory(result)
     except Exception as exc:  # the run's failure is data; the study goes on

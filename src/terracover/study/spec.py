@@ -34,6 +34,7 @@ from terracover.study.parameters import (
     canonical_name,
     param_label,
 )
+from terracover.study.sections import check_sections
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -98,6 +99,12 @@ METRICS: dict[str, str] = {
     "unreachable (no capable robot) or still pending; response time (s) of the served ones, "
     "mean, median and 95th percentile, overall and by the dispatched robot's species; the "
     "share of robot-time spent on events (empty without events)",
+    "mission": "failures and joins (scenario section `schedule`) and a moving density: events "
+    "that happened; the largest density mass a failure left unowned, and its fraction; the "
+    "longest time until that mass was owned again and until the cost recovered (within "
+    "mission.recovery of the new team's converged static cost; empty if some event never did, "
+    "counted by never_reowned and never_recovered); the largest and mean ratio of the cost to "
+    "the converged static reference cost (empty without a schedule or a moving density)",
 }
 
 
@@ -131,6 +138,17 @@ def metric_columns(groups: Sequence[str], species: Sequence[str]) -> list[tuple[
             *((f"response_{k}_s", "float") for k in ("mean", "median", "p95")),
             ("busy_fraction", "float"),
             *((f"response_mean_s_{s}", "float") for s in species),
+        ],
+        "mission": [
+            ("mission_events", "int"),
+            ("unowned_mass_max", "float"),
+            ("unowned_fraction_max", "float"),
+            ("reowned_after_max_s", "float"),
+            ("never_reowned", "int"),
+            ("cost_recovered_after_max_s", "float"),
+            ("never_recovered", "int"),
+            ("tracking_max_ratio", "float"),
+            ("tracking_mean_ratio", "float"),
         ],
     }
     return [col for g in METRICS if g in groups for col in table[g]]
@@ -272,6 +290,19 @@ class Study:
                     out.append(RunSpec(len(out), key, r, seed, params, counts))
         return out
 
+    def section_values(self) -> dict[str, dict[str, Any]]:
+        """Each section parameter's values by the label the table writes (``study.json``)."""
+        out: dict[str, dict[str, Any]] = {}
+        for name in self.param_names:
+            if not PARAMETERS[name].section or PARAMETERS[name].column != "str":
+                continue
+            if name in self.fixed:
+                values = [self.fixed[name]]
+            else:
+                values = self.grid[name] if name in self.grid else self.sample[name][1]
+            out[name] = {param_label(name, v): v for v in values}
+        return out
+
     def manifest(self) -> dict[str, Any]:
         """What ``study-report`` needs to know of the study (``study.json``)."""
         return {
@@ -291,6 +322,7 @@ class Study:
                 for n, (d, args) in self.sample.items()
             },
             "varied": list(self.varied),
+            "sections": self.section_values(),
             "metrics": list(self.metrics),
             "metric_columns": [c for c, _ in metric_columns(self.metrics, self.species)],
             "trajectories": self.trajectories,
@@ -365,11 +397,19 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
     description = c.string(("description",), top.get("description", ""))
     base_name = c.string(("base",), top["base"])
     base = _load_base(c, base_name, folder)
+    c = Check(loc, base)  # sections are read against the base
     species = tuple(s.name for s in base.species)
     seed = c.integer(("seed",), top.get("seed", 0), low=0, high=2**63 - 1)
     replicates = c.integer(("replicates",), top.get("replicates", 1), low=1, high=MAX_REPLICATES)
 
     names_seen: dict[str, Path] = {}
+    #: Every value of a section parameter, canonical, and where it is written.
+    named: dict[str, list[tuple[Path, Any]]] = {}
+
+    def note(p: ParamDef, path: Path, value: Any) -> Any:
+        if p.section:
+            named.setdefault(p.name, []).append((path, value))
+        return value
 
     def param(section: str, key: Any) -> ParamDef:
         path: Path = (section, key)
@@ -392,13 +432,16 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
     fixed: dict[str, Any] = {}
     for key, value in _section(c, top, "fixed").items():
         p = param("fixed", key)
-        fixed[p.name] = p.check(c, ("fixed", key), value, species)
+        fixed[p.name] = note(p, ("fixed", key), p.check(c, ("fixed", key), value, species))
 
     grid: dict[str, list[Any]] = {}
     for key, value in _section(c, top, "grid").items():
         p = param("grid", key)
         items = c.sequence(("grid", key), value, min_len=1, max_len=MAX_RUNS)
-        grid[p.name] = [p.check(c, ("grid", key, i), v, species) for i, v in enumerate(items)]
+        grid[p.name] = [
+            note(p, ("grid", key, i), p.check(c, ("grid", key, i), v, species))
+            for i, v in enumerate(items)
+        ]
 
     sample: dict[str, tuple[str, list[Any]]] = {}
     samples = 0
@@ -411,10 +454,13 @@ def study_from_text(text: str, source: str = "<string>", folder: FilePath | None
             if key != "samples":
                 sp = param("sample", key)
                 sample[sp.name] = _distribution(c, sp, value, species, key)
+                for i, v in enumerate(sample[sp.name][1]):  # choices, or both ends
+                    note(sp, ("sample", key, sample[sp.name][0], i), v)
         if not sample:
             raise c.fail(("sample",), "names no parameter to sample")
 
     _check_starts(c, {**START_DEFAULTS, **fixed}, grid, sample, names_seen)
+    check_sections(c, base, named, min(_team_sizes(len(base.team), fixed, grid, sample)))
 
     metrics: tuple[str, ...] = tuple(METRICS)
     if "metrics" in top:
@@ -525,6 +571,24 @@ def _distribution(
     if dist == "integers":
         return dist, [int(low), int(high)]
     return dist, [low, high]
+
+
+def _team_sizes(
+    base: int,
+    fixed: dict[str, Any],
+    grid: dict[str, list[Any]],
+    sample: dict[str, tuple[str, list[Any]]],
+) -> list[int]:
+    """The team sizes the runs may start with (of a sampled size, its smallest); without
+    ``team_size`` the base team's (which ``starts: base`` needs)."""
+    if "team_size" in fixed:
+        return [fixed["team_size"]]
+    if "team_size" in grid:
+        return list(grid["team_size"])
+    if "team_size" in sample:
+        dist, args = sample["team_size"]
+        return list(args) if dist == "choice" else [args[0]]
+    return [base]
 
 
 def _check_starts(
