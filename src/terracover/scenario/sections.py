@@ -16,8 +16,11 @@ waypoint times scaled so that its fastest mean moves at a given speed.
 from __future__ import annotations
 
 import dataclasses
+import json
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
+from weakref import WeakKeyDictionary
 
 from terracover.errors import ArgumentError, PlacementError, ScenarioError
 from terracover.scenario.mission import check_fits, schedule_section
@@ -25,6 +28,7 @@ from terracover.scenario.reader import Reader
 from terracover.scenario.yamlsource import Located, Path
 from terracover.world.density import Density
 from terracover.world.motion import MovingComponent, MovingDensity, Waypoint
+from terracover.world.world import World
 
 if TYPE_CHECKING:
     from terracover.scenario.model import RobotSpec, Scenario
@@ -111,15 +115,35 @@ def with_sections(
         )
     r = Reader(Located(dict(sections), f"{scenario.name} (sections given anew)"))
     changes = {k: read_section(scenario, r, (k,), k, v) for k, v in sections.items()}
-    new = dataclasses.replace(scenario, **changes)
     world = scenario.__dict__.get("world")
-    if world is not None:  # the terrains are the same: only the density may change
-        density = changes.get("density", world.density)
-        new.__dict__["world"] = dataclasses.replace(world, density=density)
+    if world is not None and "density" in changes:
+        world = _world_with(world, changes["density"])
+        changes["density"] = world.density
+    new = dataclasses.replace(scenario, **changes)
+    if world is not None:  # the terrains are the same (and so are their barriers' caches)
+        new.__dict__["world"] = world
     if team is not None:
         return new.with_team(team)  # which checks the schedule against the new team
     check_fits(new.schedule, len(new.team))
     return new
+
+
+#: The worlds of a world with other densities, by the density's canonical JSON: runs with the
+#: same density share one world, and so the barriers synthesised for it (cached by world).
+_WITH_DENSITY: WeakKeyDictionary[World, OrderedDict[str, World]] = WeakKeyDictionary()
+_KEEP = 8
+
+
+def _world_with(world: World, density: Density) -> World:
+    """``world`` with ``density``: the same object for the same density data (a few kept)."""
+    key = json.dumps(section_data("density", density), sort_keys=True)
+    memo = _WITH_DENSITY.setdefault(world, OrderedDict())
+    if key not in memo:
+        memo[key] = dataclasses.replace(world, density=density)
+        while len(memo) > _KEEP:
+            memo.popitem(last=False)
+    memo.move_to_end(key)
+    return memo[key]
 
 
 def density_at_speed(density: Density, speed: float) -> MovingDensity:
