@@ -69,6 +69,16 @@ CASES: list[tuple[str, str, Files, list[str]]] = [
         },
         ["study", "exp.yaml", "--out", "out"],
     ),
+    (
+        "study-schedule",
+        "studies.md",
+        lambda: {
+            "exp.yaml": block("studies.md", 1).replace(
+                "{time: 5.0, fail: 8}]", "{time: 5.0, fail: 80}]", 1
+            )
+        },
+        ["study", "exp.yaml", "--out", "out"],
+    ),
 ]
 
 
