@@ -42,6 +42,14 @@ def test_a_bad_study_file_is_a_located_scenario_error(tmp_path):
     assert not (tmp_path / "o").exists()  # nothing written for a bad study
 
 
+def test_the_help_lists_the_parameters_and_metrics(capsys):
+    with pytest.raises(SystemExit):
+        parse(["study", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    for name in ("team_size", "schedule", "density.speed", "filter.margin", "mission"):
+        assert name in out
+
+
 def test_workers_must_not_be_negative(capsys):
     with pytest.raises(SystemExit):
         parse(["study", "s.yaml", "--out", "o", "--workers", "-1"])

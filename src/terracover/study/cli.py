@@ -80,11 +80,16 @@ def cmd_study_report(args: argparse.Namespace) -> int:
 
 def add_commands(subparsers: Any) -> None:
     """Add ``study`` and ``study-report`` to the sub-command parsers of ``terracover``."""
+    from terracover.study.parameters import PARAMETERS
+    from terracover.study.spec import METRICS
+
     p = subparsers.add_parser(
         "study",
         help="run a study (many runs of varied scenarios) on Dask",
         description="Run every run of a study file not yet stored in --out. Without "
         "--scheduler, an embedded local Dask cluster uses this machine's cores.",
+        epilog=f"parameters (fixed, grid, sample): {', '.join(PARAMETERS)}. metrics: "
+        f"{', '.join(METRICS)}. See docs/studies.md.",
     )
     p.add_argument("study", help="study file (YAML)")
     p.add_argument("--out", required=True, help="study folder (new, or one to resume)")
