@@ -98,6 +98,24 @@ grid:
     assert all(r["metrics"]["tracking_mean_ratio"] is not None for r in runs)
 
 
+def test_a_speed_applies_to_the_studys_moving_densities_not_the_static_base():
+    moving = (
+        "{kind: moving, components: [{covariance: [[0.3, 0], [0, 0.3]], "
+        "path: [{time: 0, mean: [0, 0]}, {time: 10, mean: [0.5, 0]}]}]}"
+    )
+    text = S + f"grid:\n  density: [{moving}]\n  density.speed: [0.1, 0.01]\n"
+    runs = study_from_text(text, "s.yaml").runs()  # paper-exp2's own density does not move
+    assert [r.params["density.speed"] for r in runs] == [0.1, 0.01]
+    from terracover.study.sections import run_sections
+
+    base = tc.load_scenario("paper-exp2")
+    times = [
+        [w["time"] for w in run_sections(base, r.params)["density"]["components"][0]["path"]]
+        for r in runs
+    ]
+    assert times == [pytest.approx([0.0, 5.0]), pytest.approx([0.0, 50.0])]  # 0.05 m/s before
+
+
 def test_a_static_density_given_anew_is_the_one_the_run_covers(tmp_path):
     text = """\
 name: dens

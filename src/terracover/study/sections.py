@@ -155,7 +155,7 @@ def check_sections(
     densities: list[tuple[str, Any]] = [
         (f"the density of {path_text(p)}", v) for p, v in named.get("density", [])
     ]
-    if not any(p[0] == "fixed" for p, _ in named.get("density", [])):
+    if not densities:  # no run has a density of the study's: every run has the base's
         densities.append(("the base scenario's density", section_data("density", base.density)))
     for path, speed in named[SPEED]:
         for what, density in densities:
