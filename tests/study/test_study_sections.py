@@ -116,6 +116,23 @@ def test_a_speed_applies_to_the_studys_moving_densities_not_the_static_base():
     assert times == [pytest.approx([0.0, 5.0]), pytest.approx([0.0, 50.0])]  # 0.05 m/s before
 
 
+def test_a_delay_moves_every_event_and_can_be_sampled():
+    text = S + "fixed:\n  schedule: [{time: 0, fail: 3}, {time: 1, join: {species: turtle, "
+    text += "position: [0, 0]}}]\nsample:\n  samples: 4\n  schedule.delay: {uniform: [2, 20]}\n"
+    study = study_from_text(text, "s.yaml")
+    from terracover.study.sections import run_sections
+
+    base = tc.load_scenario("paper-exp2")
+    for run in study.runs():
+        d = run.params["schedule.delay"]
+        assert 2 <= d <= 20
+        events = run_sections(base, run.params)["schedule"]
+        assert [e["time"] for e in events] == [d, 1.0 + d]
+        assert events[1]["join"] == {"species": "turtle", "position": [0.0, 0.0]}
+        # and the run's scenario plays it: read back by the schedule's reader
+        assert base.with_sections({"schedule": events}).schedule.fails[0].time == d
+
+
 def test_a_static_density_given_anew_is_the_one_the_run_covers(tmp_path):
     text = """\
 name: dens
@@ -246,6 +263,28 @@ BAD = [
         "  density.speed: [0.1]\n",
         r"study.yaml:7:\d+: grid\['density.speed'\]\[0\]: ",
         "the density of grid.density[0] at 0.1 m/s: the density does not move",
+    ),
+    (
+        "name: x\nbase: river-failure\nfixed: {starts: base}\ngrid:\n  schedule.delay: [0, -9]\n",
+        r"study.yaml:5:\d+: grid\['schedule.delay'\]\[1\]: ",
+        "the base scenario's schedule delayed by -9 s: the delayed schedule: schedule[0].time: "
+        "expected a number from 0 to 1e+09, found -1.0",
+    ),
+    (
+        S + "grid:\n  schedule.delay: [1.0]\n",
+        r"study.yaml:4:\d+: grid\['schedule.delay'\]\[0\]: ",
+        "the base scenario's schedule is empty: it has no events to delay",
+    ),
+    (
+        S + "grid:\n  schedule: [[{time: 1, fail: 0}], []]\n  schedule.delay: [1.0]\n",
+        r"study.yaml:5:\d+: grid\['schedule.delay'\]\[0\]: ",
+        "the schedule of grid.schedule[1] is empty",
+    ),
+    (
+        "name: x\nbase: river-failure\nfixed: {team_size: 4}\n",
+        r"study.yaml:2:\d+: base: ",
+        "schedule[0].fail: expected a working robot, found: no robot 8 at time 8 (4 robots by "
+        "then); the study's smallest team has 4",
     ),
 ]
 

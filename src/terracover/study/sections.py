@@ -1,4 +1,4 @@
-"""Whole scenario sections as study parameters: ``schedule``, ``density``, ``density.speed``.
+"""Whole scenario sections as study parameters: ``schedule``, ``density``, and two knobs.
 
 A study may give each run's ``schedule`` (robots that fail or join) or its ``density`` anew,
 written as in a scenario file. Each value is read by the scenario reader of that section
@@ -14,8 +14,12 @@ every team; robots are numbered as in a run: the team from 0, then the joining r
 paths of the run's density (the base's, or the study's ``density``) are kept and their waypoint
 times scaled about ``t = 0`` so that the fastest mean moves at that speed
 (:func:`terracover.scenario.sections.density_at_speed`); the scaled density is read back by the
-``density`` reader, so its waypoint times obey their declared bounds. Every pair of a density
-and a speed the study can run is checked when the study is read.
+``density`` reader, so its waypoint times obey their declared bounds. ``schedule.delay`` is the
+schedule's: every event of the run's schedule (the base's, or the study's) that much later, so
+that when a robot fails can be gridded or sampled as a number; the delayed times are read back
+by the ``schedule`` reader. Every pair of a density and a speed, and of a schedule and a delay,
+that the study can run is checked when the study is read; so is the base's schedule against
+the study's teams when the study gives none.
 """
 
 from __future__ import annotations
@@ -29,15 +33,16 @@ from terracover.scenario.keys import SECTIONS
 from terracover.scenario.mission import check_fits
 from terracover.scenario.reader import Reader
 from terracover.scenario.sections import checked_density_at_speed, read_section, section_data
-from terracover.scenario.yamlsource import Path, path_text
+from terracover.scenario.yamlsource import Located, Path, path_text
 from terracover.study.parameters import Check, Checker, ParamDef
 
 if TYPE_CHECKING:
     from terracover.scenario import Scenario
 
-__all__ = ["SECTION_PARAMS", "check_sections", "run_sections", "section_label"]
+__all__ = ["SECTION_PARAMS", "check_sections", "delayed", "run_sections", "section_label"]
 
 SPEED = "density.speed"
+DELAY = "schedule.delay"
 
 
 def _section(name: str) -> Checker:
@@ -50,6 +55,21 @@ def _section(name: str) -> Checker:
 
 def _speed(c: Check, path: Path, value: Any, species: tuple[str, ...]) -> float:
     return c.number(path, value, low=0.0, open_=True)
+
+
+def _delay(c: Check, path: Path, value: Any, species: tuple[str, ...]) -> float:
+    return c.number(path, value)  # the delayed times are checked by the schedule's reader
+
+
+def delayed(schedule: list[dict[str, Any]], delay: float) -> list[dict[str, Any]]:
+    """A schedule's data with every event ``delay`` seconds later (earlier if negative).
+
+    Examples
+    --------
+    >>> delayed([{"time": 1.0, "fail": 3}], 4.5)
+    [{'time': 5.5, 'fail': 3}]
+    """
+    return [{**e, "time": e["time"] + delay} for e in schedule]
 
 
 def section_label(name: str, value: Any) -> str:
@@ -123,6 +143,18 @@ SECTION_PARAMS: tuple[ParamDef, ...] = (
         unit="m/s",
         section=True,
     ),
+    ParamDef(
+        DELAY,
+        "float",
+        False,
+        "Added to the time of every event of the run's schedule (the base's, or the study's "
+        "schedule): when the failures and joins happen, as a number to grid or sample. Every "
+        "delayed time must be one the schedule allows.",
+        _delay,
+        type_text="number",
+        unit="s",
+        section=True,
+    ),
 )
 
 
@@ -132,24 +164,46 @@ def run_sections(base: Scenario, params: dict[str, Any]) -> dict[str, Any]:
     if SPEED in params:
         density = out.get("density", section_data("density", base.density))
         out["density"] = checked_density_at_speed(base, density, params[SPEED])
+    if DELAY in params:
+        schedule = out.get("schedule", section_data("schedule", base.schedule))
+        out["schedule"] = delayed(schedule, params[DELAY])
     return out
 
 
 def check_sections(
     c: Check, base: Scenario, named: dict[str, list[tuple[Path, Any]]], smallest_team: int
 ) -> None:
-    """What one value cannot show: schedules against the smallest team, and every speed with
-    every density a run may have (``named``: each parameter's values and where they are).
+    """What one value cannot show: schedules against the smallest team, every delay with every
+    schedule, and every speed with every density a run may have (``named``: each parameter's
+    values and where they are).
 
     Raises
     ------
     ScenarioError
-        Located at the schedule's event, or at the speed.
+        Located at the schedule's event, the delay or the speed (or at ``base`` for a base
+        schedule the study's teams cannot play).
     """
+    context = f"; the study's smallest team has {smallest_team}"
     for path, _ in named.get("schedule", []):
         raw = _at(c.loc.data, path)
-        schedule = read_section(base, Reader(c.loc), path, "schedule", raw)
-        check_fits(schedule, smallest_team, f"; the study's smallest team has {smallest_team}")
+        check_fits(read_section(base, Reader(c.loc), path, "schedule", raw), smallest_team, context)
+    schedules = [(f"the schedule of {path_text(p)}", v) for p, v in named.get("schedule", [])]
+    if not schedules:  # every run has the base's schedule
+        try:
+            check_fits(base.schedule, smallest_team, context)
+        except ScenarioError as exc:
+            raise c.fail(("base",), f"the base scenario's schedule: {exc}") from None
+        schedules.append(("the base scenario's schedule", section_data("schedule", base.schedule)))
+    for path, delay in named.get(DELAY, []):
+        for what, schedule in schedules:
+            if not schedule:
+                raise c.fail(path, f"{what} is empty: it has no events to delay")
+            moved = delayed(schedule, delay)
+            try:
+                r = Reader(Located({"schedule": moved}, "the delayed schedule"))
+                check_fits(read_section(base, r, ("schedule",), "schedule", moved), smallest_team)
+            except ScenarioError as exc:
+                raise c.fail(path, f"{what} delayed by {delay:g} s: {exc}") from None
     if SPEED not in named:
         return
     densities: list[tuple[str, Any]] = [
