@@ -7,7 +7,7 @@
 # team still spreading) or late (15 s: nearly settled); both cell definitions. With `capable`
 # cells the turtles take the failed rabbit's ground at the next sample; with the paper's cells
 # a robot owns only points its own terrain holds, so what a failed turtle held on the water is
-# nobody's until another turtle's cell grows over it. 4 x 2 = 8 runs of 900 steps (29.7 s).
+# nobody's until another turtle's cell grows over it. 2 x 2 x 2 = 8 runs of 900 steps (29.7 s).
 #
 #   terracover study examples/studies/river-failure.yaml --out studies/river-failure
 #   terracover study-report studies/river-failure
@@ -20,10 +20,9 @@ fixed:
   starts: base
   steps: 900
 grid:
-  schedule:
-    - [{time: 5.0, fail: 8}]
-    - [{time: 15.0, fail: 8}]
-    - [{time: 5.0, fail: 9}]
-    - [{time: 15.0, fail: 9}]
+  schedule:                       # which robot: at time 0, then delayed
+    - [{time: 0.0, fail: 8}]
+    - [{time: 0.0, fail: 9}]
+  schedule.delay: [5.0, 15.0]     # when: every event of the schedule this much later (s)
   partition: [capable, paper]
 metrics: [final_cost, mission, min_barrier, terrain_violations, fallbacks]
