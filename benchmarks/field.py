@@ -3,7 +3,8 @@
 For each scenario of ``--scenarios`` (default: the 500 m x 300 m ``field-lake`` against the
 Robotarium-sized ``paper-exp2`` and ``lake``), black-box, as a user would run them:
 
-* ``terracover check NAME``: wall time and peak RSS (``wait4``);
+* ``terracover check NAME``: wall time and peak RSS (of the child alone:
+  :mod:`benchmarks.peak`);
 * ``terracover run NAME --steps STEPS --no-figures --no-viewer --quiet``: wall time and peak RSS.
 
 Each process is run ``--rounds`` times; the median is given. Run from the repository root:
@@ -13,25 +14,21 @@ Each process is run ``--rounds`` times; the median is given. Run from the reposi
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from benchmarks.peak import run_peak
 
 
 def measure(argv: list[str]) -> tuple[float, float]:
     """Wall time (s) and peak RSS (MB) of ``python -m terracover ARGV`` as a child process."""
     code = "import sys; from terracover.cli import main; sys.exit(main(sys.argv[1:]))"
-    start = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-c", code, *argv], stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - start
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"terracover {' '.join(argv)} failed")
-    return wall, usage.ru_maxrss / 1024.0
+    wall, peak, status, err = run_peak([sys.executable, "-c", code, *argv])
+    if status != 0:
+        raise SystemExit(f"terracover {' '.join(argv)} failed: {err.strip()}")
+    return wall, peak
 
 
 def main(argv: list[str] | None = None) -> None:

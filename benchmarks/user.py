@@ -9,11 +9,12 @@
   rabbits, half turtles, as in ``benchmarks.step``) written as a team CSV, run for
   ``--long`` and ``--short`` steps with ``--no-figures --quiet``; the time per step is the
   difference of the two wall times over the difference of the steps (so the start-up and the
-  world's construction cancel), and the peak RSS is the longer run's (``wait4``);
+  world's construction cancel), and the peak RSS is the longer run's (``wait4`` of it,
+  from a small launcher: :mod:`benchmarks.peak`);
 * ``terracover reproduce`` (with its figures and GIFs) as one process: wall time and peak RSS;
 * peak memory of ``terracover run`` with each of ``--memory-robots`` (10,000) for each of
   ``--memory-steps`` (200 and 1,000), ``--no-figures --quiet``: the peak RSS of each process
-  (``wait4``; median of ``--memory-rounds``, default 1), to show it flat in the number of steps;
+  (as above; median of ``--memory-rounds``, default 1), to show it flat in the number of steps;
 * the writing share of a run: ``terracover run`` of ``--writing-robots`` (1,000) for each of
   ``--writing-steps`` (200 and 1,000), ``--no-figures --quiet``, in a child process whose
   writers are timed (the data files streamed during the run, the page's data kept during it,
@@ -43,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.peak import run_peak
 from benchmarks.step import random_team
 from terracover import Controller, load_scenario
 from terracover.io.team import team_to_csv
@@ -79,16 +81,13 @@ def controller_step(n: int, repeats: int, warmup: int, seed: int = 0) -> dict[st
 
 
 def _timed(cmd: list[str]) -> tuple[float, float]:
-    """Wall seconds and peak RSS (MB) of one child process, which must succeed."""
+    """Wall seconds and peak RSS (MB) of one child process, which must succeed (the peak of
+    the child, not of this process: :func:`benchmarks.peak.run_peak`)."""
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - start
-    if status != 0:
-        err = proc.stderr.read().decode() if proc.stderr else ""
+    wall, peak, code, err = run_peak(cmd, env)
+    if code != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {err.strip()}")
-    return wall, usage.ru_maxrss / 1024.0
+    return wall, peak
 
 
 def run_per_step(robots: int, short: int, long: int, rounds: int, seed: int = 0) -> dict[str, Any]:

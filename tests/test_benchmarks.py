@@ -145,3 +145,15 @@ def test_density_benchmark_runs(capsys):
     assert sorted(names) == sorted(
         ["mixture", "raster", "bilinear (adaptive)", "bilinear (fixed rule)"]
     )
+
+
+def test_a_childs_peak_memory_is_its_own_not_its_parents():
+    """A child's ru_maxrss starts at its parent's peak on Linux; run_peak reads the child's
+    own: a child that allocates nothing reads far below what this test process holds."""
+    from benchmarks.peak import run_peak
+
+    held = np.ones(40_000_000)  # 320 MB in this process
+    _, small, code, _ = run_peak([sys.executable, "-c", "pass"])
+    _, large, _, _ = run_peak([sys.executable, "-c", "x = bytearray(150_000_000)"])
+    assert code == 0 and small < 100.0 < 140.0 < large < 300.0
+    assert held.sum() == 40_000_000

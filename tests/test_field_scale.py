@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
+from benchmarks.peak import run_peak
 
 from terracover import SafetyFilter, simulate
 from terracover.cli import main
@@ -52,23 +52,16 @@ def test_field_lake_rabbits_pushed_into_the_lake_stay_on_the_true_ground() -> No
 
 def test_field_lake_check_and_run_succeed_within_a_gigabyte(tmp_path: Path) -> None:
     code = (
-        "import resource, sys\n"
         "from terracover.cli import main\n"
         f"assert main(['check', 'field-lake']) == 0\n"
         f"assert main(['run', 'field-lake', '--out', {str(tmp_path / 'out')!r}, '--steps', '20',"
         " '--no-figures', '--no-viewer', '--quiet']) == 0\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
     )
-    proc = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=False,
-        env={"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"},
-    )
-    assert proc.returncode == 0, proc.stderr
-    peak_kb = int(proc.stdout.strip().splitlines()[-1])
-    assert peak_kb < 1_000_000  # ru_maxrss is in KiB on Linux: within 1 GB
+    # The child's own peak: its ru_maxrss would start at this test process's (benchmarks.peak).
+    env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"}
+    _, peak_mb, status, err = run_peak([sys.executable, "-c", code], env)
+    assert status == 0, err
+    assert peak_mb < 1000.0  # within 1 GB
     assert (tmp_path / "out" / "summary.json").exists()
 
 
