@@ -8,6 +8,8 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
   :func:`terracover.partition.quadrature._ring_sums` does with ``Gaussian.x_primitives``);
 * :func:`clip_rings`: Sutherland-Hodgman of many rings by their cells' half-planes (what
   :func:`terracover.partition.clip.clip_rings` does pass by pass);
+* :func:`clip_to_discs` and :func:`gaussian_cap_sums`: closed polylines cut to discs, and
+  the circular caps' integrals (what :mod:`terracover.partition.arcs` does in numpy);
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
   :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
 * :func:`fans`: each site's triangles in order around it (what
@@ -38,7 +40,9 @@ __all__ = [
     "ENABLED",
     "classify",
     "clip_rings",
+    "clip_to_discs",
     "fans",
+    "gaussian_cap_sums",
     "gaussian_edge_sums",
     "gaussian_ring_sums",
     "jit",
@@ -78,6 +82,21 @@ _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
 
 
 @_jit
+def _primitives(
+    x: float, y: float, mux: float, muy: float, sy: float, beta: float, s: float, sign: float
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """One component's x-primitives ``F_0, F_1, F_3`` at ``(x, y)`` on the branch ``sign``
+    (``F_2 = y F_0``, ``F_4 = y F_1``, ``F_5 = y^2 F_0``)."""
+    uy = (y - muy) / sy
+    ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
+    m = mux + beta * (y - muy)
+    tt = (x - m) / s
+    pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
+    cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
+    return ny * cdf, ny * (m * cdf - s * pdf), ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+
+
+@_jit
 def _component_sums(
     out: FloatArray,
     col: int,
@@ -109,15 +128,7 @@ def _component_sums(
             t = (sub + u[q]) / n
             x = x0 + t * dx
             y = y0 + t * dy
-            uy = (y - muy) / sy
-            ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
-            m = mux + beta * (y - muy)
-            tt = (x - m) / s
-            pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
-            cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
-            p0 = ny * cdf
-            p1 = ny * (m * cdf - s * pdf)
-            p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+            p0, p1, p3 = _primitives(x, y, mux, muy, sy, beta, s, sign)
             wq = wu[q]
             a0 += wq * p0
             a1 += wq * p1
@@ -606,4 +617,180 @@ def classify(
         not_outside,
         codes,
     )
+    return out
+
+
+@_jit
+def _clip_to_discs(
+    x: FloatArray,
+    y: FloatArray,
+    tag: IntArray,
+    first: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:  # pragma: no cover - compiled
+    n_rings = len(first) - 1
+    cap = 3 * len(x) + 16
+    out = np.empty((cap, 2))
+    orid = np.empty(cap, dtype=np.intp)
+    otag = np.empty(cap, dtype=np.intp)
+    size = 0
+    caps = np.empty((len(x) + n_rings + 1, 6))  # start x y, end x y, sweep, full
+    cring = np.empty(len(x) + n_rings + 1, dtype=np.intp)
+    nc = 0
+    bx = np.empty(48)  # one ring's points (vertices, enterings, leavings), reused
+    by = np.empty(48)
+    bk = np.empty(48, dtype=np.int8)
+    bt = np.empty(48, dtype=np.intp)
+    before = np.empty(48)
+    xs = np.empty(48, dtype=np.intp)
+    for r in range(n_rings):
+        lo, hi = first[r], first[r + 1]
+        cx, cy, R = centre[r, 0], centre[r, 1], radius[r]
+        R2 = R * R
+        whole = True
+        for i in range(lo, hi):
+            if (x[i] - cx) ** 2 + (y[i] - cy) ** 2 >= R2:
+                whole = False
+                break
+        if whole:
+            for i in range(lo, hi):
+                out[size, 0], out[size, 1], orid[size], otag[size] = x[i], y[i], r, tag[i]
+                size += 1
+            continue
+        if len(bx) < 3 * (hi - lo):
+            bx = np.empty(6 * (hi - lo))
+            by = np.empty(6 * (hi - lo))
+            bk = np.empty(6 * (hi - lo), dtype=np.int8)
+            bt = np.empty(6 * (hi - lo), dtype=np.intp)
+            before = np.empty(6 * (hi - lo))
+            xs = np.empty(6 * (hi - lo), dtype=np.intp)
+        # The points along the ring (as in terracover.partition.arcs.clip_to_discs).
+        m = 0
+        for i in range(lo, hi):
+            j = i + 1 if i + 1 < hi else lo
+            ax, ay = x[i] - cx, y[i] - cy
+            dx, dy = x[j] - x[i], y[j] - y[i]
+            A = dx * dx + dy * dy
+            B = 2.0 * (dx * ax + dy * ay)
+            C = ax * ax + ay * ay - R2
+            ina = C < 0.0
+            inb = (x[j] - cx) ** 2 + (y[j] - cy) ** 2 < R2
+            disc = B * B - 4.0 * A * C
+            sq = math.sqrt(max(disc, 0.0))
+            A2 = 2.0 * A if A > 0.0 else 1.0
+            t0, t1 = (-B - sq) / A2, (-B + sq) / A2
+            through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
+            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            bx[m], by[m], bk[m], bt[m] = x[i], y[i], 0 if ina else 1, tag[i]
+            m += 1
+            if ((not ina) and inb) or through:
+                t = min(max(t0, 0.0), 1.0)
+                bx[m], by[m], bk[m], bt[m] = x[i] + t * dx, y[i] + t * dy, 2, -1
+                m += 1
+            if (ina and not inb) or through:
+                t = min(max(t1, 0.0), 1.0)
+                bx[m], by[m], bk[m], bt[m] = x[i] + t * dx, y[i] + t * dy, 3, -1
+                m += 1
+        # The angle turned around the centre before each point, and the crossings.
+        total = 0.0
+        nx = 0
+        for k in range(m):
+            before[k] = total
+            kn = k + 1 if k + 1 < m else 0
+            ux, uy = bx[k] - cx, by[k] - cy
+            vx, vy = bx[kn] - cx, by[kn] - cy
+            total += math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+            if bk[k] >= 2:
+                xs[nx] = k
+                nx += 1
+        if nx == 0:
+            winds = round(total / (2.0 * math.pi))
+            if winds != 0:
+                caps[nc, 0], caps[nc, 1], caps[nc, 2], caps[nc, 3] = cx + R, cy, cx + R, cy
+                caps[nc, 4], caps[nc, 5] = 2.0 * math.pi * winds, 1.0
+                cring[nc] = r
+                nc += 1
+            continue
+        for q in range(nx):
+            k = xs[q]
+            if bk[k] != 3:
+                continue
+            e = xs[q + 1 if q + 1 < nx else 0]
+            sweep = before[e] - before[k] if e > k else total - before[k] + before[e]
+            caps[nc, 0], caps[nc, 1], caps[nc, 2], caps[nc, 3] = bx[k], by[k], bx[e], by[e]
+            caps[nc, 4], caps[nc, 5] = sweep, 0.0
+            cring[nc] = r
+            nc += 1
+        for k in range(m):
+            if bk[k] != 1:
+                out[size, 0], out[size, 1], orid[size], otag[size] = bx[k], by[k], r, bt[k]
+                size += 1
+    return out[:size], orid[:size], otag[:size], caps[:nc], cring[:nc]
+
+
+def clip_to_discs(
+    coords: FloatArray, first: IntArray, tag: IntArray, centre: FloatArray, radius: FloatArray
+) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:
+    """Rings ``coords[first[r]:first[r + 1]]`` cut to the discs ``B(centre[r], radius[r])``.
+
+    The same points, tags and caps as :func:`terracover.partition.arcs.clip_to_discs`, in ring
+    order; the caps as ``(m, 6)`` rows ``start x, y, end x, y, sweep, full`` and their rings.
+    """
+    return _clip_to_discs(
+        np.ascontiguousarray(coords[:, 0]),
+        np.ascontiguousarray(coords[:, 1]),
+        tag.astype(np.intp),
+        first.astype(np.intp),
+        np.ascontiguousarray(centre, dtype=np.float64),
+        np.ascontiguousarray(radius, dtype=np.float64),
+    )
+
+
+@_jit
+def gaussian_cap_sums(
+    caps: FloatArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    owner: IntArray,
+    k: int,
+    edge: float,
+    max_angle: float,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+) -> FloatArray:  # pragma: no cover - compiled
+    """``(6, k)``: ``∮ F_j dy`` of a Gaussian mixture on circular caps, summed by owner.
+
+    ``caps`` rows are those of :func:`clip_to_discs` (``start x, y, end x, y, sweep, full``),
+    cap ``i`` on the circle ``centre[i]``, ``radius[i]`` and adding to row ``owner[i]``: the arc
+    from the start turning by the sweep, on sub-arcs of at most ``edge`` and ``max_angle``,
+    then (unless full) the chord back to the start on sub-edges of at most ``edge``. What
+    :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
+    """
+    out = np.zeros((6, k))
+    for i in range(len(caps)):
+        cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
+        sx, sy_, ex, ey, sweep = caps[i, 0], caps[i, 1], caps[i, 2], caps[i, 3], caps[i, 4]
+        th0 = math.atan2(sy_ - cy, sx - cx)
+        n = max(math.ceil(abs(sweep) * max(R / edge, 1.0 / max_angle)), 1)
+        step = sweep / n
+        for c in range(comp.shape[0]):
+            sign = _branch(comp, c, cx, cy)
+            w, mux, muy, sig_y, beta, s = (
+                comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
+            )  # fmt: skip
+            for sub in range(n):
+                for q in range(len(u)):
+                    t = th0 + step * (sub + u[q])
+                    x = cx + R * math.cos(t)
+                    y = cy + R * math.sin(t)
+                    g = w * R * math.cos(t) * step * wu[q]
+                    p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
+                    for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
+                        out[j, row] += g * v
+        if caps[i, 5] == 0.0:
+            dx, dy = sx - ex, sy_ - ey
+            m = max(math.ceil(math.hypot(dx, dy) / edge), 1)
+            _edge_sums(out, row, ex, ey, dx, dy, cx, cy, m, dy / m, u, wu, comp)
     return out
