@@ -1,4 +1,4 @@
-"""Convex polygons cut to discs with exact arcs, against shapely with a very fine circle."""
+"""Regions cut to discs with exact arcs, against shapely with a very fine circle."""
 
 from __future__ import annotations
 
@@ -7,11 +7,44 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terracover.partition.arcs import cap_moments, cut_to_disc
+from terracover.partition.arcs import cap_moments, clip_to_discs
 from terracover.partition.quadrature import oriented_ring_moments, polygon_moments
 from terracover.world.density import Gaussian, Uniform
 
 DENSITIES = [Uniform(1.0), Gaussian([0.1, -0.2], [[0.3, 0.05], [0.05, 0.2]])]
+
+
+def fine_disc(c: np.ndarray, radius: float) -> shapely.Polygon:
+    """The circle as a 20,000-gon (short of the disc's area by 1.6e-8)."""
+    t = np.linspace(0.0, 2.0 * np.pi, 20001)[:-1]
+    return shapely.Polygon(c + radius * np.column_stack([np.cos(t), np.sin(t)]))
+
+
+def rings_of(region: shapely.Polygon) -> tuple[np.ndarray, np.ndarray]:
+    """A polygon's rings, exterior counter-clockwise and holes clockwise, unclosed."""
+    parts = shapely.get_parts(shapely.orient_polygons(region))
+    coords, rid = [], []
+    for ring in shapely.get_rings(parts):
+        xy = np.asarray(ring.coords)[:-1]
+        coords.append(xy)
+        rid.append(np.full(len(xy), len(rid), dtype=np.intp))
+    return np.concatenate(coords), np.concatenate(rid)
+
+
+def cut_moments(
+    coords: np.ndarray, rid: np.ndarray, c: np.ndarray, radius: float, density: object
+) -> tuple[float, np.ndarray]:
+    """Mass and first moment of the region of the rings ``coords`` cut to ``B(c, radius)``."""
+    k = int(rid.max()) + 1
+    centre, rad = np.tile(c, (k, 1)), np.full(k, radius)
+    q, q_rid, _, caps = clip_to_discs(coords, rid, centre, rad)
+    owner = np.zeros(k, dtype=np.intp)
+    m = cap_moments(caps, centre, rad, owner, 1, density, 0.05, 4)  # type: ignore[arg-type]
+    mass, first = m.mass[0], m.first[0]
+    if len(q):
+        poly = oriented_ring_moments(q, q_rid, owner, 1, density)  # type: ignore[arg-type]
+        mass, first = mass + poly.mass[0], first + poly.first[0]
+    return float(mass), first
 
 
 @settings(max_examples=60, deadline=None)
@@ -21,7 +54,7 @@ DENSITIES = [Uniform(1.0), Gaussian([0.1, -0.2], [[0.3, 0.05], [0.05, 0.2]])]
     st.floats(0.05, 1.0),
     st.sampled_from([0, 1]),
 )
-def test_polygon_cut_to_disc_has_the_moments_of_the_intersection(
+def test_a_convex_polygon_cut_to_a_disc_has_the_moments_of_the_intersection(
     seed: int, radius: float, size: float, which: int
 ) -> None:
     density = DENSITIES[which]
@@ -31,25 +64,61 @@ def test_polygon_cut_to_disc_has_the_moments_of_the_intersection(
     hull = shapely.convex_hull(
         shapely.multipoints(np.vstack([c + rng.uniform(-1, 1, (8, 2)) * size, around]))
     )
-    ring = np.array(shapely.geometry.polygon.orient(hull).exterior.coords)[:-1]
-    q, rid, caps = cut_to_disc(
-        ring, np.zeros(len(ring), dtype=np.intp), c[None], np.array([radius])
-    )
-    caps_m = cap_moments(caps, c[None], np.array([radius]), np.array([0]), 1, density, 0.05, 4)
-    mass, first = caps_m.mass[0], caps_m.first[0]
-    if len(q):
-        poly = oriented_ring_moments(q, rid, np.array([0]), 1, density)
-        mass, first = mass + poly.mass[0], first + poly.first[0]
-    t = np.linspace(0.0, 2.0 * np.pi, 20001)[:-1]
-    disc = shapely.Polygon(c + radius * np.column_stack([np.cos(t), np.sin(t)]))
-    ref = polygon_moments([shapely.intersection(hull, disc)], density)
+    coords, rid = rings_of(hull)
+    mass, first = cut_moments(coords, rid, c, radius, density)
+    ref = polygon_moments([shapely.intersection(hull, fine_disc(c, radius))], density)
     assert abs(mass - ref.mass[0]) <= 1e-7 * ref.mass[0]
     assert np.abs(first - ref.first[0]).max() <= 1e-7 * ref.mass[0]
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.floats(0.05, 1.0),
+    st.sampled_from([0, 1]),
+)
+def test_any_polygon_with_holes_cut_to_a_disc_has_the_moments_of_the_intersection(
+    seed: int, radius: float, which: int
+) -> None:
+    # Star-shaped polygons with holes, anywhere with respect to the disc (its centre in them,
+    # in a hole or outside): the excursions turn either way, and some wind round the disc.
+    density = DENSITIES[which]
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0.0, 2.0 * np.pi, 12))
+    rho = rng.uniform(0.2, 1.2, 12)
+    shell = shapely.Polygon(np.column_stack([rho * np.cos(t), rho * np.sin(t)]))
+    holes = shapely.union_all(
+        [shapely.Point(rng.uniform(-0.6, 0.6, 2)).buffer(rng.uniform(0.02, 0.2), 3) for _ in "ab"]
+    )
+    region = shapely.difference(shapely.make_valid(shell), holes)
+    region = shapely.union_all(
+        [g for g in shapely.get_parts(region) if shapely.get_type_id(g) == 3]
+    )
+    c = rng.uniform(-0.8, 0.8, 2)
+    ref = polygon_moments([shapely.intersection(region, fine_disc(c, radius))], density)
+    if region.is_empty:
+        return
+    coords, rid = rings_of(region)
+    mass, first = cut_moments(coords, rid, c, radius, density)
+    scale = max(ref.mass[0], np.pi * radius**2)  # the 20,000-gon errs by 1.6e-8 of the disc
+    assert abs(mass - ref.mass[0]) <= 1e-7 * scale
+    assert np.abs(first - ref.first[0]).max() <= 1e-7 * scale
+
+
 def test_a_disc_inside_the_polygon_is_one_whole_circle() -> None:
     sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    q, _, caps = cut_to_disc(sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([0.5]))
+    z = np.zeros(4, dtype=np.intp)
+    q, _, _, caps = clip_to_discs(sq, z, np.zeros((1, 2)), np.array([0.5]))
     assert len(q) == 0 and caps.full.tolist() == [True]
     m = cap_moments(caps, np.zeros((1, 2)), np.array([0.5]), np.array([0]), 1, Uniform(1.0), 0.1, 4)
     assert abs(m.mass[0] - np.pi * 0.25) <= 1e-12
+
+
+def test_a_ring_inside_its_disc_is_kept_as_it_is() -> None:
+    sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    tag = np.array([7, 8, 9, 10])
+    q, rid, t, caps = clip_to_discs(
+        sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([1.5]), tag
+    )
+    np.testing.assert_array_equal(q, sq)
+    assert t.tolist() == tag.tolist() and rid.tolist() == [0] * 4 and len(caps.ring) == 0

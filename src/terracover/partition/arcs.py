@@ -1,21 +1,33 @@
-"""Convex polygons cut to discs, integrated with their circular arcs exactly.
+"""Closed polylines cut to discs, integrated with their circular arcs exactly.
 
-Let ``P`` be a convex polygon (counter-clockwise) holding the centre ``c`` of a disc
-``D = B(c, R)``. Seen from ``c``, ``P ∩ D`` is star-shaped: its boundary at angle ``theta`` is
-at ``min(rho_P(theta), R)``. So it is the polygon ``Q`` whose vertices are, edge by edge, where
-each edge of ``P`` enters and leaves ``D`` (:func:`cut_to_disc`), plus one *cap* for every
-stretch where ``P`` reaches beyond ``R``: the region between the chord from the point where
-an edge leaves ``D`` to the point where the next one enters, and the circle's arc between them.
-If no edge meets ``D``, ``D`` lies in ``P`` and is one cap round the whole circle.
+The exact backend integrates a region by Green's theorem on closed polylines whose winding
+number is the region's indicator (:mod:`terracover.partition.clip`). To cut such a region to a
+disc ``D = B(c, R)``, each polyline is cut to ``D`` (:func:`clip_to_discs`): its parts inside
+``D`` are kept, and each *excursion* (from a point where it leaves ``D`` to the point where it
+next enters) is replaced by an arc of the circle. The arc is the one homotopic to the excursion
+in the plane less the open disc: it starts where the excursion leaves, ends where it enters,
+and turns by the angle the excursion turns around ``c`` (the sum of the angles its segments
+subtend at ``c``, each in ``(-pi, pi)`` since no segment outside ``D`` passes through ``c``;
+negative: clockwise; it may exceed a whole turn). A polyline that never meets the circle is kept
+if inside ``D``; outside it, it winds ``w`` times around the whole of ``D`` (its angle around
+``c`` over ``2 pi``) and becomes ``w`` whole circles.
 
-A cap's moments are Green's theorem on its closed boundary, the arc counter-clockwise then the
-chord back (:func:`cap_moments`): ``∮ F_k dy`` with the density's x-primitives ``F_k``,
-Gauss-Legendre on sub-arcs and sub-chords no longer than the quadrature's ``max_edge`` (and
-sub-arcs of at most ``pi / 8``), the same rule the polygon edges get
+**Why the winding numbers are right.** Outside ``D`` the new curve, which lies in the convex
+``D``, has winding number 0. At a point ``x`` inside ``D`` each excursion was replaced by a path
+homotopic to it in the plane less the open disc, which does not hold ``x``; so the winding
+number around ``x`` is unchanged. Hence the new curves wind exactly once around the points of
+``region ∩ D`` and their integrals are the region's cut to the disc, whatever the region's
+shape (convex cells, cells clipped to terrain, with holes).
+
+Each arc is integrated as a *cap*: the arc, then the chord back from its end to its start; the
+polyline keeps the chord from the start to the end, so the chords cancel. A cap's moments are
+Green's theorem on its closed boundary (:func:`cap_moments`): ``∮ F_k dy`` with the density's
+x-primitives ``F_k``, Gauss-Legendre on sub-arcs and sub-chords no longer than the quadrature's
+``max_edge`` (and sub-arcs of at most ``pi / 8``), the same rule the polygon edges get
 (:mod:`terracover.partition.quadrature`). There is no polygonal approximation of the circle:
-against the cut polygon with the circle as a 20,000-gon (whose own area is short by
-1.6e-8), 200 random polygons and discs agree to 2e-8 relative in mass and first moment, for a
-uniform density and a Gaussian (``tests/partition/test_arcs.py``).
+against the region cut to the circle as a 20,000-gon (whose own area is short by 1.6e-8), random
+convex polygons, non-convex polygons with holes and discs agree to 1e-7 relative in mass and
+first moment, for a uniform density and a Gaussian (``tests/partition/test_arcs.py``).
 """
 
 from __future__ import annotations
@@ -23,10 +35,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from terracover.partition.quadrature import Moments
+from terracover.partition import compiled
+from terracover.partition.quadrature import Moments, _gauss_legendre01
 from terracover.world.density import Density
 
-__all__ = ["Caps", "cap_moments", "cut_to_disc"]
+__all__ = ["Caps", "cap_moments", "clip_to_discs"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -34,92 +47,179 @@ IntArray = NDArray[np.intp]
 #: Longest sub-arc (rad), whatever the radius: the rule then integrates cos and sin to rounding.
 _MAX_ANGLE = np.pi / 8
 
+# The kinds of the points along a polyline cut to its disc.
+_IN, _OUT, _ENTER, _LEAVE = 0, 1, 2, 3
+
 
 class Caps:
-    """Circular caps: ``start`` (where the arc starts, on the circle), ``end`` (where it ends),
-    each cap's ring ``ring``; ``full`` caps are whole circles (``start`` = ``end``)."""
+    """Circular caps: the arc from ``start`` (on the circle) turning by ``sweep`` (rad,
+    counter-clockwise if positive) to ``end``, then the chord back; each cap's ring ``ring``;
+    ``full`` caps are whole circles, ``sweep / (2 pi)`` times, with no chord."""
 
     def __init__(
-        self, start: FloatArray, end: FloatArray, ring: IntArray, full: NDArray[np.bool_]
+        self,
+        start: FloatArray,
+        end: FloatArray,
+        ring: IntArray,
+        full: NDArray[np.bool_],
+        sweep: FloatArray,
     ) -> None:
-        self.start, self.end, self.ring, self.full = start, end, ring, full
+        self.start, self.end, self.ring, self.full, self.sweep = start, end, ring, full, sweep
+
+    @classmethod
+    def none(cls) -> Caps:
+        """No caps."""
+        empty = np.empty((0, 2))
+        return cls(empty, empty, np.empty(0, dtype=np.intp), np.zeros(0, bool), np.empty(0))
 
 
-def cut_to_disc(
-    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
-) -> tuple[FloatArray, IntArray, Caps]:
-    """Convex rings (each contiguous in ``rid``, counter-clockwise, holding its disc's centre)
-    cut to their discs ``B(centre[r], radius[r])``: the polygons ``Q`` and the caps.
+def _firsts(rid: IntArray) -> IntArray:
+    """The first index of each run of equal ``rid`` (rings contiguous)."""
+    return np.concatenate([[0], np.flatnonzero(rid[1:] != rid[:-1]) + 1]).astype(np.intp)
+
+
+def _following(rid: IntArray) -> IntArray:
+    """Each element's successor in its run of equal ``rid``, cyclically."""
+    n = len(rid)
+    nxt = np.arange(1, n + 1, dtype=np.intp)
+    if n:
+        first = _firsts(rid)
+        last = np.concatenate([first[1:] - 1, [n - 1]])
+        nxt[last] = first
+    return nxt
+
+
+def _run_sums(values: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArray]:
+    """Per element, the sum of the earlier ``values`` of its run; per run, its sum."""
+    total = np.add.reduceat(values, first) if len(values) else np.zeros(0)
+    before = np.cumsum(values) - values
+    count = np.diff(np.concatenate([first, [len(values)]]))
+    return before - np.repeat(before[first], count), total
+
+
+def clip_to_discs(
+    coords: FloatArray,
+    rid: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    tag: IntArray | None = None,
+) -> tuple[FloatArray, IntArray, IntArray, Caps]:
+    """Closed polylines cut to their discs ``B(centre[r], radius[r])`` (see the module).
+
+    Parameters
+    ----------
+    coords, rid
+        The polylines' vertices, each ring contiguous in ``rid`` (implicitly closed).
+    centre, radius
+        ``(K, 2)`` and ``(K,)``, indexed by ``rid``; ``radius`` ``inf``: no disc.
+    tag
+        Optional ``(n,)`` integers, one per vertex (default: its index).
 
     Returns
     -------
-    coords, rid
-        ``Q``'s vertices and rings (a ring wholly outside its disc's reach has none).
+    coords, rid, tag
+        The cut polylines (each ring contiguous; a ring wholly outside its disc has no
+        vertices left), each vertex's tag (``-1``: a point on the circle).
     caps : Caps
+        The arcs, as caps, with their rings.
 
     Examples
     --------
     >>> sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    >>> q, r, caps = cut_to_disc(sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([1.2]))
+    >>> z = np.zeros(4, dtype=np.intp)
+    >>> q, r, t, caps = clip_to_discs(sq, z, np.zeros((1, 2)), np.array([1.2]))
     >>> len(q), len(caps.ring)  # eight points where the edges cross the circle, four caps
     (8, 4)
+    >>> q, r, t, caps = clip_to_discs(sq[::-1], z, np.array([[0.2, 0.0]]), np.array([0.5]))
+    >>> len(q), caps.sweep.round(6).tolist()  # clockwise: once round the disc, negatively
+    (0, [-6.283185])
     """
     n = len(coords)
+    tag = np.arange(n, dtype=np.intp) if tag is None else np.asarray(tag, dtype=np.intp)
     if n == 0:
-        empty = np.empty((0, 2))
-        return empty, np.empty(0, dtype=np.intp), Caps(empty, empty, rid[:0], np.zeros(0, bool))
-    cut = np.flatnonzero(rid[1:] != rid[:-1]) + 1
-    first = np.concatenate([[0], cut])
-    last = np.concatenate([cut - 1, [n - 1]])
-    nxt = np.arange(1, n + 1)
-    nxt[last] = first
-    a, d = coords, coords[nxt] - coords
+        return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp), Caps.none()
+    if compiled.ENABLED and (n < 2 or bool((rid[1:] >= rid[:-1]).all())):
+        # Rings numbered in order: the compiled loop takes them one by one.
+        first = np.searchsorted(rid, np.arange(len(radius) + 1))
+        out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
+            coords, first, tag, centre, radius
+        )
+        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring, cap[:, 5] != 0.0, cap[:, 4].copy())
+        return out, out_rid, out_tag, caps
     c, R = centre[rid], radius[rid]
-    f = a - c
+    f = coords - c
+    inside = np.einsum("ij,ij->i", f, f) < R * R
+    first = _firsts(rid)
+    whole = np.repeat(np.logical_and.reduceat(inside, first), np.diff(np.append(first, n)))
+    keep = np.flatnonzero(whole)
+    work = np.flatnonzero(~whole)
+    if len(work) == 0:
+        return coords, rid, tag, Caps.none()
+    # The polylines that leave their discs, edge by edge: where each edge crosses the circle.
+    a, w_rid, ca, Rw = coords[work], rid[work], c[work], R[work]
+    nxt = _following(w_rid)
+    d = a[nxt] - a
+    fa = a - ca
     A = np.einsum("ij,ij->i", d, d)
-    B = 2.0 * np.einsum("ij,ij->i", d, f)
-    C = np.einsum("ij,ij->i", f, f) - R * R
+    B = 2.0 * np.einsum("ij,ij->i", d, fa)
+    C = np.einsum("ij,ij->i", fa, fa) - Rw * Rw
     disc = B * B - 4.0 * A * C
-    ok = (A > 0.0) & (disc > 0.0)
-    sq = np.sqrt(np.where(ok, disc, 0.0))
-    A2 = np.where(ok, 2.0 * A, 1.0)
-    t0 = np.maximum((-B - sq) / A2, 0.0)
-    t1 = np.minimum((-B + sq) / A2, 1.0)
-    ok &= t0 < t1
-    idx = np.flatnonzero(ok)
-    enter = a[idx] + t0[idx, None] * d[idx]
-    leave = a[idx] + t1[idx, None] * d[idx]
-    q = np.stack([enter, leave], axis=1).reshape(-1, 2)
-    q_rid = np.repeat(rid[idx], 2)
-    # Caps: from where an edge leaves the disc to where the next edge (of those inside) enters.
-    ring = rid[idx]
-    if len(idx):
-        cut_k = np.flatnonzero(ring[1:] != ring[:-1]) + 1
-        g_first = np.concatenate([[0], cut_k])
-        g_last = np.concatenate([cut_k - 1, [len(idx) - 1]])
-        following = np.arange(1, len(idx) + 1)
-        following[g_last] = g_first
-    else:
-        following = np.empty(0, dtype=np.intp)
-    scale = R[idx] if len(idx) else np.empty(0)
-    gap = np.hypot(*(enter[following] - leave).T) if len(idx) else np.empty(0)
-    open_ = (t1[idx] < 1.0) & (gap > 1e-12 * scale)
-    start, end = leave[open_], enter[following[open_]]
-    cap_ring = ring[open_]
-    # Rings with vertices but no edge meeting the disc hold it whole.
-    has = np.zeros(int(rid.max()) + 1, dtype=bool)
-    has[rid] = True
-    met = np.zeros_like(has)
-    met[ring] = True
-    whole = np.flatnonzero(has & ~met)
-    on = centre[whole] + np.column_stack([radius[whole], np.zeros(len(whole))])
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    A2 = np.where(A > 0.0, 2.0 * A, 1.0)
+    t0, t1 = (-B - sq) / A2, (-B + sq) / A2
+    ina = inside[work]
+    inb = ina[nxt]
+    through = ~ina & ~inb & (A > 0.0) & (disc > 0.0) & (t0 > 0.0) & (t1 < 1.0) & (t0 < t1)
+    enter = (~ina & inb) | through
+    leave = (ina & ~inb) | through
+    t_enter = np.clip(t0, 0.0, 1.0)
+    t_leave = np.clip(t1, 0.0, 1.0)
+    # The points along each polyline: each vertex, then where its edge enters and leaves.
+    count = 1 + enter.astype(np.intp) + leave
+    base = np.cumsum(count) - count
+    m = int(count.sum())
+    pts = np.empty((m, 2))
+    kind = np.empty(m, dtype=np.int8)
+    ptag = np.full(m, -1, dtype=np.intp)
+    pts[base], kind[base], ptag[base] = a, np.where(ina, _IN, _OUT), tag[work]
+    e = np.flatnonzero(enter)
+    pts[base[e] + 1], kind[base[e] + 1] = a[e] + t_enter[e, None] * d[e], _ENTER
+    s = np.flatnonzero(leave)
+    at = base[s] + 1 + enter[s]
+    pts[at], kind[at] = a[s] + t_leave[s, None] * d[s], _LEAVE
+    p_rid = np.repeat(w_rid, count)
+    # The angle each step from a point to the next subtends at the centre.
+    p_first = _firsts(p_rid)
+    u = pts - centre[p_rid]
+    v = u[_following(p_rid)]
+    turn = np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], np.einsum("ij,ij->i", u, v))
+    before, total = _run_sums(turn, p_first)
+    ring_total = np.repeat(total, np.diff(np.append(p_first, m)))
+    # Caps: from where a polyline leaves its disc to where it next enters (crossings alternate).
+    x = np.flatnonzero(kind >= _ENTER)
+    x_next = x[_following(p_rid[x])] if len(x) else x
+    out_ = kind[x] == _LEAVE
+    lo, hi = x[out_], x_next[out_]
+    sweep = np.where(hi > lo, before[hi] - before[lo], ring_total[lo] - before[lo] + before[hi])
+    # Polylines that never meet their circle (all outside): whole circles, as often as they wind.
+    met = np.zeros(len(total), dtype=bool)
+    met[np.searchsorted(p_first, x, side="right") - 1] = True
+    winds = np.rint(total / (2.0 * np.pi))
+    round_ = np.flatnonzero(~met & (winds != 0.0))
+    r_round = p_rid[p_first[round_]]
+    on = centre[r_round] + np.column_stack([radius[r_round], np.zeros(len(r_round))])
     caps = Caps(
-        np.concatenate([start, on]),
-        np.concatenate([end, on]),
-        np.concatenate([cap_ring, whole]).astype(np.intp),
-        np.concatenate([np.zeros(len(start), bool), np.ones(len(whole), bool)]),
+        np.concatenate([pts[lo], on]),
+        np.concatenate([pts[hi], on]),
+        np.concatenate([p_rid[lo], r_round]).astype(np.intp),
+        np.concatenate([np.zeros(len(lo), bool), np.ones(len(r_round), bool)]),
+        np.concatenate([sweep, 2.0 * np.pi * winds[round_]]),
     )
-    return q, q_rid, caps
+    shown = kind != _OUT
+    out = np.concatenate([coords[keep], pts[shown]])
+    out_rid = np.concatenate([rid[keep], p_rid[shown]]).astype(np.intp)
+    out_tag = np.concatenate([tag[keep], ptag[shown]])
+    return out, out_rid, out_tag, caps
 
 
 def _within(counts: IntArray) -> IntArray:
@@ -144,16 +244,31 @@ def cap_moments(
     """
     sums = np.zeros((6, k))
     m = len(caps.ring)
-    if m:
+    terms = density.kernel_terms() if compiled.ENABLED and m else None
+    if terms is not None:
+        u, wu = _gauss_legendre01(order)
+        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full.astype(float)])
+        sums = compiled.gaussian_cap_sums(
+            np.ascontiguousarray(rows),
+            np.ascontiguousarray(centre[caps.ring]),
+            np.ascontiguousarray(radius[caps.ring], dtype=np.float64),
+            owner[caps.ring].astype(np.intp),
+            k,
+            float(edge),
+            _MAX_ANGLE,
+            u,
+            wu,
+            terms,
+        )
+    elif m:
         u, w = np.polynomial.legendre.leggauss(order)
         u, w = 0.5 * (u + 1.0), 0.5 * w
         c, R = centre[caps.ring], radius[caps.ring]
         th0 = np.arctan2(caps.start[:, 1] - c[:, 1], caps.start[:, 0] - c[:, 0])
-        th1 = np.arctan2(caps.end[:, 1] - c[:, 1], caps.end[:, 0] - c[:, 0])
-        sweep = np.where(caps.full, 2.0 * np.pi, np.mod(th1 - th0, 2.0 * np.pi))
+        sweep = caps.sweep
         row = owner[caps.ring]
         # The arc, counter-clockwise: q = c + R (cos t, sin t), dy = R cos t dt.
-        pieces = np.maximum(np.ceil(sweep * np.maximum(R / edge, 1.0 / _MAX_ANGLE)), 1)
+        pieces = np.maximum(np.ceil(np.abs(sweep) * np.maximum(R / edge, 1.0 / _MAX_ANGLE)), 1)
         pieces = pieces.astype(np.intp)
         cap = np.repeat(np.arange(m), pieces * order)
         j = np.repeat(_within(pieces), order)

@@ -41,7 +41,7 @@ from terracover.partition.base import (
 )
 from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
-from terracover.partition.limited import limited_regions
+from terracover.partition.limited import Discs, disc_radii
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
     EDGE_PER_ARENA,
@@ -302,33 +302,39 @@ class ExactPartitioner(Partitioner):
     def _moments(self, geoms: NDArray[np.object_]) -> Moments:
         return polygon_moments(geoms, self.world.density, max_edge=self.max_edge, order=self.order)
 
-    def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:
+    def _compute(
+        self,
+        positions: NDArray[np.float64],
+        access: NDArray[np.intp],
+        half: NDArray[np.float64] | None = None,
+    ) -> Partition:
+        """The partition; with ``half`` (each robot's disc radius), its cells cut to the discs."""
         reach = self.world.domain_atoms[access]
         fragments: FragmentSource | NDArray[np.object_]
         try:
             if self.definition == "capable":
-                fragments, mom, owners = self._capable(positions, reach)
+                fragments, mom, owners = self._capable(positions, reach, half)
             else:
-                fragments, mom, owners = self._paper(positions, access, reach)
+                fragments, mom, owners = self._paper(positions, access, reach, half)
         except shapely.errors.GEOSException as exc:
             raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
+        if half is not None:
+            # The cells' polygons cut to the discs' polygons, when asked for.
+            discs = Discs.of_fragments(positions, half, owners, len(mom.mass))
+            whole = fragments
+
+            def fragments() -> NDArray[np.object_]:
+                return discs.polygons(whole() if callable(whole) else whole)
+
+            if not self._green:
+                mom = self._moments(fragments())
         return self._partition(positions, access, fragments, mom, owners)
 
     def _limited(
         self, positions: NDArray[np.float64], access: NDArray[np.intp], radius: NDArray[np.float64]
     ) -> Partition:
-        # Each robot's cell from the robots within its radius (terracover.partition.limited).
-        got = limited_regions(
-            self.world,
-            positions,
-            access,
-            radius,
-            self.definition,
-            lambda atom: self._piece_index((atom,)),
-            max_edge=self.max_edge,
-            order=self.order,
-        )
-        return self._partition(positions, access, got.fragments, got.moments, got.owners)
+        # The centralised cells cut to the discs (terracover.partition.limited).
+        return self._compute(positions, access, disc_radii(radius, self.world.arena))
 
     def _partition(
         self,
@@ -360,7 +366,10 @@ class ExactPartitioner(Partitioner):
         )
 
     def _capable(
-        self, positions: NDArray[np.float64], reach: NDArray[np.bool_]
+        self,
+        positions: NDArray[np.float64],
+        reach: NDArray[np.bool_],
+        half: NDArray[np.float64] | None = None,
     ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
         groups = access_groups(reach)
         # Smaller robot sets first, so that a piece can leave out the robots whose cells in the
@@ -392,10 +401,13 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
+        rows = _owner_rows(pieces)
+        if half is not None and self._green:
+            batch.discs = Discs.of_fragments(positions, half, rows, offset)
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
-        return _assemble(pieces, mom)
+        return _assemble(pieces, mom, rows)
 
     def _cull(
         self, robots: NDArray[np.intp], index: PieceIndex, done: list[_Diagram], n: int
@@ -488,6 +500,7 @@ class ExactPartitioner(Partitioner):
         positions: NDArray[np.float64],
         access: NDArray[np.intp],
         reach: NDArray[np.bool_],
+        half: NDArray[np.float64] | None = None,
     ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
         """One diagram of the whole team; each robot's cell cut to its accessible domain."""
         sites, site_of = merge_sites(positions)
@@ -500,6 +513,12 @@ class ExactPartitioner(Partitioner):
         rings = self._triangulations.rings("team", ids, sites, self._box) if k > FEW_SITES else None
         if rings is None:
             frags, owners = self._paper_geos(positions, access, reach)
+            if half is not None and self._green:
+                discs = Discs.of_fragments(positions, half, owners, len(frags))
+                mom = discs.polygon_moments(
+                    frags, self.world.density, max_edge=self.max_edge, order=self.order
+                )
+                return (lambda: frags), mom, owners
             return (lambda: frags), self._moments(frags), owners
         count = np.bincount(site_of, minlength=k)
         batch = _Batch()
@@ -523,10 +542,13 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
+        rows = _owner_rows(pieces)
+        if half is not None and self._green:
+            batch.discs = Discs.of_fragments(positions, half, rows, offset)
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
-        return _assemble(pieces, mom)
+        return _assemble(pieces, mom, rows)
 
     def _paper_geos(
         self,
@@ -650,6 +672,8 @@ class _Batch:
         default_factory=list
     )
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
+    #: Each fragment's disc, for r-limited cells: everything is cut to it.
+    discs: Discs | None = None
 
     def integrate(
         self,
@@ -667,8 +691,15 @@ class _Batch:
         def put(at: NDArray[np.intp], m: Moments) -> None:
             mass[at], first[at], second[at] = m.mass, m.first, m.second
 
+        discs = self.discs
         for piece, idx, m in self.known:
-            put(piece.offset + idx, m)
+            at = piece.offset + idx
+            if discs is not None and np.isfinite(discs.radius[at]).any():
+                assert piece.mixed_geoms is not None  # a piece of one site: the whole piece
+                m = discs.subset(at).polygon_moments(
+                    piece.mixed_geoms[idx], density, max_edge=max_edge, order=order
+                )
+            put(at, m)
         # Closed polylines integrated as they run, in one call: the inside cells' rings
         # (counter-clockwise) and the clipped rings.
         lines: list[
@@ -689,7 +720,8 @@ class _Batch:
         if self.cut:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.cut])
             geoms = np.concatenate([g for _, _, g in self.cut])
-            put(at, polygon_moments(geoms, density, max_edge=max_edge, order=order))
+            cut = polygon_moments if discs is None else discs.subset(at).polygon_moments
+            put(at, cut(geoms, density, max_edge=max_edge, order=order))
         if self.clip:
             parts: dict[str, list[NDArray[np.generic]]] = {
                 k: []
@@ -722,7 +754,8 @@ class _Batch:
             lines.append((clipped, crid, cat["owner"], ctag))
         if lines:
             ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
-            m = oriented_ring_moments(
+            integrate = oriented_ring_moments if discs is None else discs.ring_moments
+            m = integrate(
                 np.concatenate([line[0] for line in lines]),
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
                 np.concatenate([line[2] for line in lines]),
@@ -739,19 +772,24 @@ class _Batch:
         return Moments(mass, first, second)
 
 
-def _assemble(
-    pieces: list[_PieceCells], mom: Moments
-) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
-    """Fragments (made on demand) and owner rows of all pieces, one fragment per site."""
-    if not pieces:
-        return (lambda: np.empty(0, dtype=object)), mom, np.empty((0, 3))
-    rows = []
+def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
+    """The owner rows ``(fragment, robot, share)`` of all pieces, one fragment per site."""
+    rows = [np.empty((0, 3))]
     for c in pieces:
         count = np.bincount(c.site_of, minlength=c.k)
         share = 1.0 / count[c.site_of]
         rows.append(np.column_stack([c.offset + c.site_of, c.robots, share]).astype(float))
+    return np.concatenate(rows)
+
+
+def _assemble(
+    pieces: list[_PieceCells], mom: Moments, rows: NDArray[np.float64]
+) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
+    """Fragments (made on demand) and the owner rows of all pieces."""
+    if not pieces:
+        return (lambda: np.empty(0, dtype=object)), mom, rows
 
     def fragments() -> NDArray[np.object_]:
         return np.concatenate([c.fragments() for c in pieces])
 
-    return fragments, mom, np.concatenate(rows)
+    return fragments, mom, rows

@@ -25,40 +25,35 @@ in the centralised partition; they are in ``N_i`` too. ∎
 
 So with ``r_i`` at least twice the arena's diagonal every disc holds the arena and the r-limited
 cells are the centralised ones; as ``r_i`` shrinks no cell reaches farther than ``r_i / 2`` from
-its robot. Neighbours are found with a k-d tree (``scipy.spatial.cKDTree``), never by all
-pairs: the cells need only the heard robots that can cut them, so each robot first takes its
-12 nearest (those within its radius), and only a robot whose region reaches farther than half
-the distance to the last of them takes 4 times as many, and so on (a robot farther than twice
-the farthest point of a region holding the cell cannot cut the cell); the whole graph, for
-figures and counts, is :func:`communication_graph`.
+its robot.
 
-**The disc.** Where a cell lies inside one atom (a terrain component), the cell cut to the
-disc is integrated exactly: a polygon plus circular caps, Green's theorem on the arcs
-(:mod:`terracover.partition.arcs`). Where it crosses an atom's boundary, the atom's rings are
-clipped by half-planes, so the disc there is its inscribed regular polygon with
-:func:`disc_sides` vertices: the least number for which the sagitta ``R (1 - cos(pi / N))``
-is at most :data:`DISC_TOLERANCE` ``* R`` (71 sides; its area is ``1 - 1.3e-3`` of the
-disc's). Every point of the polygon lies in the disc, so no cell reaches beyond ``r_i / 2``;
-the cells' polygons (:attr:`Partition.cells`, for figures and ``owner``) use it everywhere.
-Only robots whose cell reaches beyond ``R`` meet the disc at all: for the others it cuts
-nothing and the cell is computed as it is.
+**How they are computed.** By the lemma, the r-limited cells are the centralised cells cut to
+the discs, and the centralised machinery of the backend computes them at its own price (the
+``exact`` backend's kept Delaunay triangulations, pieces and compiled clip,
+:mod:`terracover.partition.exact`; the ``grid`` backend's raster, masked by the discs,
+:func:`masked_labels`). Which robots that takes is no matter: the set is the one robot i
+computes from ``N_i``. In the diagram, the bisectors that bound ``V_i ∩ B(p_i, r_i/2)`` are
+those of i's Delaunay neighbours within ``r_i``, the robots it hears: a bisector with a robot
+farther than ``r_i`` lies farther than ``r_i / 2`` from ``p_i`` and misses the disc. Only
+fragments that reach beyond ``R_i = r_i / 2`` meet the disc at all; the others are integrated
+as in the centralised partition, and those that do are cut to it exactly
+(:func:`terracover.partition.arcs.clip_to_discs`: the closed polylines of the fragment,
+terrain boundaries included, with the circle's arcs integrated by Green's theorem; no
+polygonal disc). Robots that share a site (within ``MERGE_DISTANCE``) share the disc of the
+smallest radius among them, as the ``grid`` backend does. Who hears whom, for figures and
+counts, is :func:`communication_graph` (a k-d tree, never all pairs).
 
-**How the exact cells are computed.** For each robot ``i`` and each atom ``a`` of its
-accessible domain that the disc's box meets (the "jobs"), the half-planes of the competitors
-``j in N_i`` (under ``capable`` those that reach ``a``) clip the arena's box to a convex cell.
-Where the cell (cut to the disc) lies in the atom it is integrated as it is, or with its caps;
-otherwise the atom's boundary rings near it are clipped by the cell's edges (or by those of
-the cell cut to the disc's polygon; :func:`terracover.partition.clip.clip_rings`). The moments
-follow by Green's theorem on the closed polylines
-(:func:`terracover.partition.quadrature.oriented_ring_moments`), the same integrator as the
-centralised ``exact`` cells'. The ``grid`` backend masks its own raster partition by the discs
-instead (by the lemma, the same set).
+The cells' *polygons* (:attr:`Partition.cells`, for figures and ``owner``) are the fragments
+cut to the disc's inscribed regular polygon with :func:`disc_sides` vertices: the least number
+for which the sagitta ``R (1 - cos(pi / N))`` is at most :data:`DISC_TOLERANCE` ``* R`` (71
+sides; its area is ``1 - 1.3e-3`` of the disc's), so that every point of them lies in the disc.
+The moments (masses, centroids, costs) are the exact disc's. Densities without x-primitives
+have no Green's theorem: their moments are those of these polygons.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,28 +62,28 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from terracover.errors import ArgumentError
-from terracover.partition.arcs import Caps, cap_moments, cut_to_disc
-from terracover.partition.base import MERGE_DISTANCE, Partition, Partitioner
-from terracover.partition.clip import clip_rings
-from terracover.partition.pieces import INSIDE, MIXED, PieceIndex
+from terracover.partition.arcs import cap_moments, clip_to_discs
+from terracover.partition.base import Partition, Partitioner
 from terracover.partition.quadrature import (
     Moments,
     _edge_length,
     oriented_ring_moments,
     polygon_moments,
 )
+from terracover.partition.static_edges import StaticEdges
 from terracover.world.arena import Arena
 from terracover.world.density import Density
-from terracover.world.world import World
 
 __all__ = [
     "DISC_TOLERANCE",
+    "Discs",
     "LimitedPartitioner",
-    "Regions",
     "communication_graph",
+    "disc_radii",
     "disc_sides",
     "limit",
-    "limited_regions",
+    "masked_labels",
+    "polygon_rings",
     "radii",
 ]
 
@@ -183,313 +178,125 @@ def communication_graph(positions: ArrayLike, radius: ArrayLike | None) -> IntAr
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
+def disc_radii(radius: FloatArray, arena: Arena) -> FloatArray:
+    """Each robot's disc radius ``r_i / 2`` (m), ``inf`` where the disc holds the arena.
+
+    A disc of radius at least the arena's diagonal, centred in the arena, holds it; beyond
+    twice that (robots may stand a little outside), the disc is no disc.
+
+    Examples
+    --------
+    >>> disc_radii(np.array([0.5, 100.0]), Arena(0.0, 2.0, 0.0, 1.0)).tolist()
+    [0.25, inf]
+    """
+    half = 0.5 * np.asarray(radius, dtype=float)
+    return np.where(half >= 2.0 * math.hypot(arena.width, arena.height), np.inf, half)
+
+
+def polygon_rings(geoms: NDArray[np.object_]) -> tuple[FloatArray, IntArray, IntArray]:
+    """The rings of (multi)polygons: exteriors counter-clockwise, holes clockwise, unclosed.
+
+    Returns the vertices, each vertex's ring (``0 ..``, in order) and each ring's geometry.
+
+    Examples
+    --------
+    >>> sq = shapely.box(0.0, 0.0, 2.0, 2.0).difference(shapely.box(0.5, 0.5, 1.0, 1.0))
+    >>> xy, rid, of = polygon_rings(np.array([shapely.Polygon(), sq], dtype=object))
+    >>> len(xy), rid.tolist().count(1), of.tolist()
+    (8, 4, [1, 1])
+    """
+    parts, of_part = shapely.get_parts(geoms, return_index=True)
+    polygonal = shapely.get_type_id(parts) == 3
+    parts, of_part = shapely.orient_polygons(parts[polygonal]), of_part[polygonal]
+    rings, of_ring = shapely.get_rings(parts, return_index=True)
+    coords, rid = shapely.get_coordinates(rings, return_index=True)
+    closing = np.append(rid[1:] != rid[:-1], True)  # each ring's repeated first vertex
+    return coords[~closing], rid[~closing].astype(np.intp), of_part[of_ring].astype(np.intp)
+
+
 @dataclass(frozen=True, eq=False)
-class Regions:
-    """The fragments of r-limited cells and their moments (what a backend wraps as a partition).
+class Discs:
+    """The disc each fragment of a partition is cut to: ``centre`` ``(k, 2)`` and ``radius``
+    ``(k,)`` (m; ``inf``: none), and how fragments are cut to them (see the module)."""
 
-    ``owners`` rows are ``(fragment, robot, share)`` as in :class:`Partition`; ``fragments``
-    makes the fragments' polygons when called.
-    """
+    centre: FloatArray
+    radius: FloatArray
 
-    moments: Moments
-    owners: FloatArray
-    fragments: Callable[[], NDArray[np.object_]]
+    @classmethod
+    def of_fragments(
+        cls, positions: FloatArray, half: FloatArray, owners: FloatArray, k: int
+    ) -> Discs:
+        """The discs of ``k`` fragments with owner rows ``(fragment, robot, share)``: each
+        its robots' disc (robots sharing a fragment stand at one place), the smallest."""
+        frag, robot = owners[:, 0].astype(np.intp), owners[:, 1].astype(np.intp)
+        centre = np.zeros((k, 2))
+        centre[frag] = positions[robot]
+        radius = np.full(k, np.inf)
+        np.minimum.at(radius, frag, half[robot])
+        return cls(centre, radius)
 
+    def subset(self, which: IntArray) -> Discs:
+        """The discs of the fragments ``which``."""
+        return Discs(self.centre[which], self.radius[which])
 
-def _disc_ring(centre: FloatArray, radius: FloatArray, sides: int) -> FloatArray:
-    """The inscribed regular polygons, counter-clockwise, ``(len(centre) * sides, 2)``."""
-    t = 2.0 * np.pi * np.arange(sides) / sides
-    unit = np.column_stack([np.cos(t), np.sin(t)])
-    return (centre[:, None, :] + radius[:, None, None] * unit[None]).reshape(-1, 2)
-
-
-def _starts(rid: IntArray, k: int) -> IntArray:
-    """``first[r] .. first[r + 1]``: the vertices of ring ``r`` of ``k`` (rings in order)."""
-    return np.searchsorted(rid, np.arange(k + 1)).astype(np.intp)
-
-
-def _mask(which: IntArray, k: int) -> NDArray[np.bool_]:
-    """``(k,)``: True at ``which``."""
-    out = np.zeros(k, dtype=bool)
-    out[which] = True
-    return out
-
-
-def _ring_max(values: FloatArray, rid: IntArray, k: int) -> FloatArray:
-    """The largest of ``values`` on each of ``k`` rings (each contiguous in ``rid``), else 0."""
-    out = np.zeros(k)
-    if len(rid):
-        cut = np.flatnonzero(np.diff(rid)) + 1
-        start = np.concatenate([[0], cut])
-        out[rid[start]] = np.maximum.reduceat(values, start)
-    return out
-
-
-#: Competitors every job is first clipped by: its robot's nearest robots (see limited_regions).
-_NEAREST = 12
-
-
-def _cells(
-    positions: FloatArray,
-    reach: NDArray[np.bool_],
-    job_robot: IntArray,
-    job_atom: IntArray,
-    jobs: IntArray,
-    indptr: IntArray,
-    nbrs: IntArray,
-    definition: str,
-    arena: Arena,
-) -> tuple[FloatArray, IntArray, FloatArray]:
-    """The convex cells of ``jobs`` against the candidates ``nbrs[indptr[i]:indptr[i + 1]]``
-    of their robots: the arena's box cut by the competitors' half-planes. Returns their
-    vertices (counter-clockwise), each vertex's job (an index into ``jobs``) and each job's
-    share (robots at one place share what they can all reach)."""
-    k = len(jobs)
-    robot, atom = job_robot[jobs], job_atom[jobs]
-    deg = indptr[robot + 1] - indptr[robot]
-    at = np.repeat(indptr[robot] - np.cumsum(deg) + deg, deg) + np.arange(int(deg.sum()))
-    nb_job = np.repeat(np.arange(k), deg)
-    nb = nbrs[at]
-    pi, pj = positions[robot[nb_job]], positions[nb]
-    near = np.hypot(*(pj - pi).T) <= MERGE_DISTANCE
-    reaches = reach[nb, atom[nb_job]]
-    competes = reaches if definition == "capable" else np.ones(len(nb), dtype=bool)
-    share: FloatArray = (1.0 / (1.0 + np.bincount(nb_job[near & reaches], minlength=k))).astype(
-        float
-    )
-    use = competes & ~near
-    p_job, p_nb = nb_job[use], nb[use]
-    normal = positions[p_nb] - positions[robot[p_job]]
-    offset = 0.5 * (
-        np.einsum("ij,ij->i", positions[p_nb], positions[p_nb])
-        - np.einsum("ij,ij->i", positions[robot[p_job]], positions[robot[p_job]])
-    )
-    plane_n = np.bincount(p_job, minlength=k).astype(np.intp)
-    plane_lo = (np.cumsum(plane_n) - plane_n).astype(np.intp)
-    a = arena
-    box = np.array([[a.xmin, a.ymin], [a.xmax, a.ymin], [a.xmax, a.ymax], [a.xmin, a.ymax]])
-    cell, cell_rid, _ = clip_rings(
-        np.tile(box, (k, 1)), np.repeat(np.arange(k), 4), plane_lo, plane_n, normal, offset
-    )
-    return cell, cell_rid.astype(np.intp), share
-
-
-def _edges(coords: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArray]:
-    """Each edge of counter-clockwise rings ``coords[first[r]:first[r + 1]]`` as the
-    half-plane ``normal . q <= offset`` holding the ring."""
-    nxt = np.arange(1, len(coords) + 1)
-    some = first[1:] > first[:-1]
-    nxt[first[1:][some] - 1] = first[:-1][some]
-    step = coords[nxt] - coords
-    normal = np.column_stack([step[:, 1], -step[:, 0]])
-    return normal, np.einsum("ij,ij->i", normal, coords)
-
-
-def _sorted(parts: list[tuple[FloatArray, IntArray]]) -> tuple[FloatArray, IntArray]:
-    """Vertices of rings gathered in pieces, sorted by ring (each ring stays in order)."""
-    coords = np.concatenate([c for c, _ in parts])
-    rid = np.concatenate([r for _, r in parts]).astype(np.intp)
-    by = np.argsort(rid, kind="stable")
-    return coords[by], rid[by]
-
-
-def _boxes(coords: FloatArray, first: IntArray, rings: IntArray) -> FloatArray:
-    """``(len(rings), 4)`` bounding boxes of the (non-empty) rings ``rings``."""
-    s = first[rings]
-    return np.column_stack(
-        [
-            np.minimum.reduceat(coords[:, 0], s),
-            np.minimum.reduceat(coords[:, 1], s),
-            np.maximum.reduceat(coords[:, 0], s),
-            np.maximum.reduceat(coords[:, 1], s),
-        ]
-    ).reshape(-1, 4)
-
-
-def limited_regions(
-    world: World,
-    positions: FloatArray,
-    access: IntArray,
-    radius: FloatArray,
-    definition: str,
-    index: Callable[[int], PieceIndex],
-    *,
-    max_edge: float | None = None,
-    order: int = 4,
-) -> Regions:
-    """The exact r-limited cells' fragments: one per robot and atom of its domain it meets.
-
-    ``index(a)`` is the :class:`PieceIndex` of atom ``a`` (the backend keeps them); see the
-    module docstring for the method.
-    """
-    n = len(positions)
-    a = world.arena
-    diagonal = math.hypot(a.width, a.height)
-    big = 2.0 * diagonal  # a disc this large holds the arena: the same as none
-    R = 0.5 * np.minimum(radius, 2.0 * big)
-    reach = world.domain_atoms[access]
-    atoms = [t.geometry for t in world.atoms]
-    abox = shapely.bounds(np.array(atoms, dtype=object))
-    lo, hi = positions - R[:, None], positions + R[:, None]
-    meets = (
-        (lo[:, None, 0] <= abox[None, :, 2])
-        & (hi[:, None, 0] >= abox[None, :, 0])
-        & (lo[:, None, 1] <= abox[None, :, 3])
-        & (hi[:, None, 1] >= abox[None, :, 1])
-    )
-    job_robot, job_atom = np.nonzero(reach & meets)
-    k = len(job_robot)
-    centre, Rj = positions[job_robot], R[job_robot]
-    # Each job's competitors: the robots its robot hears (under capable, those that reach its
-    # atom). First its robot's nearest few only: a competitor farther than twice the farthest
-    # point of the region they leave cannot cut it (its bisector is farther than that point),
-    # so only jobs whose region reaches beyond half the distance to the last of them take the
-    # nearest four times as many, and so on.
-    heard = np.minimum(radius, 2.0 * big)
-    tree = cKDTree(positions)
-    share = np.ones(k)
-    parts: list[tuple[FloatArray, IntArray]] = []
-    todo = np.arange(k)
-    few = _NEAREST
-    while len(todo):
-        robots = np.unique(job_robot[todo])
-        m = min(few, n - 1)
-        count = np.zeros(n, dtype=np.intp)
-        last = np.full(n, np.inf)
-        nbrs = np.empty(0, dtype=np.intp)
-        if m > 0:
-            d, nbr = tree.query(positions[robots], m + 1)
-            d, nbr = d.reshape(len(robots), -1), nbr.reshape(len(robots), -1)
-            if m < n - 1:
-                last[robots] = d[:, -1]
-            ok = (nbr != robots[:, None]) & (d <= heard[robots, None])
-            count[robots] = ok.sum(axis=1)
-            nbrs = nbr[ok].astype(np.intp)
-        indptr = np.zeros(n + 1, dtype=np.intp)
-        np.cumsum(count, out=indptr[1:])
-        got, rid, got_share = _cells(
-            positions, reach, job_robot, job_atom, todo, indptr, nbrs, definition, a
+    def ring_moments(
+        self,
+        coords: FloatArray,
+        rid: IntArray,
+        owner: IntArray,
+        k: int,
+        density: Density,
+        *,
+        max_edge: float | None = None,
+        order: int = 4,
+        tag: IntArray | None = None,
+        static: StaticEdges | None = None,
+    ) -> Moments:
+        """:func:`~terracover.partition.quadrature.oriented_ring_moments` of the closed
+        polylines cut to their fragments' discs (ring ``r`` of fragment ``owner[r]`` of the
+        ``k`` fragments)."""
+        centre, radius = self.centre[owner], self.radius[owner]
+        coords, rid, tag, caps = clip_to_discs(coords, rid, centre, radius, tag)
+        m = oriented_ring_moments(
+            coords, rid, owner, k, density, max_edge=max_edge, order=order, tag=tag, static=static
         )
-        far = _ring_max(np.hypot(*(got - centre[todo[rid]]).T), rid, len(todo))
-        reach_out = 2.0 * np.minimum(far, Rj[todo])  # the region is the cell cut to the disc
-        more = np.minimum(heard[job_robot[todo]], reach_out) > last[job_robot[todo]]
-        done = ~more[rid]
-        parts.append((got[done], todo[rid[done]]))
-        share[todo[~more]] = got_share[~more]
-        todo = todo[more]
-        few *= 4
-    # The cells P (convex, counter-clockwise); the disc cuts those that reach beyond R.
-    cell, cell_rid = _sorted(parts)
-    first = _starts(cell_rid, k)
-    has = np.diff(first) >= 3
-    far = _ring_max(np.hypot(*(cell - centre[cell_rid]).T), cell_rid, k)
-    cut = has & (far > Rj)
-    bounds = np.full((k, 4), np.nan)
-    ok = np.flatnonzero(has)
-    if len(ok):
-        bounds[ok] = _boxes(cell, first, ok)
-    disc_box = np.column_stack([centre - Rj[:, None], centre + Rj[:, None]])
-    bounds[cut, :2] = np.maximum(bounds[cut, :2], disc_box[cut, :2])
-    bounds[cut, 2:] = np.minimum(bounds[cut, 2:], disc_box[cut, 2:])
-    cell_normal, cell_offset = _edges(cell, first)
+        if not len(caps.ring):
+            return m
+        edge = _edge_length(density, max_edge)
+        c = cap_moments(caps, centre, radius, owner, k, density, edge, order)
+        return Moments(m.mass + c.mass, m.first + c.first, m.second + c.second)
 
-    def disc_polygons(jobs: IntArray) -> tuple[FloatArray, IntArray]:
-        """The inscribed polygons of the discs of ``jobs`` cut to their cells (local rid)."""
-        sides = disc_sides()
-        coords, rid, _ = clip_rings(
-            _disc_ring(centre[jobs], Rj[jobs], sides),
-            np.repeat(np.arange(len(jobs)), sides),
-            first[jobs],
-            np.diff(first)[jobs],
-            cell_normal,
-            cell_offset,
-        )
-        return coords, rid
-
-    def regions(jobs: IntArray) -> tuple[FloatArray, IntArray]:
-        """The regions of ``jobs``: each cell, or its disc's polygon where the disc cuts it."""
-        plain, round_ = jobs[~cut[jobs]], jobs[cut[jobs]]
-        sel = _mask(plain, k)[cell_rid]
-        poly, poly_rid = disc_polygons(round_)
-        return _sorted([(cell[sel], cell_rid[sel]), (poly, round_[poly_rid].astype(np.intp))])
-
-    green = world.density.x_primitives(np.zeros(1), np.zeros(1)) is not None
-    status = np.zeros(k, dtype=np.int8)
-    lines: list[tuple[FloatArray, IntArray, IntArray]] = []  # (coords, local rid, owner job)
-    caps: list[tuple[Caps, IntArray]] = []
-    for atom in np.unique(job_atom[has]):
-        jobs = np.flatnonzero(has & (job_atom == atom))
-        idx = index(int(atom))
-        status[jobs] = idx.classify(bounds[jobs])
-        inside = jobs[status[jobs] == INSIDE]
-        whole = inside[~cut[inside]]
-        if len(whole):
-            sel = _mask(whole, k)[cell_rid]
-            lines.append((cell[sel], np.searchsorted(whole, cell_rid[sel]), whole))
-        arcs = inside[cut[inside]]
-        if len(arcs) and green:
-            # Inside the atom the region is the cell cut to the disc, integrated exactly.
-            sel = _mask(arcs, k)[cell_rid]
-            rid = np.searchsorted(arcs, cell_rid[sel])
-            q, q_rid, cap = cut_to_disc(cell[sel], rid, centre[arcs], Rj[arcs])
-            lines.append((q, q_rid, arcs))
-            caps.append((cap, arcs))
-        mixed = jobs[status[jobs] == MIXED]
-        if len(mixed):
-            # Near the atom's boundary its rings are clipped by the region: the cell, or the
-            # cell cut to the disc's polygon.
-            clip, clip_rid = regions(mixed)
-            clip_first = _starts(clip_rid, k)
-            normal, offset = _edges(clip, clip_first)
-            coords, rid, box_of = idx.tree.near(bounds[mixed])
-            job = mixed[box_of]
-            out, crid, _ = clip_rings(
-                coords,
-                rid,
-                clip_first[job],
-                np.diff(clip_first)[job],
-                normal,
-                offset,
-                bounds[job],
+    def polygon_moments(
+        self, geoms: NDArray[np.object_], density: Density, *, max_edge: float | None, order: int
+    ) -> Moments:
+        """The moments of (multi)polygons, one per fragment, cut to their discs."""
+        out = polygon_moments(geoms, density, max_edge=max_edge, order=order)
+        cut = np.flatnonzero(np.isfinite(self.radius))
+        if len(cut):
+            coords, rid, of = polygon_rings(geoms[cut])
+            sub = self.subset(cut).ring_moments(
+                coords, rid, of, len(cut), density, max_edge=max_edge, order=order
             )
-            lines.append((out, crid, job))
-    moments = Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
-    if lines and green:
-        base = np.cumsum([0] + [len(o) for _, _, o in lines[:-1]])
-        moments = oriented_ring_moments(
-            np.concatenate([c for c, _, _ in lines]),
-            np.concatenate([r + b for (_, r, _), b in zip(lines, base, strict=True)]),
-            np.concatenate([o for _, _, o in lines]),
-            k,
-            world.density,
-            max_edge=max_edge,
-            order=order,
-        )
-        edge = _edge_length(world.density, max_edge)
-        for cap, owner in caps:
-            cm = cap_moments(cap, centre[owner], Rj[owner], owner, k, world.density, edge, order)
-            moments = Moments(
-                moments.mass + cm.mass, moments.first + cm.first, moments.second + cm.second
-            )
-
-    def fragments() -> NDArray[np.object_]:
-        out = np.empty(k, dtype=object)
-        out[:] = [shapely.Polygon()] * k
-        ok = np.flatnonzero(has & ((status == INSIDE) | (status == MIXED)))
-        if len(ok):
-            coords, rid = regions(ok)
-            shown = np.unique(rid)
-            rings = shapely.linearrings(coords, indices=np.searchsorted(shown, rid))
-            out[shown] = shapely.polygons(rings)
-            mixed = shown[status[shown] == MIXED]
-            geoms = np.array(atoms, dtype=object)[job_atom[mixed]]
-            out[mixed] = shapely.intersection(out[mixed], geoms)
+            out.mass[cut], out.first[cut], out.second[cut] = sub.mass, sub.first, sub.second
         return out
 
-    if k and not green:
-        moments = polygon_moments(fragments(), world.density, max_edge=max_edge, order=order)
-    owners = np.column_stack([np.arange(k), job_robot, share]).astype(float)
-    return Regions(moments, owners, fragments)
+    def polygons(self, geoms: NDArray[np.object_]) -> NDArray[np.object_]:
+        """The fragments' polygons cut to their discs' inscribed polygons (for figures): only
+        those that reach beyond their radius are cut."""
+        out = geoms.copy()
+        coords, of = shapely.get_coordinates(geoms, return_index=True)
+        far = np.zeros(len(geoms))
+        if len(coords):
+            np.maximum.at(far, of, np.hypot(*(coords - self.centre[of]).T))
+        cut = np.flatnonzero(far > self.radius)
+        if len(cut):
+            sides = disc_sides()
+            t = 2.0 * np.pi * np.arange(sides) / sides
+            unit = np.column_stack([np.cos(t), np.sin(t)])
+            ring = self.centre[cut, None, :] + self.radius[cut, None, None] * unit[None]
+            discs = shapely.polygons(ring)
+            out[cut] = shapely.intersection(geoms[cut], discs)
+        return out
 
 
 class LimitedPartitioner(Partitioner):
