@@ -91,17 +91,20 @@ def test_exact_cells_are_the_centralised_cells_cut_to_the_disc(
         # No cell reaches beyond r/2 of its robot.
         if not got.is_empty:
             assert shapely.hausdorff_distance(got, shapely.Point(p[i])) <= radius / 2 + 1e-12
-    # Masses: inside an atom the disc is integrated exactly (partition.arcs), near a terrain
-    # boundary as the 71-gon; so each lies between the cell cut to the 71-gon and to the circle
-    # (a 20,000-gon here).
-    fine = [
-        shapely.intersection(c, polygon_disc(q, radius / 2, 20000))
-        for c, q in zip(central.cells, p, strict=True)
-    ]
-    low = polygon_moments(ref, WORLD.density).mass
-    high = polygon_moments(np.array(fine, dtype=object), WORLD.density).mass
-    slack = 1e-7 * high + 1e-14  # the 20,000-gon is short of the circle by 1.6e-8
-    assert (limited.mass >= low - slack).all() and (limited.mass <= high + slack).all()
+    # Moments: the disc is integrated exactly (partition.arcs), inside a terrain component and
+    # across its boundary alike: they are the cell's cut to the circle (a 20,000-gon here, short
+    # of the circle by 1.6e-8), not to the 71-gon of the polygons.
+    fine = np.array(
+        [
+            shapely.intersection(c, polygon_disc(q, radius / 2, 20000))
+            for c, q in zip(central.cells, p, strict=True)
+        ],
+        dtype=object,
+    )
+    want = polygon_moments(fine, WORLD.density)
+    slack = 1e-7 * want.mass + 1e-14
+    assert (np.abs(limited.mass - want.mass) <= slack).all()
+    assert (np.abs(limited.mass[:, None] * limited.centroid - want.first) <= slack[:, None]).all()
 
 
 @pytest.mark.parametrize("definition", ["capable", "paper"])
@@ -234,3 +237,41 @@ def test_a_moving_density_keeps_the_radii() -> None:
     for i, cell in enumerate(result.final.cells):
         if not cell.is_empty:
             assert shapely.hausdorff_distance(cell, shapely.Point(p[i])) <= 0.4 + 0.02
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.floats(0.1, 1.5),
+    st.sampled_from(["capable", "paper"]),
+    st.integers(0, 2**16),
+    st.floats(1.0, 1.6, exclude_min=True),
+    st.booleans(),
+)
+def test_robots_beyond_the_radius_do_not_change_a_cell(
+    radius: float, definition: str, seed: int, stretch: float, remove: bool
+) -> None:
+    # Robot 0's cell and centroid, with a robot beyond its radius that bounds its centralised
+    # cell (or else the nearest one beyond) moved away from it, or taken away: the same.
+    _, p, acc = team(40, seed)
+    inner = PARTITIONERS[("exact", definition)]
+    before = LimitedPartitioner(inner, radius)(p, acc)
+    d = np.hypot(*(p - p[0]).T)
+    beyond = np.flatnonzero(d > radius)
+    if len(beyond) == 0:
+        return
+    v = shapely.get_coordinates(inner(p, acc).cells[0])
+    gap = np.abs(
+        np.hypot(*(v[None] - p[beyond, None]).transpose(2, 0, 1)) - np.hypot(*(v - p[0]).T)
+    ).min(axis=1, initial=np.inf)
+    j = int(beyond[np.argmin(gap)] if (gap < 1e-9).any() else beyond[np.argmin(d[beyond])])
+    moved = p[0] + stretch * (p[j] - p[0])
+    q, q_acc = p.copy(), acc
+    q[j] = moved
+    inside = ARENA.xmin < moved[0] < ARENA.xmax and ARENA.ymin < moved[1] < ARENA.ymax
+    if remove or not inside:
+        keep = np.arange(len(p)) != j
+        q, q_acc = p[keep], acc[keep]
+    after = LimitedPartitioner(inner, radius)(q, q_acc)
+    assert after.mass[0] == pytest.approx(before.mass[0], rel=1e-9, abs=1e-14)
+    np.testing.assert_allclose(after.centroid[0], before.centroid[0], rtol=1e-9, atol=1e-12)
+    assert shapely.symmetric_difference(after.cells[0], before.cells[0]).area <= 1e-12

@@ -282,15 +282,15 @@ class Discs:
 
     def polygons(self, geoms: NDArray[np.object_]) -> NDArray[np.object_]:
         """The fragments' polygons cut to their discs' inscribed polygons (for figures): only
-        those that reach beyond their radius are cut."""
+        those that reach beyond the polygon's inscribed circle are cut."""
         out = geoms.copy()
         coords, of = shapely.get_coordinates(geoms, return_index=True)
         far = np.zeros(len(geoms))
         if len(coords):
             np.maximum.at(far, of, np.hypot(*(coords - self.centre[of]).T))
-        cut = np.flatnonzero(far > self.radius)
+        sides = disc_sides()
+        cut = np.flatnonzero(far > self.radius * math.cos(math.pi / sides))
         if len(cut):
-            sides = disc_sides()
             t = 2.0 * np.pi * np.arange(sides) / sides
             unit = np.column_stack([np.cos(t), np.sin(t)])
             ring = self.centre[cut, None, :] + self.radius[cut, None, None] * unit[None]
