@@ -4,9 +4,10 @@ Each reading is a new process with ``NUMBA_CACHE_DIR`` set to a folder of its ow
 the first, filled by the first for the second): it calls
 :func:`terracover.partition.warmup.compile_kernels` (what ``terracover run`` shows as the
 "compiled kernels" phase), then drives a 100-robot team of paper-exp2 for ``--steps`` steps of
-``Controller.step`` while listening to numba's compile events, and reports the wall and CPU
-time of the compilation and which kernels, if any, the steps still had to compile (none: the
-warm-up compiled them all with the argument types the partition uses).
+``Controller.step``, centralised and with a communication radius of 0.3 m, while listening to
+numba's compile events, and reports the wall and CPU time of the compilation and which
+kernels, if any, the steps still had to compile (none: the warm-up compiled them all with the
+argument types the partition uses).
 
 Run: ``python -m benchmarks.compile [--rounds 1] [--steps 4]``
 """
@@ -39,10 +40,11 @@ from benchmarks.step import team_scenario
 from terracover import Controller
 
 scenario = team_scenario(100)
-controller = Controller(scenario)
-p = scenario.start_poses
-for _ in range(int(sys.argv[1])):
-    p = p + scenario.simulation.dt * controller.step(p).velocity
+for sc in (scenario, scenario.with_settings(communication_radius=0.3)):  # and r-limited cells
+    controller = Controller(sc)
+    p = sc.start_poses
+    for _ in range(int(sys.argv[1])):
+        p = p + sc.simulation.dt * controller.step(p).velocity
 late = sorted(
     {e.data["dispatcher"].py_func.__qualname__ for _, e in heard.buffer
      if e.is_start and "dispatcher" in e.data}

@@ -159,7 +159,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = scenario.with_settings({k: v for k, v in overrides.items() if v is not None})
     bars = _Bars(args.quiet)
     # The first run on a machine compiles the partition's kernels: a phase of its own.
-    stages = kernel_stages(scenario.simulation.backend, len(scenario.team))
+    limited = scenario.communication_radii is not None
+    stages = kernel_stages(scenario.simulation.backend, len(scenario.team), limited=limited)
     if stages:
         compile_kernels(stages, bars("compiled kernels (once per machine)", len(stages), "stage"))
 

@@ -83,26 +83,44 @@ def _diagrams() -> None:
         sites = np.clip(sites + rng.normal(0.0, 0.02, sites.shape), 0.05, 0.95)
 
 
+def _discs() -> None:
+    from terracover.partition.arcs import cap_moments, clip_to_discs
+    from terracover.world.density import Gaussian
+
+    density = Gaussian([0.5, 0.5], [[0.1, 0.0], [0.0, 0.1]])
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    centre, radius = np.array([[0.5, 0.5]]), np.array([0.6])
+    caps = clip_to_discs(square, np.zeros(4, dtype=np.intp), centre, radius)[3]
+    cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
+
+
 Stage = Callable[[], None]
 
 #: The kernel families, compiled one after another: the quadrature's, which every partition of
-#: the exact backend uses, and those of pieces with more sites than GEOS's diagram serves.
-STAGES: tuple[Stage, ...] = (_quadrature, _rings, _diagrams)
+#: the exact backend uses, those of pieces with more sites than GEOS's diagram serves, and the
+#: cut to discs of the r-limited cells (:mod:`terracover.partition.limited`).
+STAGES: tuple[Stage, ...] = (_quadrature, _rings, _diagrams, _discs)
 
 
-def kernel_stages(backend: str = "exact", robots: int | None = None) -> tuple[Stage, ...]:
-    """The :data:`STAGES` a partition of ``robots`` (``None``: any number) on ``backend`` uses.
+def kernel_stages(
+    backend: str = "exact", robots: int | None = None, *, limited: bool = False
+) -> tuple[Stage, ...]:
+    """The :data:`STAGES` a partition of ``robots`` (``None``: any number) on ``backend`` uses,
+    with r-limited cells if ``limited``.
 
     None where the compiled kernels are not used
     (:data:`terracover.partition.compiled.ENABLED`) or on the ``grid`` backend, which has none;
     a team of at most ``FEW_SITES`` robots never reaches the kernels of the ring clip and the
-    kept diagrams (:mod:`terracover.partition.exact`), so it uses the quadrature's only.
+    kept diagrams (:mod:`terracover.partition.exact`), so it uses the quadrature's only (and
+    the discs', if limited).
     """
     from terracover.partition.exact import FEW_SITES
 
     if not compiled.ENABLED or backend != "exact":
         return ()
-    return STAGES if robots is None or robots > FEW_SITES else STAGES[:1]
+    few = robots is not None and robots <= FEW_SITES
+    stages = (_quadrature,) if few else (_quadrature, _rings, _diagrams)
+    return (*stages, _discs) if limited else stages
 
 
 def compile_kernels(

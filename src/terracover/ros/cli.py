@@ -79,7 +79,8 @@ def controller_for(args: argparse.Namespace) -> tuple[Scenario, Controller]:
     except PlacementError as exc:
         raise scenario.robot_error(exc) from None
     # Compiled before the first pose arrives, not inside the first tick (first run on a machine).
-    compile_kernels(kernel_stages(scenario.simulation.backend, ctrl.n))
+    limited = scenario.communication_radii is not None
+    compile_kernels(kernel_stages(scenario.simulation.backend, ctrl.n, limited=limited))
     return scenario, ctrl
 
 
