@@ -222,8 +222,7 @@ def test_the_compiled_cut_is_the_numpy_cut(seed: int) -> None:
     got = clip_to_discs(coords, rid, centre, radius)
     with numpy_only():
         want = clip_to_discs(coords, rid, centre, radius)
-    # The same rings, vertex for vertex (the numpy code lists the untouched rings first).
-    assert (np.diff(got[1]) >= 0).all()  # the compiled loop keeps the rings in order
+    # The same rings, vertex for vertex (each lists the untouched rings first).
     g_order, w_order = np.argsort(got[1], kind="stable"), np.argsort(want[1], kind="stable")
     np.testing.assert_array_equal(got[1][g_order], want[1][w_order])
     np.testing.assert_array_equal(got[2][g_order], want[2][w_order])

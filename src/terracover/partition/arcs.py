@@ -139,13 +139,24 @@ def clip_to_discs(
     if n == 0:
         return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp), Caps.none()
     if compiled.ENABLED and (n < 2 or bool((rid[1:] >= rid[:-1]).all())):
-        # Rings numbered in order: the compiled loop takes them one by one.
+        # Rings numbered in order: the compiled loop takes those that leave their discs.
         first = np.searchsorted(rid, np.arange(len(radius) + 1))
+        leaving = compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
+        if not leaving.any():
+            return coords, rid, tag, Caps.none()
+        ring_of = np.flatnonzero(leaving)
+        sel = np.repeat(leaving, np.diff(first))
+        sub_first = np.concatenate([[0], np.cumsum(np.diff(first)[ring_of])])
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
-            coords, first, tag, centre, radius
+            coords[sel], sub_first, tag[sel], centre[ring_of], radius[ring_of]
         )
-        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring, cap[:, 5] != 0.0, cap[:, 4].copy())
-        return out, out_rid, out_tag, caps
+        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring_of[ring], cap[:, 5] != 0.0, cap[:, 4].copy())
+        return (
+            np.concatenate([coords[~sel], out]),
+            np.concatenate([rid[~sel], ring_of[out_rid]]).astype(np.intp),
+            np.concatenate([tag[~sel], out_tag]),
+            caps,
+        )
     c, R = centre[rid], radius[rid]
     f = coords - c
     inside = np.einsum("ij,ij->i", f, f) < R * R

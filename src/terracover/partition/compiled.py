@@ -47,6 +47,7 @@ __all__ = [
     "gaussian_ring_sums",
     "jit",
     "near",
+    "rings_leaving",
     "run",
 ]
 
@@ -617,6 +618,22 @@ def classify(
         not_outside,
         codes,
     )
+    return out
+
+
+@_jit
+def rings_leaving(
+    coords: FloatArray, first: IntArray, centre: FloatArray, radius: FloatArray
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """Which rings ``coords[first[r]:first[r + 1]]`` have a vertex outside the open disc
+    ``B(centre[r], radius[r])`` (the rings :func:`clip_to_discs` changes)."""
+    out = np.zeros(len(first) - 1, dtype=np.bool_)
+    for r in range(len(first) - 1):
+        cx, cy, R2 = centre[r, 0], centre[r, 1], radius[r] * radius[r]
+        for i in range(first[r], first[r + 1]):
+            if (coords[i, 0] - cx) ** 2 + (coords[i, 1] - cy) ** 2 >= R2:
+                out[r] = True
+                break
     return out
 
 

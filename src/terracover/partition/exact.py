@@ -320,10 +320,10 @@ class ExactPartitioner(Partitioner):
             raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
         if half is not None:
             # The cells' polygons cut to the discs' polygons, when asked for.
-            discs = Discs.of_fragments(positions, half, owners, len(mom.mass))
-            whole = fragments
+            whole, k = fragments, len(mom.mass)
 
             def fragments() -> NDArray[np.object_]:
+                discs = Discs.of_fragments(positions, half, owners, k)
                 return discs.polygons(whole() if callable(whole) else whole)
 
             if not self._green:
@@ -391,7 +391,8 @@ class ExactPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch)
+            near = None if half is None else _disc_boxes(sites, site_of, half[robots])
+            cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch, near)
             cells.group, cells.robots, cells.site_of = g, robots, site_of
             pieces.append(cells)
             done.append(_Diagram(robots, site_of, cells.bounds))
@@ -440,9 +441,11 @@ class ExactPartitioner(Partitioner):
         sites: NDArray[np.float64],
         ids: NDArray[np.intp] | None,
         batch: _Batch,
+        near: NDArray[np.float64] | None = None,
     ) -> _PieceCells:
         """The cells of ``sites`` (sorted; each the robot ``ids``, if not merged) cut to the
-        piece; their integrals go to ``batch``."""
+        piece (and to the boxes ``near`` of their discs, if any); their integrals go to
+        ``batch``."""
         k = len(sites)
         out = _PieceCells(atoms, k)
         if k == 1:
@@ -462,7 +465,7 @@ class ExactPartitioner(Partitioner):
         rings = self._triangulations.rings(atoms, ids, sites, self._box)
         if rings is None:
             rings = rings_from_polygons(voronoi_cells(sites, self._extent))
-        return self._cut(atoms, index, rings, np.arange(k), batch)
+        return self._cut(atoms, index, rings, np.arange(k), batch, near)
 
     def _cut(
         self,
@@ -471,13 +474,21 @@ class ExactPartitioner(Partitioner):
         rings: Rings,
         which: NDArray[np.intp],
         batch: _Batch,
+        near: NDArray[np.float64] | None = None,
     ) -> _PieceCells:
         """The cells ``which`` of ``rings`` cut to the piece (fragment ``i``: cell
-        ``which[i]``); their integrals go to ``batch``."""
+        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's disc's box,
+        for r-limited cells), what is integrated lies in the cell's box and the disc's: only
+        that box is classified and clipped (the cells' own boxes are kept for culling)."""
         out = _PieceCells(atoms, len(which))
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
-        status = index.classify(out.bounds)
+        box = out.bounds
+        if near is not None:
+            box = np.column_stack(
+                [np.maximum(box[:, :2], near[which, :2]), np.minimum(box[:, 2:], near[which, 2:])]
+            )
+        status = index.classify(box)
         inside = np.flatnonzero(status == INSIDE)
         mixed = np.flatnonzero(status == MIXED)
         out.inside = inside
@@ -492,7 +503,8 @@ class ExactPartitioner(Partitioner):
                 batch.cut.append((out, mixed, out.mixed_geoms))
             else:
                 first = self._static_first[atoms]
-                batch.clip.append((out, mixed, _clip_job(index, first, rings, which[mixed])))
+                job = _clip_job(index, first, rings, which[mixed], box[mixed])
+                batch.clip.append((out, mixed, job))
         return out
 
     def _paper(
@@ -523,19 +535,22 @@ class ExactPartitioner(Partitioner):
         count = np.bincount(site_of, minlength=k)
         batch = _Batch()
         pieces: list[_PieceCells] = []
+        near = None if half is None else _disc_boxes(sites, site_of, half)
         # A robot alone at its site: its cell cut to its own accessible domain.
         alone = np.flatnonzero(count[site_of] == 1)
         for d in np.unique(access[alone]):
             robots = alone[access[alone] == d]
             atoms = tuple(int(a) for a in np.flatnonzero(self.world.domain_atoms[d]))
-            cells = self._cut(atoms, self._piece_index(atoms), rings, site_of[robots], batch)
+            index = self._piece_index(atoms)
+            cells = self._cut(atoms, index, rings, site_of[robots], batch, near)
             cells.robots, cells.site_of = robots, np.arange(len(robots))
             pieces.append(cells)
         # Robots sharing a site share the points that several of them can reach.
         for s in np.flatnonzero(count > 1):
             tied = np.flatnonzero(site_of == s)
             for atoms, sub in access_groups(reach[tied]):
-                cells = self._cut(atoms, self._piece_index(atoms), rings, np.array([s]), batch)
+                index = self._piece_index(atoms)
+                cells = self._cut(atoms, index, rings, np.array([s]), batch, near)
                 cells.robots, cells.site_of = tied[sub], np.zeros(len(sub), dtype=np.intp)
                 pieces.append(cells)
         offset = 0
@@ -628,10 +643,16 @@ class _PieceCells:
         return out
 
 
-def _clip_job(index: PieceIndex, first: int, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
-    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by
-    (the piece's vertices numbered from ``first`` in the partitioner's static edges)."""
-    bounds = rings.bounds[cells]
+def _clip_job(
+    index: PieceIndex,
+    first: int,
+    rings: Rings,
+    cells: NDArray[np.intp],
+    bounds: NDArray[np.float64],
+) -> _ClipJob:
+    """The piece's rings near each of ``cells`` (in ``bounds``, a box holding what is
+    integrated of each), and the cells' bisectors to clip them by (the piece's vertices
+    numbered from ``first`` in the partitioner's static edges)."""
     coords, rid, cell, vertex = index.tree.near_vertices(bounds)
     normal, offset = rings.half_planes()
     return _ClipJob(
@@ -770,6 +791,16 @@ class _Batch:
             first += m.first
             second += m.second
         return Moments(mass, first, second)
+
+
+def _disc_boxes(
+    sites: NDArray[np.float64], site_of: NDArray[np.intp], half: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(len(sites), 4)``: the box of each site's disc, of the largest radius ``half`` among
+    its robots (``site_of``), so that it holds the disc of any of them."""
+    radius = np.zeros(len(sites))
+    np.maximum.at(radius, site_of, half)
+    return np.column_stack([sites - radius[:, None], sites + radius[:, None]])
 
 
 def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
