@@ -7,7 +7,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terracover.partition.arcs import cap_moments, clip_to_discs
+from terracover.partition.arcs import Caps, cap_moments, clip_to_discs
 from terracover.partition.quadrature import oriented_ring_moments, polygon_moments
 from terracover.world.density import Gaussian, Uniform
 
@@ -122,3 +122,34 @@ def test_a_ring_inside_its_disc_is_kept_as_it_is() -> None:
     )
     np.testing.assert_array_equal(q, sq)
     assert t.tolist() == tag.tolist() and rid.tolist() == [0] * 4 and len(caps.ring) == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.floats(0.005, 3.0),
+    st.floats(0.05, 1.0),
+    st.floats(-0.9, 0.9),
+    st.integers(1, 2),
+)
+def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
+    seed: int, radius: float, sigma: float, rho: float, turns: int
+) -> None:
+    # Against Gauss-Legendre on sub-arcs of 1 mm (the same circle as a cap whose chord has no
+    # length): correlated Gaussians, circles from far inside one to far around it.
+    rng = np.random.default_rng(seed)
+    sx, sy = sigma * rng.uniform(0.5, 2.0, 2)
+    density = Gaussian(rng.uniform(-1, 1, 2), [[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]])
+    c = rng.uniform(-1.5, 1.5, (1, 2))
+    r = np.array([radius])
+    on = c + np.array([[radius, 0.0]])
+    sweep = np.array([2.0 * np.pi * turns])
+    whole = Caps(on, on, np.array([0]), np.array([True]), sweep)
+    fine = Caps(on, on, np.array([0]), np.array([False]), sweep)
+    z = np.array([0])
+    got = cap_moments(whole, c, r, z, 1, density, 0.05, 4)
+    want = cap_moments(fine, c, r, z, 1, density, 1e-3, 4)
+    peak = 1.0 / (2.0 * np.pi * sx * sy * np.sqrt(1.0 - rho * rho))
+    tol = 1e-13 * abs(want.mass[0]) + 1e-16 * turns * np.pi * radius**2 * peak
+    assert abs(got.mass[0] - want.mass[0]) <= tol
+    assert np.abs(got.first[0] - want.first[0]).max() <= tol * (1.0 + 2.0 * np.abs(c).max())

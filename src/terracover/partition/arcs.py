@@ -47,6 +47,11 @@ IntArray = NDArray[np.intp]
 #: Longest sub-arc (rad), whatever the radius: the rule then integrates cos and sin to rounding.
 _MAX_ANGLE = np.pi / 8
 
+#: The trapezoidal rule on whole circles: ``N tau >= _CIRCLE_DIGITS + 2 ln(1 + ell / R)``
+#: (``exp(-46)`` is 1e-20), and at least ``_CIRCLE_MIN`` nodes.
+_CIRCLE_DIGITS = 46.0
+_CIRCLE_MIN = 8
+
 # The kinds of the points along a polyline cut to its disc.
 _IN, _OUT, _ENTER, _LEAVE = 0, 1, 2, 3
 
@@ -239,6 +244,48 @@ def _within(counts: IntArray) -> IntArray:
     return np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
 
 
+def circle_nodes(radius: FloatArray, density: Density) -> IntArray | None:
+    """Nodes of the periodic trapezoidal rule on whole circles of ``radius`` (see the module),
+    or ``None`` where the density is no Gaussian mixture (whole circles then take the arcs'
+    rule).
+
+    Examples
+    --------
+    >>> from terracover.world.density import Gaussian, Uniform
+    >>> circle_nodes(np.array([0.025, 0.25, 2.5]), Gaussian([0.0, 0.0], 0.3 * np.eye(2))).tolist()
+    [13, 26, 72]
+    >>> circle_nodes(np.array([0.1]), Uniform(1.0)) is None
+    True
+    """
+    terms = density.kernel_terms()
+    if terms is None:
+        return None
+    # The x-primitives are entire; along z = c + R e^{it} with |Im t| <= tau, R sinh(tau) = ell,
+    # their arguments move off the real line by at most about one length scale.
+    ell = float(np.min(np.minimum(terms[:, 3], terms[:, 5]) / (1.0 + np.abs(terms[:, 4]))))
+    q = ell / np.asarray(radius, dtype=float)
+    need = (_CIRCLE_DIGITS + 2.0 * np.log1p(q)) / np.arcsinh(q)
+    return np.maximum(np.ceil(need), _CIRCLE_MIN).astype(np.intp)
+
+
+def _cap_pieces(
+    caps: Caps, R: FloatArray, density: Density, edge: float
+) -> tuple[IntArray, NDArray[np.bool_]]:
+    """Per cap: the sub-arcs of Gauss-Legendre (no longer than ``edge`` nor ``_MAX_ANGLE``),
+    or for whole circles of a Gaussian mixture the trapezoidal rule's nodes per turn, and
+    which caps take the trapezoidal rule."""
+    pieces = np.ceil(np.abs(caps.sweep) * np.maximum(R / edge, 1.0 / _MAX_ANGLE))
+    pieces = np.maximum(pieces, 1).astype(np.intp)
+    trapezoid = caps.full.copy()
+    nodes = circle_nodes(R[trapezoid], density) if trapezoid.any() else None
+    if nodes is None:
+        trapezoid[:] = False
+    else:
+        turns = np.rint(np.abs(caps.sweep[trapezoid]) / (2.0 * np.pi)).astype(np.intp)
+        pieces[trapezoid] = nodes * np.maximum(turns, 1)
+    return pieces, trapezoid
+
+
 def cap_moments(
     caps: Caps,
     centre: FloatArray,
@@ -258,15 +305,17 @@ def cap_moments(
     terms = density.kernel_terms() if compiled.ENABLED and m else None
     if terms is not None:
         u, wu = _gauss_legendre01(order)
-        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full.astype(float)])
+        R = np.ascontiguousarray(radius[caps.ring], dtype=np.float64)
+        pieces, trapezoid = _cap_pieces(caps, R, density, edge)
+        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full, trapezoid])
         sums = compiled.gaussian_cap_sums(
-            np.ascontiguousarray(rows),
+            np.ascontiguousarray(rows, dtype=np.float64),
             np.ascontiguousarray(centre[caps.ring]),
-            np.ascontiguousarray(radius[caps.ring], dtype=np.float64),
+            R,
             owner[caps.ring].astype(np.intp),
+            pieces,
             k,
             float(edge),
-            _MAX_ANGLE,
             u,
             wu,
             terms,
@@ -278,13 +327,15 @@ def cap_moments(
         th0 = np.arctan2(caps.start[:, 1] - c[:, 1], caps.start[:, 0] - c[:, 0])
         sweep = caps.sweep
         row = owner[caps.ring]
-        # The arc, counter-clockwise: q = c + R (cos t, sin t), dy = R cos t dt.
-        pieces = np.maximum(np.ceil(np.abs(sweep) * np.maximum(R / edge, 1.0 / _MAX_ANGLE)), 1)
-        pieces = pieces.astype(np.intp)
-        cap = np.repeat(np.arange(m), pieces * order)
-        j = np.repeat(_within(pieces), order)
-        uu = np.tile(u, int(pieces.sum()))
-        ww = np.tile(w, int(pieces.sum()))
+        # The arc, counter-clockwise: q = c + R (cos t, sin t), dy = R cos t dt; Gauss-Legendre
+        # on sub-arcs, or the trapezoidal rule (one node per piece) on a whole circle.
+        pieces, trapezoid = _cap_pieces(caps, R, density, edge)
+        per = np.where(trapezoid, 1, order)
+        cap = np.repeat(np.arange(m), pieces * per)
+        j = np.repeat(_within(pieces), per[np.repeat(np.arange(m), pieces)])
+        node = _within(np.repeat(per, pieces))
+        uu = np.where(trapezoid[cap], 0.0, u[np.minimum(node, order - 1)])
+        ww = np.where(trapezoid[cap], 1.0, w[np.minimum(node, order - 1)])
         t = th0[cap] + sweep[cap] * (j + uu) / pieces[cap]
         x = c[cap, 0] + R[cap] * np.cos(t)
         y = c[cap, 1] + R[cap] * np.sin(t)

@@ -770,39 +770,42 @@ def gaussian_cap_sums(
     centre: FloatArray,
     radius: FloatArray,
     owner: IntArray,
+    pieces: IntArray,
     k: int,
     edge: float,
-    max_angle: float,
     u: FloatArray,
     wu: FloatArray,
     comp: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of a Gaussian mixture on circular caps, summed by owner.
 
-    ``caps`` rows are those of :func:`clip_to_discs` (``start x, y, end x, y, sweep, full``),
-    cap ``i`` on the circle ``centre[i]``, ``radius[i]`` and adding to row ``owner[i]``: the arc
-    from the start turning by the sweep, on sub-arcs of at most ``edge`` and ``max_angle``,
-    then (unless full) the chord back to the start on sub-edges of at most ``edge``. What
-    :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
+    ``caps`` rows are ``start x, y, end x, y, sweep, full, trapezoid`` (those of
+    :func:`clip_to_discs` and the rule), cap ``i`` on the circle ``centre[i]``, ``radius[i]``
+    and adding to row ``owner[i]``: the arc from the start turning by the sweep, on
+    ``pieces[i]`` sub-arcs of Gauss-Legendre, or with the trapezoidal rule on ``pieces[i]``
+    nodes, then (unless full) the chord back to the start on sub-edges of at most ``edge``.
+    What :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
     """
     out = np.zeros((6, k))
+    one = np.zeros(1)
     for i in range(len(caps)):
         cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
         sx, sy_, ex, ey, sweep = caps[i, 0], caps[i, 1], caps[i, 2], caps[i, 3], caps[i, 4]
         th0 = math.atan2(sy_ - cy, sx - cx)
-        n = max(math.ceil(abs(sweep) * max(R / edge, 1.0 / max_angle)), 1)
+        n = pieces[i]
         step = sweep / n
+        nodes, weights = (one, one + 1.0) if caps[i, 6] != 0.0 else (u, wu)
         for c in range(comp.shape[0]):
             sign = _branch(comp, c, cx, cy)
             w, mux, muy, sig_y, beta, s = (
                 comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
             )  # fmt: skip
             for sub in range(n):
-                for q in range(len(u)):
-                    t = th0 + step * (sub + u[q])
+                for q in range(len(nodes)):
+                    t = th0 + step * (sub + nodes[q])
                     x = cx + R * math.cos(t)
                     y = cy + R * math.sin(t)
-                    g = w * R * math.cos(t) * step * wu[q]
+                    g = w * R * math.cos(t) * step * weights[q]
                     p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
                     for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
                         out[j, row] += g * v
