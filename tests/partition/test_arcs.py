@@ -37,12 +37,12 @@ def cut_moments(
     """Mass and first moment of the region of the rings ``coords`` cut to ``B(c, radius)``."""
     k = int(rid.max()) + 1
     centre, rad = np.tile(c, (k, 1)), np.full(k, radius)
-    q, q_rid, _, caps = clip_to_discs(coords, rid, centre, rad)
+    q, q_rid, q_tag, caps = clip_to_discs(coords, rid, centre, rad)
     owner = np.zeros(k, dtype=np.intp)
     m = cap_moments(caps, centre, rad, owner, 1, density, 0.05, 4)  # type: ignore[arg-type]
     mass, first = m.mass[0], m.first[0]
     if len(q):
-        poly = oriented_ring_moments(q, q_rid, owner, 1, density)  # type: ignore[arg-type]
+        poly = oriented_ring_moments(q, q_rid, owner, 1, density, tag=q_tag)  # type: ignore[arg-type]
         mass, first = mass + poly.mass[0], first + poly.first[0]
     return float(mass), first
 

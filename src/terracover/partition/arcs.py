@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from terracover.partition import compiled
-from terracover.partition.quadrature import Moments, _gauss_legendre01
+from terracover.partition.quadrature import ARC_CHORD, Moments, _gauss_legendre01
 from terracover.world.density import Density
 
 __all__ = ["Caps", "cap_moments", "clip_to_discs"]
@@ -57,9 +57,12 @@ _IN, _OUT, _ENTER, _LEAVE = 0, 1, 2, 3
 
 
 class Caps:
-    """Circular caps: the arc from ``start`` (on the circle) turning by ``sweep`` (rad,
-    counter-clockwise if positive) to ``end``, then the chord back; each cap's ring ``ring``;
-    ``full`` caps are whole circles, ``sweep / (2 pi)`` times, with no chord."""
+    """Circular arcs: from ``start`` (on the circle) turning by ``sweep`` (rad,
+    counter-clockwise if positive) to ``end``; each one's ring ``ring``; ``full`` arcs are
+    whole circles, ``sweep / (2 pi)`` times. An arc is integrated with the x-primitives'
+    branch of ``anchor`` (default: its circle's centre), its ring's: the ring's chord from
+    ``start`` to ``end`` is left out (tagged :data:`~terracover.partition.quadrature.ARC_CHORD`),
+    so that the arcs and the rest of the ring close up."""
 
     def __init__(
         self,
@@ -68,14 +71,28 @@ class Caps:
         ring: IntArray,
         full: NDArray[np.bool_],
         sweep: FloatArray,
+        anchor: FloatArray | None = None,
     ) -> None:
         self.start, self.end, self.ring, self.full, self.sweep = start, end, ring, full, sweep
+        self.anchor = anchor
 
     @classmethod
     def none(cls) -> Caps:
         """No caps."""
         empty = np.empty((0, 2))
         return cls(empty, empty, np.empty(0, dtype=np.intp), np.zeros(0, bool), np.empty(0))
+
+    def anchored(self, coords: FloatArray, rid: IntArray, centre: FloatArray) -> Caps:
+        """These caps anchored at the first vertex of their ring in ``coords`` (rings
+        contiguous in ``rid``), whole circles at their centre (``centre[ring]``)."""
+        anchor = centre[self.ring].astype(float)
+        part = np.flatnonzero(~self.full)
+        if len(part):
+            starts = _firsts(rid)
+            at = np.zeros(len(centre), dtype=np.intp)
+            at[rid[starts]] = starts
+            anchor[part] = coords[at[self.ring[part]]]
+        return Caps(self.start, self.end, self.ring, self.full, self.sweep, anchor)
 
 
 def _firsts(rid: IntArray) -> IntArray:
@@ -149,19 +166,11 @@ def clip_to_discs(
         leaving = compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
         if not leaving.any():
             return coords, rid, tag, Caps.none()
-        ring_of = np.flatnonzero(leaving)
-        sel = np.repeat(leaving, np.diff(first))
-        sub_first = np.concatenate([[0], np.cumsum(np.diff(first)[ring_of])])
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
-            coords[sel], sub_first, tag[sel], centre[ring_of], radius[ring_of]
+            coords, first, tag, centre, radius, leaving
         )
-        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring_of[ring], cap[:, 5] != 0.0, cap[:, 4].copy())
-        return (
-            np.concatenate([coords[~sel], out]),
-            np.concatenate([rid[~sel], ring_of[out_rid]]).astype(np.intp),
-            np.concatenate([tag[~sel], out_tag]),
-            caps,
-        )
+        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring, cap[:, 5] != 0.0, cap[:, 4].copy())
+        return out, out_rid, out_tag, caps.anchored(out, out_rid, centre)
     c, R = centre[rid], radius[rid]
     f = coords - c
     inside = np.einsum("ij,ij->i", f, f) < R * R
@@ -202,13 +211,14 @@ def clip_to_discs(
     pts[base[e] + 1], kind[base[e] + 1] = a[e] + t_enter[e, None] * d[e], _ENTER
     s = np.flatnonzero(leave)
     at = base[s] + 1 + enter[s]
-    pts[at], kind[at] = a[s] + t_leave[s, None] * d[s], _LEAVE
+    pts[at], kind[at], ptag[at] = a[s] + t_leave[s, None] * d[s], _LEAVE, ARC_CHORD
     p_rid = np.repeat(w_rid, count)
     # The angle each step from a point to the next subtends at the centre.
     p_first = _firsts(p_rid)
     u = pts - centre[p_rid]
     v = u[_following(p_rid)]
     turn = np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], np.einsum("ij,ij->i", u, v))
+    turn[(kind == _IN) | (kind == _ENTER)] = 0.0  # only the steps outside are summed
     before, total = _run_sums(turn, p_first)
     ring_total = np.repeat(total, np.diff(np.append(p_first, m)))
     # Caps: from where a polyline leaves its disc to where it next enters (crossings alternate).
@@ -235,7 +245,7 @@ def clip_to_discs(
     out = np.concatenate([coords[keep], pts[shown]])
     out_rid = np.concatenate([rid[keep], p_rid[shown]]).astype(np.intp)
     out_tag = np.concatenate([tag[keep], ptag[shown]])
-    return out, out_rid, out_tag, caps
+    return out, out_rid, out_tag, caps.anchored(out, out_rid, centre)
 
 
 def _within(counts: IntArray) -> IntArray:
@@ -307,7 +317,8 @@ def cap_moments(
         u, wu = _gauss_legendre01(order)
         R = np.ascontiguousarray(radius[caps.ring], dtype=np.float64)
         pieces, trapezoid = _cap_pieces(caps, R, density, edge)
-        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full, trapezoid])
+        anchor = centre[caps.ring] if caps.anchor is None else caps.anchor
+        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full, trapezoid, anchor])
         sums = compiled.gaussian_cap_sums(
             np.ascontiguousarray(rows, dtype=np.float64),
             np.ascontiguousarray(centre[caps.ring]),
@@ -315,7 +326,6 @@ def cap_moments(
             owner[caps.ring].astype(np.intp),
             pieces,
             k,
-            float(edge),
             u,
             wu,
             terms,
@@ -340,28 +350,10 @@ def cap_moments(
         x = c[cap, 0] + R[cap] * np.cos(t)
         y = c[cap, 1] + R[cap] * np.sin(t)
         dy = R[cap] * np.cos(t) * sweep[cap] / pieces[cap] * ww
-        F = density.x_primitives(x, y, anchor=(c[cap, 0], c[cap, 1]))
+        at = c if caps.anchor is None else caps.anchor
+        F = density.x_primitives(x, y, anchor=(at[cap, 0], at[cap, 1]))
         assert F is not None
         for kk in range(6):
             sums[kk] += np.bincount(row[cap], F[kk] * dy, minlength=k)
-        # The chord back, from the arc's end to its start (none for a whole circle).
-        chord = np.flatnonzero(~caps.full)
-        if len(chord):
-            a, b = caps.end[chord], caps.start[chord]
-            length = np.hypot(*(b - a).T)
-            pieces = np.maximum(np.ceil(length / edge), 1).astype(np.intp)
-            cap = np.repeat(np.arange(len(chord)), pieces * order)
-            j = np.repeat(_within(pieces), order)
-            uu = np.tile(u, int(pieces.sum()))
-            ww = np.tile(w, int(pieces.sum()))
-            s = (j + uu) / pieces[cap]
-            x = a[cap, 0] + s * (b[cap, 0] - a[cap, 0])
-            y = a[cap, 1] + s * (b[cap, 1] - a[cap, 1])
-            dy = (b[cap, 1] - a[cap, 1]) / pieces[cap] * ww
-            cc = c[chord]
-            F = density.x_primitives(x, y, anchor=(cc[cap, 0], cc[cap, 1]))
-            assert F is not None
-            for kk in range(6):
-                sums[kk] += np.bincount(row[chord][cap], F[kk] * dy, minlength=k)
     second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
     return Moments(sums[0].copy(), np.column_stack([sums[1], sums[2]]), second)

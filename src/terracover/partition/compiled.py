@@ -226,7 +226,8 @@ def gaussian_ring_sums(
     in numpy before its edge sums.
 
     Static edges are summed once: a vertex's ``tag`` names the static vertex it is (``-1``:
-    none), ``succ`` each static vertex's successor on its ring. An edge from static vertex ``e``
+    none; ``-2``: the edge from it is left out, a chord for an arc), ``succ`` each static
+    vertex's successor on its ring. An edge from static vertex ``e``
     to ``succ[e]`` is a whole static edge, whose sums per component ``c`` and branch ``b`` (0:
     the ``+`` branch) are column ``(e * C + c) * 2 + b`` of ``table`` (``(6, E * C * 2)``),
     computed the first time they are needed (NaN until then) and kept. With ``succ`` empty
@@ -235,11 +236,14 @@ def gaussian_ring_sums(
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
     cache = len(succ) > 0
+    tagged = len(tag) > 0
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
         ax, ay = coords[lo, 0], coords[lo, 1]
         own = ring_owner[r]
         for i in range(lo, hi):
+            if tagged and tag[i] == -2:
+                continue  # a chord for an arc (quadrature.ARC_CHORD)
             j = i + 1 if i + 1 < hi else lo
             dx = coords[j, 0] - coords[i, 0]
             dy = coords[j, 1] - coords[i, 1]
@@ -639,21 +643,23 @@ def rings_leaving(
 
 @_jit
 def _clip_to_discs(
-    x: FloatArray,
-    y: FloatArray,
+    xy: FloatArray,
     tag: IntArray,
     first: IntArray,
     centre: FloatArray,
     radius: FloatArray,
+    leaving: NDArray[np.bool_],
 ) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:  # pragma: no cover - compiled
     n_rings = len(first) - 1
-    cap = 3 * len(x) + 16
-    out = np.empty((cap, 2))
-    orid = np.empty(cap, dtype=np.intp)
-    otag = np.empty(cap, dtype=np.intp)
+    n_out = 0
+    for r in range(n_rings):
+        n_out += (3 if leaving[r] else 1) * (first[r + 1] - first[r])
+    out = np.empty((n_out, 2))
+    orid = np.empty(n_out, dtype=np.intp)
+    otag = np.empty(n_out, dtype=np.intp)
     size = 0
-    caps = np.empty((len(x) + n_rings + 1, 6))  # start x y, end x y, sweep, full
-    cring = np.empty(len(x) + n_rings + 1, dtype=np.intp)
+    caps = np.empty((n_out + n_rings, 6))  # start x y, end x y, sweep, full
+    cring = np.empty(n_out + n_rings, dtype=np.intp)
     nc = 0
     bx = np.empty(48)  # one ring's points (vertices, enterings, leavings), reused
     by = np.empty(48)
@@ -663,18 +669,13 @@ def _clip_to_discs(
     xs = np.empty(48, dtype=np.intp)
     for r in range(n_rings):
         lo, hi = first[r], first[r + 1]
-        cx, cy, R = centre[r, 0], centre[r, 1], radius[r]
-        R2 = R * R
-        whole = True
-        for i in range(lo, hi):
-            if (x[i] - cx) ** 2 + (y[i] - cy) ** 2 >= R2:
-                whole = False
-                break
-        if whole:
+        if not leaving[r]:
             for i in range(lo, hi):
-                out[size, 0], out[size, 1], orid[size], otag[size] = x[i], y[i], r, tag[i]
+                out[size, 0], out[size, 1], orid[size], otag[size] = xy[i, 0], xy[i, 1], r, tag[i]
                 size += 1
             continue
+        cx, cy, R = centre[r, 0], centre[r, 1], radius[r]
+        R2 = R * R
         if len(bx) < 3 * (hi - lo):
             bx = np.empty(6 * (hi - lo))
             by = np.empty(6 * (hi - lo))
@@ -686,38 +687,39 @@ def _clip_to_discs(
         m = 0
         for i in range(lo, hi):
             j = i + 1 if i + 1 < hi else lo
-            ax, ay = x[i] - cx, y[i] - cy
-            dx, dy = x[j] - x[i], y[j] - y[i]
+            ax, ay = xy[i, 0] - cx, xy[i, 1] - cy
+            dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
             A = dx * dx + dy * dy
             B = 2.0 * (dx * ax + dy * ay)
             C = ax * ax + ay * ay - R2
             ina = C < 0.0
-            inb = (x[j] - cx) ** 2 + (y[j] - cy) ** 2 < R2
+            inb = (xy[j, 0] - cx) ** 2 + (xy[j, 1] - cy) ** 2 < R2
             disc = B * B - 4.0 * A * C
             sq = math.sqrt(max(disc, 0.0))
             A2 = 2.0 * A if A > 0.0 else 1.0
             t0, t1 = (-B - sq) / A2, (-B + sq) / A2
             through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
             through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
-            bx[m], by[m], bk[m], bt[m] = x[i], y[i], 0 if ina else 1, tag[i]
+            bx[m], by[m], bk[m], bt[m] = xy[i, 0], xy[i, 1], 0 if ina else 1, tag[i]
             m += 1
             if ((not ina) and inb) or through:
                 t = min(max(t0, 0.0), 1.0)
-                bx[m], by[m], bk[m], bt[m] = x[i] + t * dx, y[i] + t * dy, 2, -1
+                bx[m], by[m], bk[m], bt[m] = xy[i, 0] + t * dx, xy[i, 1] + t * dy, 2, -1
                 m += 1
             if (ina and not inb) or through:
                 t = min(max(t1, 0.0), 1.0)
-                bx[m], by[m], bk[m], bt[m] = x[i] + t * dx, y[i] + t * dy, 3, -1
+                bx[m], by[m], bk[m], bt[m] = xy[i, 0] + t * dx, xy[i, 1] + t * dy, 3, -2
                 m += 1
         # The angle turned around the centre before each point, and the crossings.
         total = 0.0
         nx = 0
         for k in range(m):
             before[k] = total
-            kn = k + 1 if k + 1 < m else 0
-            ux, uy = bx[k] - cx, by[k] - cy
-            vx, vy = bx[kn] - cx, by[kn] - cy
-            total += math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+            if bk[k] == 1 or bk[k] == 3:  # a step outside the disc (inside ones count 0)
+                kn = k + 1 if k + 1 < m else 0
+                ux, uy = bx[k] - cx, by[k] - cy
+                vx, vy = bx[kn] - cx, by[kn] - cy
+                total += math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
             if bk[k] >= 2:
                 xs[nx] = k
                 nx += 1
@@ -747,20 +749,26 @@ def _clip_to_discs(
 
 
 def clip_to_discs(
-    coords: FloatArray, first: IntArray, tag: IntArray, centre: FloatArray, radius: FloatArray
+    coords: FloatArray,
+    first: IntArray,
+    tag: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    leaving: NDArray[np.bool_],
 ) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:
-    """Rings ``coords[first[r]:first[r + 1]]`` cut to the discs ``B(centre[r], radius[r])``.
+    """Rings ``coords[first[r]:first[r + 1]]`` cut to the discs ``B(centre[r], radius[r])``;
+    only the rings ``leaving`` (:func:`rings_leaving`) can change.
 
     The same points, tags and caps as :func:`terracover.partition.arcs.clip_to_discs`, in ring
     order; the caps as ``(m, 6)`` rows ``start x, y, end x, y, sweep, full`` and their rings.
     """
     return _clip_to_discs(
-        np.ascontiguousarray(coords[:, 0]),
-        np.ascontiguousarray(coords[:, 1]),
+        np.ascontiguousarray(coords, dtype=np.float64),
         tag.astype(np.intp),
         first.astype(np.intp),
         np.ascontiguousarray(centre, dtype=np.float64),
         np.ascontiguousarray(radius, dtype=np.float64),
+        leaving,
     )
 
 
@@ -772,31 +780,30 @@ def gaussian_cap_sums(
     owner: IntArray,
     pieces: IntArray,
     k: int,
-    edge: float,
     u: FloatArray,
     wu: FloatArray,
     comp: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of a Gaussian mixture on circular caps, summed by owner.
 
-    ``caps`` rows are ``start x, y, end x, y, sweep, full, trapezoid`` (those of
-    :func:`clip_to_discs` and the rule), cap ``i`` on the circle ``centre[i]``, ``radius[i]``
-    and adding to row ``owner[i]``: the arc from the start turning by the sweep, on
-    ``pieces[i]`` sub-arcs of Gauss-Legendre, or with the trapezoidal rule on ``pieces[i]``
-    nodes, then (unless full) the chord back to the start on sub-edges of at most ``edge``.
-    What :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
+    ``caps`` rows are ``start x, y, end x, y, sweep, full, trapezoid, anchor x, y`` (those of
+    :func:`clip_to_discs`, the rule and the x-primitives' anchor), cap ``i`` on the circle
+    ``centre[i]``, ``radius[i]`` and adding to row ``owner[i]``: the arc from the start turning
+    by the sweep, on ``pieces[i]`` sub-arcs of Gauss-Legendre, or with the trapezoidal rule on
+    ``pieces[i]`` nodes. What :func:`terracover.partition.arcs.cap_moments` does with
+    ``Gaussian.x_primitives``.
     """
     out = np.zeros((6, k))
     one = np.zeros(1)
     for i in range(len(caps)):
         cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
-        sx, sy_, ex, ey, sweep = caps[i, 0], caps[i, 1], caps[i, 2], caps[i, 3], caps[i, 4]
+        sx, sy_, sweep = caps[i, 0], caps[i, 1], caps[i, 4]
         th0 = math.atan2(sy_ - cy, sx - cx)
         n = pieces[i]
         step = sweep / n
         nodes, weights = (one, one + 1.0) if caps[i, 6] != 0.0 else (u, wu)
         for c in range(comp.shape[0]):
-            sign = _branch(comp, c, cx, cy)
+            sign = _branch(comp, c, caps[i, 7], caps[i, 8])
             w, mux, muy, sig_y, beta, s = (
                 comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
             )  # fmt: skip
@@ -809,8 +816,4 @@ def gaussian_cap_sums(
                     p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
                     for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
                         out[j, row] += g * v
-        if caps[i, 5] == 0.0:
-            dx, dy = sx - ex, sy_ - ey
-            m = max(math.ceil(math.hypot(dx, dy) / edge), 1)
-            _edge_sums(out, row, ex, ey, dx, dy, cx, cy, m, dy / m, u, wu, comp)
     return out

@@ -346,6 +346,11 @@ def ring_moments(
     return _moments_of(sums, k)
 
 
+#: A vertex tag: the edge from this vertex is a chord that stands for a circular arc, whose
+#: integral is added on its own (:mod:`terracover.partition.arcs`); the edge is left out.
+ARC_CHORD = -2
+
+
 def oriented_ring_moments(
     coords: FloatArray,
     rid: IntArray,
@@ -369,7 +374,9 @@ def oriented_ring_moments(
 
     ``tag`` names each vertex's number in ``static`` (``-1``: none): edges that are whole
     edges of those rings reuse the sums kept there (:mod:`terracover.partition.static_edges`);
-    the moments are the same up to rounding.
+    the moments are the same up to rounding. An edge from a vertex tagged :data:`ARC_CHORD`
+    is left out: it stands for a circular arc integrated with the ring's branch elsewhere
+    (:func:`terracover.partition.arcs.cap_moments`).
     """
     order = _positive_int(order, "order")
     edge_len = _edge_length(density, max_edge)
@@ -382,7 +389,8 @@ def oriented_ring_moments(
         first = np.concatenate([[0], cut + 1, [n]])
         u, wu = _gauss_legendre01(order)
         none = np.empty(0, dtype=np.intp)
-        cache: tuple[IntArray, IntArray, FloatArray] = (none, none, np.empty((6, 0)))
+        given = none if tag is None else tag.astype(np.intp)
+        cache: tuple[IntArray, IntArray, FloatArray] = (given, none, np.empty((6, 0)))
         if static is not None and tag is not None and static.n:
             cache = (tag, static.successor, static.table(terms, edge_len, order))
         sums = compiled.gaussian_ring_sums(
@@ -395,7 +403,8 @@ def oriented_ring_moments(
     nxt[last] = first
     ring_first = np.repeat(first, np.diff(np.concatenate([first, [n]])))
     step = coords[nxt] - coords
-    edge = np.flatnonzero(step[:, 1] != 0.0)
+    skip = np.zeros(n, dtype=bool) if tag is None else np.asarray(tag) == ARC_CHORD
+    edge = np.flatnonzero((step[:, 1] != 0.0) & ~skip)
     # Rings renumbered 0..R-1 in order, so that per-ring arrays stay small.
     local = np.cumsum(np.concatenate([[0], (rid[1:] != rid[:-1]).astype(np.intp)]))
     seg_ring = local[edge]
