@@ -2,11 +2,14 @@
 
 The team of :mod:`benchmarks.step` (half rabbits, half turtles, uniform in their accessible
 domains of ``paper-exp2``, fixed seed) runs ``Controller.step`` in closed loop, centralised and
-with each communication radius; the table gives the median time per step (after ``--warmup``
-untimed steps), the median partition time alone, and the mean number of robots each robot
-hears, with the time to find them (``communication_graph``: the k-d tree, built and queried
-from scratch). Everything runs in this process, one row after another, ``--rounds`` times; the table
-gives the median over the rounds.
+with each communication radius, all controllers side by side in this process: each step runs
+every controller once, in an order that rotates from step to step, so that a change of the
+machine's load weighs on all rows alike. The table gives the median time per step (after
+``--warmup`` untimed steps), the median partition time alone (the same partition again, from
+the same positions), their ratios to the centralised ones, and the mean number of robots each
+robot hears, with the time to find them (``communication_graph``: the k-d tree, built and
+queried from scratch, every pair listed). The whole is run ``--rounds`` times; the table gives
+the median over the rounds.
 
 Run: ``python -m benchmarks.communication [--sizes 1000 10000] [--radii 0.05 0.1 0.2]
 [--repeats 10] [--rounds 3]``
@@ -25,34 +28,48 @@ from terracover.control.controller import Controller
 from terracover.partition.limited import communication_graph
 from terracover.scenario.load import load_scenario
 
+Row = tuple[float, float, float, float]  # step, partition, search (ms), mean degree
 
-def run_one(
-    n: int, radius: float | None, repeats: int, warmup: int, seed: int
-) -> tuple[float, float, float, float]:
-    """Median step, partition and neighbour-search times (ms), the graph's mean degree."""
+
+def run_size(
+    n: int, radii: Sequence[float | None], repeats: int, warmup: int, seed: int
+) -> dict[float | None, Row]:
+    """Per radius (``None``: centralised): median step, partition and neighbour-search times
+    (ms) and the graph's mean degree, all controllers stepped side by side."""
     sc = load_scenario(SCENARIO)
-    species, p = random_team(sc.world, n, np.random.default_rng(seed))
-    ctrl = Controller(
-        sc.world, species, p, gain=3.0, filter_config=sc.filter, communication_radius=radius
-    )
-    step, part, search = [], [], []
+    species, start = random_team(sc.world, n, np.random.default_rng(seed))
+    ctrls = {
+        r: Controller(
+            sc.world, species, start, gain=3.0, filter_config=sc.filter, communication_radius=r
+        )
+        for r in radii
+    }
+    p = {r: start.copy() for r in radii}
+    times: dict[float | None, tuple[list[float], list[float], list[float]]] = {
+        r: ([], [], []) for r in radii
+    }
+    keys = list(radii)
     for k in range(warmup + repeats):
-        t0 = time.perf_counter()
-        cmd = ctrl.step(p)
-        t1 = time.perf_counter()
-        ctrl.partitioner(p, ctrl.access)
-        t2 = time.perf_counter()
-        if radius is not None:
-            communication_graph(p, radius)
-        t3 = time.perf_counter()
-        if k >= warmup:
-            step.append(t1 - t0)
-            part.append(t2 - t1)
-            search.append(t3 - t2)
-        p = p + ctrl.dt * cmd.velocity
-    degree = 0.0 if radius is None else len(communication_graph(p, radius)) / n
-    ms = [1e3 * float(np.median(v)) for v in (step, part, search)]
-    return ms[0], ms[1], ms[2], degree
+        for r in keys[k % len(keys) :] + keys[: k % len(keys)]:
+            ctrl = ctrls[r]
+            t0 = time.perf_counter()
+            cmd = ctrl.step(p[r])
+            t1 = time.perf_counter()
+            ctrl.partitioner(p[r], ctrl.access)
+            t2 = time.perf_counter()
+            if r is not None:
+                communication_graph(p[r], r)
+            t3 = time.perf_counter()
+            if k >= warmup:
+                for got, dt in zip(times[r], (t1 - t0, t2 - t1, t3 - t2), strict=True):
+                    got.append(dt)
+            p[r] = p[r] + ctrl.dt * cmd.velocity
+    out: dict[float | None, Row] = {}
+    for r in radii:
+        degree = 0.0 if r is None else len(communication_graph(p[r], r)) / n
+        step, part, search = (1e3 * float(np.median(v)) for v in times[r])
+        out[r] = (step, part, search, degree)
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -64,27 +81,32 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    rows: dict[tuple[int, float | None], list[tuple[float, float, float, float]]] = {}
+    with open("/proc/loadavg", encoding="ascii") as f:
+        print(f"load average at the start: {f.read().strip()}")
+    radii: list[float | None] = [None, *args.radii]
+    rows: dict[tuple[int, float | None], list[Row]] = {}
     for _ in range(args.rounds):
         for n in args.sizes:
-            for r in [None, *args.radii]:
-                got = run_one(n, r, args.repeats, args.warmup, args.seed)
+            for r, got in run_size(n, radii, args.repeats, args.warmup, args.seed).items():
                 rows.setdefault((n, r), []).append(got)
     print(
         "| n | radius (m) | robots heard (mean) | neighbour search (ms) | step (ms) "
-        "| partition (ms) | step / centralised |"
+        "| partition (ms) | step / centralised | partition / centralised |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for n in args.sizes:
-        base = float(np.median([g[0] for g in rows[(n, None)]]))
-        for r in [None, *args.radii]:
+        base_step = float(np.median([g[0] for g in rows[(n, None)]]))
+        base_part = float(np.median([g[1] for g in rows[(n, None)]]))
+        for r in radii:
             got = rows[(n, r)]
-            s = float(np.median([g[0] for g in got]))
-            q = float(np.median([g[1] for g in got]))
-            g = float(np.median([g[2] for g in got]))
+            s, q, g = (float(np.median([row[i] for row in got])) for i in range(3))
             d = got[0][3]
             name = "centralised" if r is None else f"{r:g}"
-            print(f"| {n:,} | {name} | {d:.1f} | {g:.1f} | {s:.1f} | {q:.1f} | {s / base:.2f} |")
+            search = "—" if r is None else f"{g:.1f}"
+            print(
+                f"| {n:,} | {name} | {d:.1f} | {search} | {s:.1f} | {q:.1f} "
+                f"| {s / base_step:.2f} | {q / base_part:.2f} |"
+            )
     with open("/proc/loadavg", encoding="ascii") as f:
         print(f"load average: {f.read().strip()}")
 
