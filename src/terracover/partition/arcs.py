@@ -19,15 +19,34 @@ number around ``x`` is unchanged. Hence the new curves wind exactly once around 
 ``region ∩ D`` and their integrals are the region's cut to the disc, whatever the region's
 shape (convex cells, cells clipped to terrain, with holes).
 
-Each arc is integrated as a *cap*: the arc, then the chord back from its end to its start; the
-polyline keeps the chord from the start to the end, so the chords cancel. A cap's moments are
-Green's theorem on its closed boundary (:func:`cap_moments`): ``∮ F_k dy`` with the density's
-x-primitives ``F_k``, Gauss-Legendre on sub-arcs and sub-chords no longer than the quadrature's
-``max_edge`` (and sub-arcs of at most ``pi / 8``), the same rule the polygon edges get
-(:mod:`terracover.partition.quadrature`). There is no polygonal approximation of the circle:
-against the region cut to the circle as a 20,000-gon (whose own area is short by 1.6e-8), random
-convex polygons, non-convex polygons with holes and discs agree to 1e-7 relative in mass and
-first moment, for a uniform density and a Gaussian (``tests/partition/test_arcs.py``).
+**Integrating the arcs.** The moments are Green's theorem, ``∮ F_k dy`` with the density's
+x-primitives ``F_k`` (:mod:`terracover.partition.quadrature`). The cut polyline keeps, where
+an arc was, the chord from the arc's start to its end; that chord is tagged
+:data:`~terracover.partition.quadrature.ARC_CHORD` and left out of the polyline's integral, and
+the arc is integrated instead (:func:`cap_moments`) on the same branch of the x-primitives as
+its polyline (the one of the polyline's first vertex, its *anchor*), so that the polyline and
+its arcs close up. There is no polygonal approximation of the circle. An arc is cut into
+sub-arcs no longer than the quadrature's ``max_edge`` nor ``pi / 8``, each with Gauss-Legendre
+(the rule of the polygon edges; on ``pi / 8`` it integrates ``cos`` and ``sin`` to rounding).
+
+**Whole circles** (a disc inside its region, the common case at small radii) take the
+periodic trapezoidal rule instead, which converges geometrically on analytic periodic
+integrands (Trefethen and Weideman, "The exponentially convergent trapezoidal rule", SIAM
+Review 2014, Theorem 3.2: error ``<= 4 pi M / (exp(N tau) - 1)`` for an integrand analytic and
+bounded by ``M`` in the strip ``|Im t| < tau``). For a Gaussian mixture the x-primitives are
+entire (Gaussians and ``erfc``), and on ``c + R e^{it}`` with ``R sinh(tau) = ell`` (``ell``
+the smallest conditional or marginal standard deviation over ``1 + |beta|``, ``beta`` the
+regression slope of a component) the arguments leave the real line by at most about one
+standard deviation, so ``M`` stays near the integrand's size on the circle times
+``cosh(tau) ~ ell / R``; :func:`circle_nodes` takes ``N`` with ``N tau >= 46 + 2 ln(1 + ell /
+R)`` (``exp(-46) = 1e-20``), at least 8: 14 nodes for ``R = 0.025`` m on paper-exp2's density,
+against 64 for Gauss-Legendre on sub-arcs of ``pi / 8``. Other densities keep Gauss-Legendre.
+
+**Measured.** Against the region cut to the circle as a 20,000-gon (whose own area is short by
+1.6e-8), random convex polygons, star-shaped polygons with holes and discs agree to 1e-7
+relative in mass and first moment, for a uniform density and a Gaussian; whole circles by the
+trapezoidal rule agree with Gauss-Legendre on 1 mm sub-arcs to 1e-13 for correlated Gaussians
+and radii from 5 mm to 3 m (``tests/partition/test_arcs.py``).
 """
 
 from __future__ import annotations
@@ -306,9 +325,10 @@ def cap_moments(
     edge: float,
     order: int,
 ) -> Moments:
-    """Moments of the caps, summed into ``owner[caps.ring]`` of ``k`` rows (see the module).
+    """Moments of the arcs, summed into ``owner[caps.ring]`` of ``k`` rows (see the module):
+    what they add to their rings, whose chords (``ARC_CHORD``) are left out.
 
-    ``density`` must have x-primitives; ``edge`` is the longest sub-arc / sub-chord (m).
+    ``density`` must have x-primitives; ``edge`` is the longest sub-arc (m).
     """
     sums = np.zeros((6, k))
     m = len(caps.ring)
