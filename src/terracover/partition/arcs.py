@@ -282,7 +282,7 @@ def circle_nodes(radius: FloatArray, density: Density) -> IntArray | None:
     --------
     >>> from terracover.world.density import Gaussian, Uniform
     >>> circle_nodes(np.array([0.025, 0.25, 2.5]), Gaussian([0.0, 0.0], 0.3 * np.eye(2))).tolist()
-    [13, 26, 72]
+    [14, 32, 214]
     >>> circle_nodes(np.array([0.1]), Uniform(1.0)) is None
     True
     """

@@ -43,6 +43,16 @@ polygonal disc). Robots that share a site (within ``MERGE_DISTANCE``) share the 
 smallest radius among them, as the ``grid`` backend does. Who hears whom, for figures and
 counts, is :func:`communication_graph` (a k-d tree, never all pairs).
 
+**Cost.** The step with a radius costs the centralised step plus the cut of the fragments that
+reach beyond their radius (a compiled scan finds them; at 10,000 robots on paper-exp2 a third of
+the cells at ``r = 0.05`` m, 2 % at 0.1 m, none from 0.2 m), where the region integrated is the
+smaller one. The earlier route, a separate per-(robot, atom) numpy pipeline with a k-d tree
+of each robot's nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots
+(profiled: the nearest-neighbour queries, the half-plane clipping of every robot's box and the
+per-job bookkeeping); the centralised pipeline already carries its Delaunay triangulations
+from step to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Readings:
+``benchmarks/README.md``, "Limited communication" (``python -m benchmarks.communication``).
+
 The cells' *polygons* (:attr:`Partition.cells`, for figures and ``owner``) are the fragments
 cut to the disc's inscribed regular polygon with :func:`disc_sides` vertices: the least number
 for which the sagitta ``R (1 - cos(pi / N))`` is at most :data:`DISC_TOLERANCE` ``* R`` (71
