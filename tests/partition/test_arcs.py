@@ -150,6 +150,7 @@ def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
     got = cap_moments(whole, c, r, z, 1, density, 0.05, 4)
     want = cap_moments(fine, c, r, z, 1, density, 1e-3, 4)
     peak = 1.0 / (2.0 * np.pi * sx * sy * np.sqrt(1.0 - rho * rho))
-    tol = 1e-13 * abs(want.mass[0]) + 1e-16 * turns * np.pi * radius**2 * peak
+    # (the reference sums up to 60,000 terms: its own rounding is ~1e-13)
+    tol = 1e-12 * abs(want.mass[0]) + 1e-16 * turns * np.pi * radius**2 * peak
     assert abs(got.mass[0] - want.mass[0]) <= tol
     assert np.abs(got.first[0] - want.first[0]).max() <= tol * (1.0 + 2.0 * np.abs(c).max())

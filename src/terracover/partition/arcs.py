@@ -45,7 +45,7 @@ against 64 for Gauss-Legendre on sub-arcs of ``pi / 8``. Other densities keep Ga
 **Measured.** Against the region cut to the circle as a 20,000-gon (whose own area is short by
 1.6e-8), random convex polygons, star-shaped polygons with holes and discs agree to 1e-7
 relative in mass and first moment, for a uniform density and a Gaussian; whole circles by the
-trapezoidal rule agree with Gauss-Legendre on 1 mm sub-arcs to 1e-13 for correlated Gaussians
+trapezoidal rule agree with Gauss-Legendre on 1 mm sub-arcs to 1e-12 for correlated Gaussians
 and radii from 5 mm to 3 m (``tests/partition/test_arcs.py``).
 """
 
@@ -58,7 +58,7 @@ from terracover.partition import compiled
 from terracover.partition.quadrature import ARC_CHORD, Moments, _gauss_legendre01
 from terracover.world.density import Density
 
-__all__ = ["Caps", "cap_moments", "clip_to_discs"]
+__all__ = ["Caps", "cap_moments", "carried_twins", "circle_nodes", "clip_to_discs", "leaving_rings"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -138,12 +138,55 @@ def _run_sums(values: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArr
     return before - np.repeat(before[first], count), total
 
 
+def leaving_rings(
+    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
+) -> NDArray[np.bool_]:
+    """``(K,)``: which rings (contiguous in ``rid``, numbered in order) have a vertex outside
+    the open disc ``B(centre[r], radius[r])``: the rings :func:`clip_to_discs` changes.
+
+    Examples
+    --------
+    >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> leaving_rings(sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([1.2])).tolist()
+    [True]
+    """
+    first = np.searchsorted(rid, np.arange(len(radius) + 1))
+    if compiled.ENABLED:
+        return compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
+    f = coords - centre[rid]
+    out = np.zeros(len(radius), dtype=bool)
+    out[rid[np.einsum("ij,ij->i", f, f) >= radius[rid] ** 2]] = True
+    return out
+
+
+def carried_twins(
+    twin: IntArray, rid: IntArray, out_rid: IntArray, leaving: NDArray[np.bool_]
+) -> IntArray:
+    """The twin edges (:func:`terracover.partition.compiled.twin_edges`) of rings in order
+    (``rid``) after :func:`clip_to_discs` (``out_rid``): renumbered in the rings it leaves as
+    they were, dropped in and across from those it cut (``leaving``)."""
+    if not leaving.any():
+        return twin
+    k = len(leaving)
+    first = np.searchsorted(rid, np.arange(k))
+    starts = _firsts(out_rid) if len(out_rid) else np.empty(0, dtype=np.intp)
+    out_first = np.zeros(k, dtype=np.intp)
+    out_first[out_rid[starts]] = starts
+    shift = out_first - first
+    ok = np.flatnonzero((twin >= 0) & ~leaving[rid])
+    ok = ok[~leaving[rid[twin[ok]]]]
+    out = np.full(len(out_rid), -1, dtype=np.intp)
+    out[ok + shift[rid[ok]]] = twin[ok] + shift[rid[twin[ok]]]
+    return out
+
+
 def clip_to_discs(
     coords: FloatArray,
     rid: IntArray,
     centre: FloatArray,
     radius: FloatArray,
     tag: IntArray | None = None,
+    leaving: NDArray[np.bool_] | None = None,
 ) -> tuple[FloatArray, IntArray, IntArray, Caps]:
     """Closed polylines cut to their discs ``B(centre[r], radius[r])`` (see the module).
 
@@ -155,6 +198,8 @@ def clip_to_discs(
         ``(K, 2)`` and ``(K,)``, indexed by ``rid``; ``radius`` ``inf``: no disc.
     tag
         Optional ``(n,)`` integers, one per vertex (default: its index).
+    leaving
+        Optional: :func:`leaving_rings`, if known.
 
     Returns
     -------
@@ -182,7 +227,8 @@ def clip_to_discs(
     if compiled.ENABLED and (n < 2 or bool((rid[1:] >= rid[:-1]).all())):
         # Rings numbered in order: the compiled loop takes those that leave their discs.
         first = np.searchsorted(rid, np.arange(len(radius) + 1))
-        leaving = compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
+        if leaving is None:
+            leaving = compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
         if not leaving.any():
             return coords, rid, tag, Caps.none()
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(

@@ -13,7 +13,15 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
   :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
 * :func:`fans`: each site's triangles in order around it (what
-  :func:`terracover.partition.voronoi.fans` does by pointer jumping).
+  :func:`terracover.partition.voronoi.fans` does by pointer jumping);
+* :func:`cells_in_order` and :func:`bisectors`: a carried-over triangulation's circumcentres
+  and Voronoi rings in the caller's order, and the rings' edges' bisectors (what
+  :func:`terracover.partition.voronoi.circumcentres` and
+  :meth:`terracover.partition.voronoi.Rings.half_planes` do with a dozen temporaries each);
+* :func:`ring_bounds` and :func:`take_rings`: rings' boxes, and a subset of rings (what
+  :class:`terracover.partition.voronoi.Rings` does with ``reduceat`` and fancy indexing);
+* :func:`twin_edges`: which edges two cells share, so that :func:`gaussian_ring_sums` sums
+  each once.
 
 Loops that are sequential by nature (the edge flips of :mod:`terracover.partition.kinetic`)
 are written once, compiled with :data:`jit` and called through :func:`run`, which interprets
@@ -38,6 +46,8 @@ from numpy.typing import NDArray
 
 __all__ = [
     "ENABLED",
+    "bisectors",
+    "cells_in_order",
     "classify",
     "clip_rings",
     "clip_to_discs",
@@ -47,8 +57,11 @@ __all__ = [
     "gaussian_ring_sums",
     "jit",
     "near",
+    "ring_bounds",
     "rings_leaving",
     "run",
+    "take_rings",
+    "twin_edges",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -77,6 +90,10 @@ def run(kernel: Any, *args: Any) -> Any:
     """``kernel(*args)``: compiled if :data:`ENABLED`, else its Python source, interpreted."""
     return (kernel if ENABLED else getattr(kernel, "py_func", kernel))(*args)
 
+
+#: A node is outside a half-plane ``n . q <= c`` where its box's nearest corner is beyond it by
+#: more than this fraction of ``1 + |c|``: far above the rounding of the clip's own test.
+_PLANE_SLACK = 1e-12
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
@@ -217,6 +234,7 @@ def gaussian_ring_sums(
     tag: IntArray,
     succ: IntArray,
     table: FloatArray,
+    twin: IntArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -232,11 +250,23 @@ def gaussian_ring_sums(
     the ``+`` branch) are column ``(e * C + c) * 2 + b`` of ``table`` (``(6, E * C * 2)``),
     computed the first time they are needed (NaN until then) and kept. With ``succ`` empty
     every edge is summed.
+
+    Edges shared by two rings are summed once: ``twin[i]`` (``-1``: none; empty: none at all)
+    is the vertex whose edge is vertex ``i``'s edge run backwards (two Voronoi cells' common
+    edge), in another ring. The first of the two sums it, per component, and the second ring
+    takes the negative where it uses the same branch of the x-primitive (else it sums its own).
     """
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
     cache = len(succ) > 0
     tagged = len(tag) > 0
+    twins = len(twin) > 0
+    ring_of = np.empty(len(coords) if twins else 0, dtype=np.intp)
+    if twins:
+        for r in range(len(first) - 1):
+            for i in range(first[r], first[r + 1]):
+                ring_of[i] = r
+    one = np.zeros((6, 1))
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
         ax, ay = coords[lo, 0], coords[lo, 1]
@@ -251,6 +281,31 @@ def gaussian_ring_sums(
                 continue
             n = max(math.ceil(math.hypot(dx, dy) / max_edge), 1)
             x0, y0 = coords[i, 0], coords[i, 1]
+            t = twin[i] if twins else -1
+            if t >= 0:
+                if t < i:
+                    continue  # summed with its twin, or below when the branches differ
+                tr = ring_of[t]
+                tx, ty = coords[first[tr], 0], coords[first[tr], 1]
+                for c in range(n_comp):
+                    sign = _branch(comp, c, ax, ay)
+                    for row in range(6):
+                        one[row, 0] = 0.0
+                    _component_sums(one, 0, x0, y0, dx, dy, n, dy / n, u, wu, comp, c, sign)
+                    for row in range(6):
+                        out[row, own] += one[row, 0]
+                    if _branch(comp, c, tx, ty) == sign:
+                        for row in range(6):
+                            out[row, ring_owner[tr]] -= one[row, 0]
+                    else:  # the twin's ring takes the other branch: its own sum
+                        t1 = t + 1 if t + 1 < first[tr + 1] else first[tr]
+                        tdx = coords[t1, 0] - coords[t, 0]
+                        tdy = coords[t1, 1] - coords[t, 1]
+                        _component_sums(
+                            out, ring_owner[tr], coords[t, 0], coords[t, 1], tdx, tdy, n,
+                            tdy / n, u, wu, comp, c, -sign,
+                        )  # fmt: skip
+                continue
             e = tag[i] if cache else -1
             if e < 0 or tag[j] < 0 or succ[e] != tag[j]:
                 _edge_sums(out, own, x0, y0, dx, dy, ax, ay, n, dy / n, u, wu, comp)
@@ -424,8 +479,13 @@ def _near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
+    plane_lo: IntArray,
+    plane_n: IntArray,
+    normal: FloatArray,
+    offset: FloatArray,
 ) -> tuple[FloatArray, IntArray, IntArray, IntArray]:  # pragma: no cover - compiled
     top = len(off) - 2
+    planes = len(plane_n) > 0
     cap = 1024
     out = np.empty((cap, 2))
     rid = np.empty(cap, dtype=np.intp)
@@ -448,6 +508,14 @@ def _near(
             d = stack_d[sp]
             g = off[d] + stack_i[sp]
             beyond = nbox[g, 2] < bx0 or nbox[g, 0] > bx1 or nbox[g, 3] < by0 or nbox[g, 1] > by1
+            if planes and not beyond:
+                for h in range(plane_lo[b], plane_lo[b] + plane_n[b]):
+                    nx, ny, c = normal[h, 0], normal[h, 1], offset[h]
+                    low = nx * (nbox[g, 0] if nx > 0.0 else nbox[g, 2])
+                    low += ny * (nbox[g, 1] if ny > 0.0 else nbox[g, 3])
+                    if low > c + _PLANE_SLACK * (1.0 + abs(c)):
+                        beyond = True  # the node's box lies wholly outside this half-plane
+                        break
             if beyond and d >= ring_level:
                 continue  # whole rings beyond one side: nothing of the box inside them
             v0, v1 = lo[g], hi[g]
@@ -503,15 +571,31 @@ def near(
     ring: IntArray,
     coords: FloatArray,
     boxes: FloatArray,
+    planes: tuple[IntArray, IntArray, FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
     """:meth:`terracover.partition.ringtree.RingTree.near_vertices` as one walk per box,
     depth first.
 
     ``levels`` are the tree's levels laid end to end (``off[d]`` the first node of level
-    ``d``; each node's vertex range, box, first child and child count).
+    ``d``; each node's vertex range, box, first child and child count). ``planes``: each box's
+    convex region as half-planes ``normal . q <= offset`` (box ``b``'s are ``plane_lo[b] ..
+    plane_lo[b] + plane_n[b] - 1``); a node whose box lies wholly outside one of them is
+    treated as a node beyond a side of the box (see the ringtree module).
     """
+    none = np.empty(0, dtype=np.intp)
+    lo, n, normal, offset = (
+        (none, none, np.empty((0, 2)), np.empty(0)) if planes is None else planes
+    )
     out: tuple[FloatArray, IntArray, IntArray, IntArray] = _near(
-        *levels, ring_level, ring, coords, np.ascontiguousarray(boxes, dtype=np.float64)
+        *levels,
+        ring_level,
+        ring,
+        coords,
+        np.ascontiguousarray(boxes, dtype=np.float64),
+        lo,
+        n,
+        normal,
+        offset,
     )
     return out
 
@@ -561,6 +645,192 @@ def fans(simp: IntArray, nbr: IntArray, k: int) -> tuple[IntArray, IntArray, Int
     """:func:`terracover.partition.voronoi.fans` as one walk around each site."""
     ok, start, fan_tri, other = _fans(simp, nbr, k)
     return (start, fan_tri, other) if ok else None
+
+
+@_jit
+def _cells_in_order(
+    pts: FloatArray,
+    simp: IntArray,
+    start: IntArray,
+    fan_tri: IntArray,
+    other: IntArray,
+    local: IntArray,
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:  # pragma: no cover - compiled
+    m = len(simp)
+    centres = np.empty((m, 2))
+    for t in range(m):
+        a, b, c = simp[t, 0], simp[t, 1], simp[t, 2]
+        ax, ay = pts[a, 0], pts[a, 1]
+        bax, bay = pts[b, 0] - ax, pts[b, 1] - ay
+        cax, cay = pts[c, 0] - ax, pts[c, 1] - ay
+        inv = 0.5 / (bax * cay - bay * cax)
+        bb = bax**2 + bay**2
+        cc = cax**2 + cay**2
+        centres[t, 0] = ax + (cay * bb - bay * cc) * inv
+        centres[t, 1] = ay + (bax * cc - cax * bb) * inv
+    k = len(local)
+    label = np.empty(len(pts), dtype=np.intp)
+    for j in range(k, len(pts)):
+        label[j] = j
+    ring_start = np.empty(k + 1, dtype=np.intp)
+    ring_start[0] = 0
+    for i in range(k):
+        label[local[i]] = i
+        ring_start[i + 1] = ring_start[i] + start[local[i] + 1] - start[local[i]]
+    coords = np.empty((ring_start[k], 2))
+    across = np.empty(ring_start[k], dtype=np.intp)
+    for i in range(k):
+        s = start[local[i]]
+        for e in range(ring_start[i + 1] - ring_start[i]):
+            t = fan_tri[s + e]
+            coords[ring_start[i] + e, 0] = centres[t, 0]
+            coords[ring_start[i] + e, 1] = centres[t, 1]
+            across[ring_start[i] + e] = label[other[s + e]]
+    return centres, coords, ring_start, across
+
+
+def cells_in_order(
+    pts: FloatArray,
+    simp: IntArray,
+    start: IntArray,
+    fan_tri: IntArray,
+    other: IntArray,
+    local: IntArray,
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:
+    """:func:`terracover.partition.voronoi.circumcentres` of the triangles and the Voronoi
+    rings in the caller's order (what ``kinetic._in_order`` does), in one pass.
+
+    Site ``i`` of the caller is site ``local[i]`` of the triangulation (``pts`` its sites then
+    its guards; ``start, fan_tri, other`` its fans). Returns the triangles' circumcentres and
+    the rings' ``coords, start`` and, for each vertex, the caller's number of the site across
+    the edge that leaves it (guards keep theirs).
+    """
+    out: tuple[FloatArray, FloatArray, IntArray, IntArray] = _cells_in_order(
+        pts, simp, start, fan_tri, other, local
+    )
+    return out
+
+
+@_jit
+def _bisectors(
+    points: FloatArray, start: IntArray, other: IntArray, cells: IntArray
+) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
+    size = 0
+    for i in cells:
+        size += start[i + 1] - start[i]
+    normal = np.empty((size, 2))
+    offset = np.empty(size)
+    at = 0
+    for i in cells:
+        ox, oy = points[i, 0], points[i, 1]
+        for e in range(start[i], start[i + 1]):
+            fx, fy = points[other[e], 0], points[other[e], 1]
+            dx, dy = fx - ox, fy - oy
+            h = math.hypot(dx, dy)
+            dx, dy = dx / h, dy / h
+            normal[at, 0], normal[at, 1] = dx, dy
+            offset[at] = dx * (0.5 * (ox + fx)) + dy * (0.5 * (oy + fy))
+            at += 1
+    return normal, offset
+
+
+def bisectors(
+    points: FloatArray, start: IntArray, other: IntArray, cells: IntArray
+) -> tuple[FloatArray, FloatArray]:
+    """:meth:`terracover.partition.voronoi.Rings.half_planes` of the rings ``cells`` as one
+    loop over their edges, laid end to end in that order (ring ``i``'s site is ``points[i]``,
+    its edge ``e`` lies on the bisector with ``points[other[e]]``)."""
+    out: tuple[FloatArray, FloatArray] = _bisectors(
+        points, start, other, np.ascontiguousarray(cells, dtype=np.intp)
+    )
+    return out
+
+
+@_jit
+def _ring_bounds(coords: FloatArray, start: IntArray) -> FloatArray:  # pragma: no cover
+    out = np.empty((len(start) - 1, 4))
+    for i in range(len(start) - 1):
+        if start[i + 1] == start[i]:
+            out[i, :] = np.nan  # no vertex: nothing is known of the ring
+            continue
+        x0 = x1 = coords[start[i], 0]
+        y0 = y1 = coords[start[i], 1]
+        for v in range(start[i] + 1, start[i + 1]):
+            x, y = coords[v, 0], coords[v, 1]
+            x0, x1 = min(x0, x), max(x1, x)
+            y0, y1 = min(y0, y), max(y1, y)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, y0, x1, y1
+    return out
+
+
+def ring_bounds(coords: FloatArray, start: IntArray) -> FloatArray:
+    """:attr:`terracover.partition.voronoi.Rings.bounds` as one loop: ``xmin, ymin, xmax,
+    ymax`` of each ring (NaN for a ring without vertices)."""
+    out: FloatArray = _ring_bounds(coords, start)
+    return out
+
+
+@_jit
+def _take_rings(
+    coords: FloatArray, start: IntArray, index: IntArray
+) -> tuple[FloatArray, IntArray]:  # pragma: no cover - compiled
+    out_start = np.empty(len(index) + 1, dtype=np.intp)
+    out_start[0] = 0
+    for i in range(len(index)):
+        out_start[i + 1] = out_start[i] + start[index[i] + 1] - start[index[i]]
+    out = np.empty((out_start[-1], 2))
+    for i in range(len(index)):
+        s = start[index[i]]
+        for v in range(out_start[i + 1] - out_start[i]):
+            out[out_start[i] + v, 0] = coords[s + v, 0]
+            out[out_start[i] + v, 1] = coords[s + v, 1]
+    return out, out_start
+
+
+def take_rings(coords: FloatArray, start: IntArray, index: IntArray) -> tuple[FloatArray, IntArray]:
+    """:meth:`terracover.partition.voronoi.Rings.subset` as one loop: the rings ``index``'
+    ``coords, start``."""
+    out: tuple[FloatArray, IntArray] = _take_rings(coords, start, index)
+    return out
+
+
+@_jit
+def _twin_edges(
+    start: IntArray, other: IntArray, rings: IntArray
+) -> IntArray:  # pragma: no cover - compiled
+    k = len(start) - 1
+    pos = np.full(k, -1, dtype=np.intp)
+    sub = np.empty(len(rings) + 1, dtype=np.intp)
+    sub[0] = 0
+    for a in range(len(rings)):
+        pos[rings[a]] = a
+        sub[a + 1] = sub[a] + start[rings[a] + 1] - start[rings[a]]
+    twin = np.full(sub[-1], -1, dtype=np.intp)
+    for a in range(len(rings)):
+        i = rings[a]
+        for s in range(start[i], start[i + 1]):
+            j = other[s]
+            if j >= k or pos[j] < 0:
+                continue  # a guard, or a cell not among these rings
+            for s2 in range(start[j], start[j + 1]):
+                if other[s2] == i:
+                    twin[sub[a] + s - start[i]] = sub[pos[j]] + s2 - start[j]
+                    break
+    return twin
+
+
+def twin_edges(start: IntArray, other: IntArray, rings: IntArray) -> IntArray:
+    """For the rings ``rings`` of Voronoi cells laid end to end (as
+    :meth:`~terracover.partition.voronoi.Rings.subset` lays them), each vertex's *twin*: the
+    vertex whose edge is its edge run backwards, in the ring of the cell across it, where that
+    cell is among ``rings`` too (``-1`` otherwise).
+
+    ``start`` and ``other`` are the diagram's (:class:`~terracover.partition.voronoi.Rings`):
+    the edge leaving slot ``s`` of cell ``i`` is dual to the Delaunay edge from ``i`` to
+    ``other[s]``, and the cells around a Delaunay edge run it in opposite directions.
+    """
+    out: IntArray = _twin_edges(start, other, np.ascontiguousarray(rings, dtype=np.intp))
+    return out
 
 
 @_jit

@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
+from terracover.partition import compiled
 from terracover.partition.base import (
     Partition,
     Partitioner,
@@ -493,7 +494,11 @@ class ExactPartitioner(Partitioner):
         mixed = np.flatnonzero(status == MIXED)
         out.inside = inside
         if len(inside):
-            batch.inside.append((out, inside, rings.subset(which[inside])))
+            cells = which[inside]
+            twin = None
+            if compiled.ENABLED and rings.other is not None:  # edges two inside cells share
+                twin = compiled.twin_edges(rings.start, rings.other, cells)
+            batch.inside.append((out, inside, rings.subset(cells), twin))
         if len(mixed):
             out.mixed = mixed
             out.piece = index.geometry
@@ -653,18 +658,12 @@ def _clip_job(
     """The piece's rings near each of ``cells`` (in ``bounds``, a box holding what is
     integrated of each), and the cells' bisectors to clip them by (the piece's vertices
     numbered from ``first`` in the partitioner's static edges)."""
-    coords, rid, cell, vertex = index.tree.near_vertices(bounds)
-    normal, offset = rings.half_planes()
+    normal, offset = rings.half_planes(cells)  # these cells' only, laid end to end
+    n = rings.counts[cells]
+    lo = np.cumsum(n) - n
+    coords, rid, cell, vertex = index.tree.near_vertices(bounds, (lo, n, normal, offset))
     return _ClipJob(
-        coords,
-        vertex + first,
-        rid,
-        cell,
-        rings.start[cells][cell],
-        rings.counts[cells][cell],
-        normal,
-        offset,
-        bounds[cell],
+        coords, vertex + first, rid, cell, lo[cell], n[cell], normal, offset, bounds[cell]
     )
 
 
@@ -688,7 +687,9 @@ class _Batch:
     """What all pieces of one partition need integrated: done in one call per method."""
 
     known: list[tuple[_PieceCells, NDArray[np.intp], Moments]] = field(default_factory=list)
-    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings]] = field(default_factory=list)
+    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings, NDArray[np.intp] | None]] = field(
+        default_factory=list
+    )
     cut: list[tuple[_PieceCells, NDArray[np.intp], NDArray[np.object_]]] = field(
         default_factory=list
     )
@@ -726,14 +727,18 @@ class _Batch:
         lines: list[
             tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
         ] = []
+        # the inside cells' rings' twin edges (laid first: where each starts, its twins)
+        twins: list[tuple[int, NDArray[np.intp] | None]] = []
         if self.inside:
-            at = np.concatenate([p.offset + idx for p, idx, _ in self.inside])
-            rings = [r for _, _, r in self.inside]
+            at = np.concatenate([p.offset + idx for p, idx, _, _ in self.inside])
+            rings = [r for _, _, r, _ in self.inside]
             counts = np.concatenate([r.counts for r in rings])
             coords = np.concatenate([r.coords for r in rings])
             if green:
                 rid = np.repeat(np.arange(len(counts)), counts)
                 lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
+                base = np.cumsum([0] + [len(r.coords) for r in rings[:-1]])
+                twins = [(int(b), t) for b, (*_, t) in zip(base, self.inside, strict=True)]
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -775,9 +780,16 @@ class _Batch:
             lines.append((clipped, crid, cat["owner"], ctag))
         if lines:
             ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
+            coords = np.concatenate([line[0] for line in lines])
+            twin = None
+            if any(t is not None for _, t in twins):
+                twin = np.full(len(coords), -1, dtype=np.intp)  # the clipped rings have none
+                for b, t in twins:
+                    if t is not None:
+                        twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
             integrate = oriented_ring_moments if discs is None else discs.ring_moments
             m = integrate(
-                np.concatenate([line[0] for line in lines]),
+                coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
                 np.concatenate([line[2] for line in lines]),
                 k,
@@ -786,6 +798,7 @@ class _Batch:
                 order=order,
                 tag=np.concatenate([line[3] for line in lines]),
                 static=static,
+                twin=twin,
             )
             mass += m.mass
             first += m.first

@@ -72,7 +72,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from terracover.errors import ArgumentError
-from terracover.partition.arcs import cap_moments, clip_to_discs
+from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs, leaving_rings
 from terracover.partition.base import Partition, Partitioner
 from terracover.partition.quadrature import (
     Moments,
@@ -261,14 +261,27 @@ class Discs:
         order: int = 4,
         tag: IntArray | None = None,
         static: StaticEdges | None = None,
+        twin: IntArray | None = None,
     ) -> Moments:
         """:func:`~terracover.partition.quadrature.oriented_ring_moments` of the closed
-        polylines cut to their fragments' discs (ring ``r`` of fragment ``owner[r]`` of the
-        ``k`` fragments)."""
+        polylines cut to their fragments' discs (ring ``r``, numbered in order, of fragment
+        ``owner[r]`` of the ``k`` fragments); twin edges are kept where no ring was cut."""
         centre, radius = self.centre[owner], self.radius[owner]
-        coords, rid, tag, caps = clip_to_discs(coords, rid, centre, radius, tag)
+        leaving = leaving_rings(coords, rid, centre, radius)
+        out, out_rid, tag, caps = clip_to_discs(coords, rid, centre, radius, tag, leaving)
+        if twin is not None:
+            twin = carried_twins(twin, rid, out_rid, leaving)
         m = oriented_ring_moments(
-            coords, rid, owner, k, density, max_edge=max_edge, order=order, tag=tag, static=static
+            out,
+            out_rid,
+            owner,
+            k,
+            density,
+            max_edge=max_edge,
+            order=order,
+            tag=tag,
+            static=static,
+            twin=twin,
         )
         if not len(caps.ring):
             return m
