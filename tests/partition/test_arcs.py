@@ -154,3 +154,35 @@ def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
     tol = 1e-12 * abs(want.mass[0]) + 1e-16 * turns * np.pi * radius**2 * peak
     assert abs(got.mass[0] - want.mass[0]) <= tol
     assert np.abs(got.first[0] - want.first[0]).max() <= tol * (1.0 + 2.0 * np.abs(c).max())
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.floats(0.005, 3.0),
+    st.floats(0.05, 1.0),
+    st.floats(-0.9, 0.9),
+    st.floats(-12.0, 12.0),
+)
+def test_arcs_take_their_rule_to_rounding(
+    seed: int, radius: float, sigma: float, rho: float, sweep: float
+) -> None:
+    # Arcs of any turn, on the rule the partition takes (Gauss-Legendre of 4 points on pi / 8,
+    # or of 8 on pi / 2, sub-arcs of at most 5 cm), against 4 points on 1 mm sub-arcs.
+    rng = np.random.default_rng(seed)
+    sx, sy = sigma * rng.uniform(0.5, 2.0, 2)
+    density = Gaussian(rng.uniform(-1, 1, 2), [[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]])
+    c = rng.uniform(-1.5, 1.5, (1, 2))
+    r = np.array([radius])
+    t0 = rng.uniform(0.0, 2.0 * np.pi)
+    on = c + radius * np.array([[np.cos(t0), np.sin(t0)]])
+    arc = Caps(on, on, np.array([0]), np.array([False]), np.array([sweep]), c + 0.3)
+    z = np.array([0])
+    got = cap_moments(arc, c, r, z, 1, density, 0.05, 4)
+    want = cap_moments(arc, c, r, z, 1, density, 1e-3, 4)
+    # An open arc's integral cancels: rounding goes with the integrand's size along it (the
+    # x-primitives are at most the marginal density, times the moments' x and y).
+    peak = 1.0 / (np.sqrt(2.0 * np.pi) * min(sx, sy))
+    size = abs(sweep) * radius * peak * (1.0 + np.abs(c).max() + radius) ** 2
+    assert abs(got.mass[0] - want.mass[0]) <= 1e-13 * size
+    assert np.abs(got.first[0] - want.first[0]).max() <= 1e-13 * size

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from terracover import Controller, load_scenario
 from terracover.partition import compiled
-from terracover.partition.arcs import cap_moments, clip_to_discs
+from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs
 from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import _in_order
 from terracover.partition.limited import polygon_rings
@@ -353,3 +353,32 @@ def test_the_compiled_caps_integrate_as_the_numpy_caps(seed: int, edge: float) -
     np.testing.assert_allclose(got.mass, want.mass, rtol=1e-11, atol=1e-14)
     np.testing.assert_allclose(got.first, want.first, rtol=1e-11, atol=1e-14)
     np.testing.assert_allclose(got.second, want.second, rtol=1e-11, atol=1e-14)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_the_compiled_twins_carried_through_a_cut_are_the_numpy_ones(
+    seed: int, kept_first: bool
+) -> None:
+    # Rings in order, twins in pairs across rings; the cut keeps the rings that stay in their
+    # discs as they were (in order, or first as the numpy cut lays them) and changes the rest.
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 12))
+    size = rng.integers(3, 8, k)
+    rid = np.repeat(np.arange(k), size).astype(np.intp)
+    twin = np.full(len(rid), -1, dtype=np.intp)
+    free = rng.permutation(len(rid))
+    for a, b in zip(free[0::2][:4], free[1::2][:4], strict=False):
+        if rid[a] != rid[b]:
+            twin[a], twin[b] = b, a
+    leaving = rng.random(k) < 0.4
+    out_size = np.where(leaving, rng.integers(0, 9, k), size)
+    order = np.argsort(leaving, kind="stable") if kept_first else np.arange(k)
+    out_rid = np.repeat(order, out_size[order]).astype(np.intp)
+    got = carried_twins(twin, rid, out_rid, leaving)
+    with numpy_only():
+        want = carried_twins(twin, rid, out_rid, leaving)
+    np.testing.assert_array_equal(got, want)
+    # Each kept pair still names each other, on the same points.
+    kept = np.flatnonzero(got >= 0)
+    np.testing.assert_array_equal(got[got[kept]], kept)

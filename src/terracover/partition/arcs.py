@@ -167,6 +167,9 @@ def carried_twins(
     they were, dropped in and across from those it cut (``leaving``)."""
     if not leaving.any():
         return twin
+    if compiled.ENABLED:
+        out: IntArray = compiled.carried_twins(twin.astype(np.intp), rid, out_rid, leaving)
+        return out
     k = len(leaving)
     first = np.searchsorted(rid, np.arange(k))
     starts = _firsts(out_rid) if len(out_rid) else np.empty(0, dtype=np.intp)
@@ -175,9 +178,9 @@ def carried_twins(
     shift = out_first - first
     ok = np.flatnonzero((twin >= 0) & ~leaving[rid])
     ok = ok[~leaving[rid[twin[ok]]]]
-    out = np.full(len(out_rid), -1, dtype=np.intp)
-    out[ok + shift[rid[ok]]] = twin[ok] + shift[rid[twin[ok]]]
-    return out
+    kept = np.full(len(out_rid), -1, dtype=np.intp)
+    kept[ok + shift[rid[ok]]] = twin[ok] + shift[rid[twin[ok]]]
+    return kept
 
 
 def clip_to_discs(
@@ -343,22 +346,43 @@ def circle_nodes(radius: FloatArray, density: Density) -> IntArray | None:
     return np.maximum(np.ceil(need), _CIRCLE_MIN).astype(np.intp)
 
 
+#: The rules of the arcs (see :func:`_cap_pieces`).
+_GAUSS, _GAUSS_HIGH, _TRAPEZOID = 0, 1, 2
+
+#: Longest sub-arc (rad) of the higher Gauss-Legendre rule (twice the points).
+_MAX_ANGLE_HIGH = np.pi / 2
+
+
 def _cap_pieces(
     caps: Caps, R: FloatArray, density: Density, edge: float
-) -> tuple[IntArray, NDArray[np.bool_]]:
-    """Per cap: the sub-arcs of Gauss-Legendre (no longer than ``edge`` nor ``_MAX_ANGLE``),
-    or for whole circles of a Gaussian mixture the trapezoidal rule's nodes per turn, and
-    which caps take the trapezoidal rule."""
-    pieces = np.ceil(np.abs(caps.sweep) * np.maximum(R / edge, 1.0 / _MAX_ANGLE))
-    pieces = np.maximum(pieces, 1).astype(np.intp)
-    trapezoid = caps.full.copy()
-    nodes = circle_nodes(R[trapezoid], density) if trapezoid.any() else None
-    if nodes is None:
-        trapezoid[:] = False
-    else:
-        turns = np.rint(np.abs(caps.sweep[trapezoid]) / (2.0 * np.pi)).astype(np.intp)
-        pieces[trapezoid] = nodes * np.maximum(turns, 1)
-    return pieces, trapezoid
+) -> tuple[IntArray, NDArray[np.int8]]:
+    """Per arc, its rule and its pieces: Gauss-Legendre of ``order`` points on sub-arcs no
+    longer than ``edge`` nor ``_MAX_ANGLE``, or, where that takes fewer points, of twice the
+    points on sub-arcs no longer than ``edge`` nor ``_MAX_ANGLE_HIGH`` (as accurate on each
+    count: 8 points on ``pi / 2`` integrate ``cos`` to 4e-21); for whole circles of a Gaussian
+    mixture, the trapezoidal rule's nodes."""
+    turn = np.abs(caps.sweep)
+    low = np.maximum(np.ceil(turn * np.maximum(R / edge, 1.0 / _MAX_ANGLE)), 1).astype(np.intp)
+    high = np.maximum(np.ceil(turn * np.maximum(R / edge, 1.0 / _MAX_ANGLE_HIGH)), 1)
+    high = high.astype(np.intp)
+    rule = np.where(2 * high < low, _GAUSS_HIGH, _GAUSS).astype(np.int8)
+    pieces = np.where(rule == _GAUSS_HIGH, high, low)
+    whole = np.flatnonzero(caps.full)
+    nodes = circle_nodes(R[whole], density) if len(whole) else None
+    if nodes is not None:
+        turns = np.rint(turn[whole] / (2.0 * np.pi)).astype(np.intp)
+        pieces[whole] = nodes * np.maximum(turns, 1)
+        rule[whole] = _TRAPEZOID
+    return pieces, rule
+
+
+def _rules(order: int) -> tuple[FloatArray, FloatArray, IntArray]:
+    """The rules' nodes and weights on ``[0, 1]``, ``(3, 2 order)`` padded, and their counts."""
+    nodes, weights = np.zeros((3, 2 * order)), np.zeros((3, 2 * order))
+    nodes[0, :order], weights[0, :order] = _gauss_legendre01(order)
+    nodes[1], weights[1] = _gauss_legendre01(2 * order)
+    weights[2, 0] = 1.0
+    return nodes, weights, np.array([order, 2 * order, 1], dtype=np.intp)
 
 
 def cap_moments(
@@ -379,12 +403,12 @@ def cap_moments(
     sums = np.zeros((6, k))
     m = len(caps.ring)
     terms = density.kernel_terms() if compiled.ENABLED and m else None
+    nodes, weights, count = _rules(order)
     if terms is not None:
-        u, wu = _gauss_legendre01(order)
         R = np.ascontiguousarray(radius[caps.ring], dtype=np.float64)
-        pieces, trapezoid = _cap_pieces(caps, R, density, edge)
+        pieces, rule = _cap_pieces(caps, R, density, edge)
         anchor = centre[caps.ring] if caps.anchor is None else caps.anchor
-        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full, trapezoid, anchor])
+        rows = np.column_stack([caps.start, caps.end, caps.sweep, caps.full, rule, anchor])
         sums = compiled.gaussian_cap_sums(
             np.ascontiguousarray(rows, dtype=np.float64),
             np.ascontiguousarray(centre[caps.ring]),
@@ -392,26 +416,24 @@ def cap_moments(
             owner[caps.ring].astype(np.intp),
             pieces,
             k,
-            u,
-            wu,
+            nodes,
+            weights,
+            count,
             terms,
         )
     elif m:
-        u, w = np.polynomial.legendre.leggauss(order)
-        u, w = 0.5 * (u + 1.0), 0.5 * w
         c, R = centre[caps.ring], radius[caps.ring]
         th0 = np.arctan2(caps.start[:, 1] - c[:, 1], caps.start[:, 0] - c[:, 0])
         sweep = caps.sweep
         row = owner[caps.ring]
-        # The arc, counter-clockwise: q = c + R (cos t, sin t), dy = R cos t dt; Gauss-Legendre
-        # on sub-arcs, or the trapezoidal rule (one node per piece) on a whole circle.
-        pieces, trapezoid = _cap_pieces(caps, R, density, edge)
-        per = np.where(trapezoid, 1, order)
+        # The arc, counter-clockwise: q = c + R (cos t, sin t), dy = R cos t dt, each piece with
+        # its rule's nodes (the trapezoidal rule: one node per piece).
+        pieces, rule = _cap_pieces(caps, R, density, edge)
+        per = count[rule]
         cap = np.repeat(np.arange(m), pieces * per)
         j = np.repeat(_within(pieces), per[np.repeat(np.arange(m), pieces)])
         node = _within(np.repeat(per, pieces))
-        uu = np.where(trapezoid[cap], 0.0, u[np.minimum(node, order - 1)])
-        ww = np.where(trapezoid[cap], 1.0, w[np.minimum(node, order - 1)])
+        uu, ww = nodes[rule[cap], node], weights[rule[cap], node]
         t = th0[cap] + sweep[cap] * (j + uu) / pieces[cap]
         x = c[cap, 0] + R[cap] * np.cos(t)
         y = c[cap, 1] + R[cap] * np.sin(t)

@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 __all__ = [
     "ENABLED",
     "bisectors",
+    "carried_twins",
     "cells_in_order",
     "classify",
     "clip_rings",
@@ -912,6 +913,30 @@ def rings_leaving(
 
 
 @_jit
+def carried_twins(
+    twin: IntArray, rid: IntArray, out_rid: IntArray, leaving: NDArray[np.bool_]
+) -> IntArray:  # pragma: no cover - compiled
+    """What :func:`terracover.partition.arcs.carried_twins` does, in one pass each way."""
+    k = len(leaving)
+    first = np.full(k, -1, dtype=np.intp)
+    out_first = np.full(k, -1, dtype=np.intp)
+    for i in range(len(rid) - 1, -1, -1):
+        first[rid[i]] = i
+    for i in range(len(out_rid) - 1, -1, -1):
+        out_first[out_rid[i]] = i
+    out = np.full(len(out_rid), -1, dtype=np.intp)
+    for i in range(len(twin)):
+        t = twin[i]
+        if t < 0:
+            continue
+        r, rt = rid[i], rid[t]
+        if leaving[r] or leaving[rt]:
+            continue
+        out[i + out_first[r] - first[r]] = t + out_first[rt] - first[rt]
+    return out
+
+
+@_jit
 def _clip_to_discs(
     xy: FloatArray,
     tag: IntArray,
@@ -1050,39 +1075,39 @@ def gaussian_cap_sums(
     owner: IntArray,
     pieces: IntArray,
     k: int,
-    u: FloatArray,
-    wu: FloatArray,
+    nodes: FloatArray,
+    weights: FloatArray,
+    count: IntArray,
     comp: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of a Gaussian mixture on circular caps, summed by owner.
 
-    ``caps`` rows are ``start x, y, end x, y, sweep, full, trapezoid, anchor x, y`` (those of
+    ``caps`` rows are ``start x, y, end x, y, sweep, full, rule, anchor x, y`` (those of
     :func:`clip_to_discs`, the rule and the x-primitives' anchor), cap ``i`` on the circle
     ``centre[i]``, ``radius[i]`` and adding to row ``owner[i]``: the arc from the start turning
-    by the sweep, on ``pieces[i]`` sub-arcs of Gauss-Legendre, or with the trapezoidal rule on
-    ``pieces[i]`` nodes. What :func:`terracover.partition.arcs.cap_moments` does with
-    ``Gaussian.x_primitives``.
+    by the sweep, on ``pieces[i]`` equal pieces, each with the ``count[rule]`` nodes
+    ``nodes[rule]`` and weights ``weights[rule]`` on ``[0, 1]``. What
+    :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
     """
     out = np.zeros((6, k))
-    one = np.zeros(1)
     for i in range(len(caps)):
         cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
         sx, sy_, sweep = caps[i, 0], caps[i, 1], caps[i, 4]
         th0 = math.atan2(sy_ - cy, sx - cx)
         n = pieces[i]
         step = sweep / n
-        nodes, weights = (one, one + 1.0) if caps[i, 6] != 0.0 else (u, wu)
+        rule = int(caps[i, 6])
         for c in range(comp.shape[0]):
             sign = _branch(comp, c, caps[i, 7], caps[i, 8])
             w, mux, muy, sig_y, beta, s = (
                 comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
             )  # fmt: skip
             for sub in range(n):
-                for q in range(len(nodes)):
-                    t = th0 + step * (sub + nodes[q])
+                for q in range(count[rule]):
+                    t = th0 + step * (sub + nodes[rule, q])
                     x = cx + R * math.cos(t)
                     y = cy + R * math.sin(t)
-                    g = w * R * math.cos(t) * step * weights[q]
+                    g = w * R * math.cos(t) * step * weights[rule, q]
                     p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
                     for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
                         out[j, row] += g * v

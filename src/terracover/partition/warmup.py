@@ -89,14 +89,16 @@ def _diagrams() -> None:
 
 
 def _discs() -> None:
-    from terracover.partition.arcs import cap_moments, clip_to_discs
+    from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs
     from terracover.world.density import Gaussian
 
     density = Gaussian([0.5, 0.5], [[0.1, 0.0], [0.0, 0.1]])
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     centre, radius = np.array([[0.5, 0.5]]), np.array([0.6])
-    caps = clip_to_discs(square, np.zeros(4, dtype=np.intp), centre, radius)[3]
+    rid = np.zeros(4, dtype=np.intp)
+    _, out_rid, _, caps = clip_to_discs(square, rid, centre, radius)
     cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
+    carried_twins(np.full(4, -1, dtype=np.intp), rid, out_rid, np.ones(1, dtype=bool))
 
 
 Stage = Callable[[], None]
