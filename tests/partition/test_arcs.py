@@ -124,6 +124,16 @@ def test_a_ring_inside_its_disc_is_kept_as_it_is() -> None:
     assert t.tolist() == tag.tolist() and rid.tolist() == [0] * 4 and len(caps.ring) == 0
 
 
+def correlated(
+    rng: np.random.Generator, sigma: float, rho: float
+) -> tuple[Gaussian, tuple[float, float], np.ndarray]:
+    """A Gaussian of standard deviations about ``sigma`` and correlation ``rho``, and a centre
+    for a circle near it."""
+    sx, sy = sigma * rng.uniform(0.5, 2.0, 2)
+    cov = [[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]]
+    return Gaussian(rng.uniform(-1, 1, 2), cov), (sx, sy), rng.uniform(-1.5, 1.5, (1, 2))
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.integers(0, 2**32 - 1),
@@ -138,9 +148,7 @@ def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
     # Against Gauss-Legendre on sub-arcs of 1 mm (the same circle as a cap whose chord has no
     # length): correlated Gaussians, circles from far inside one to far around it.
     rng = np.random.default_rng(seed)
-    sx, sy = sigma * rng.uniform(0.5, 2.0, 2)
-    density = Gaussian(rng.uniform(-1, 1, 2), [[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]])
-    c = rng.uniform(-1.5, 1.5, (1, 2))
+    density, (sx, sy), c = correlated(rng, sigma, rho)
     r = np.array([radius])
     on = c + np.array([[radius, 0.0]])
     sweep = np.array([2.0 * np.pi * turns])
@@ -170,9 +178,7 @@ def test_arcs_take_their_rule_to_rounding(
     # Arcs of any turn, on the rule the partition takes (Gauss-Legendre of 4 points on pi / 8,
     # or of 8 on pi / 2, sub-arcs of at most 5 cm), against 4 points on 1 mm sub-arcs.
     rng = np.random.default_rng(seed)
-    sx, sy = sigma * rng.uniform(0.5, 2.0, 2)
-    density = Gaussian(rng.uniform(-1, 1, 2), [[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]])
-    c = rng.uniform(-1.5, 1.5, (1, 2))
+    density, (sx, sy), c = correlated(rng, sigma, rho)
     r = np.array([radius])
     t0 = rng.uniform(0.0, 2.0 * np.pi)
     on = c + radius * np.array([[np.cos(t0), np.sin(t0)]])
