@@ -155,7 +155,7 @@ def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
     whole = Caps(on, on, np.array([0]), np.array([True]), sweep)
     fine = Caps(on, on, np.array([0]), np.array([False]), sweep)
     z = np.array([0])
-    got = cap_moments(whole, c, r, z, 1, density, 0.05, 4)
+    got = cap_moments(whole, c, r, z, 1, density, min(0.05, 0.2 * density.length_scale), 4)
     want = cap_moments(fine, c, r, z, 1, density, 1e-3, 4)
     peak = 1.0 / (2.0 * np.pi * sx * sy * np.sqrt(1.0 - rho * rho))
     # (the reference sums up to 60,000 terms: its own rounding is ~1e-13)
@@ -176,7 +176,8 @@ def test_arcs_take_their_rule_to_rounding(
     seed: int, radius: float, sigma: float, rho: float, sweep: float
 ) -> None:
     # Arcs of any turn, on the rule the partition takes (Gauss-Legendre of 4 points on pi / 8,
-    # or of 8 on pi / 2, sub-arcs of at most 5 cm), against 4 points on 1 mm sub-arcs.
+    # or of 8 on pi / 2, sub-arcs of at most 5 cm and 0.2 length scales, as the partition's
+    # max_edge), against 4 points on 1 mm sub-arcs.
     rng = np.random.default_rng(seed)
     density, (sx, sy), c = correlated(rng, sigma, rho)
     r = np.array([radius])
@@ -184,7 +185,7 @@ def test_arcs_take_their_rule_to_rounding(
     on = c + radius * np.array([[np.cos(t0), np.sin(t0)]])
     arc = Caps(on, on, np.array([0]), np.array([False]), np.array([sweep]), c + 0.3)
     z = np.array([0])
-    got = cap_moments(arc, c, r, z, 1, density, 0.05, 4)
+    got = cap_moments(arc, c, r, z, 1, density, min(0.05, 0.2 * density.length_scale), 4)
     want = cap_moments(arc, c, r, z, 1, density, 1e-3, 4)
     # An open arc's integral cancels: rounding goes with the integrand's size along it (the
     # x-primitives are at most the marginal density, times the moments' x and y).

@@ -27,7 +27,11 @@ the arc is integrated instead (:func:`cap_moments`) on the same branch of the x-
 its polyline (the one of the polyline's first vertex, its *anchor*), so that the polyline and
 its arcs close up. There is no polygonal approximation of the circle. An arc is cut into
 sub-arcs no longer than the quadrature's ``max_edge`` nor ``pi / 8``, each with Gauss-Legendre
-(the rule of the polygon edges; on ``pi / 8`` it integrates ``cos`` and ``sin`` to rounding).
+of ``order`` points (the rule of the polygon edges; on ``pi / 8`` 4 points integrate ``cos``
+and ``sin`` to 1e-13), or, where that takes fewer points, into sub-arcs no longer than
+``max_edge`` nor ``pi / 2`` with twice the points (the error of 8 points on ``pi / 2`` is
+``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 4e-21 for ``cos``; on ``max_edge`` it is finer
+than 4 points).
 
 **Whole circles** (a disc inside its region, the common case at small radii) take the
 periodic trapezoidal rule instead, which converges geometrically on analytic periodic
@@ -46,7 +50,8 @@ against 64 for Gauss-Legendre on sub-arcs of ``pi / 8``. Other densities keep Ga
 1.6e-8), random convex polygons, star-shaped polygons with holes and discs agree to 1e-7
 relative in mass and first moment, for a uniform density and a Gaussian; whole circles by the
 trapezoidal rule agree with Gauss-Legendre on 1 mm sub-arcs to 1e-12 for correlated Gaussians
-and radii from 5 mm to 3 m (``tests/partition/test_arcs.py``).
+and radii from 5 mm to 3 m, and so do arcs of any turn on their rule, to 1e-13 of the
+integrand's size (``tests/partition/test_arcs.py``).
 """
 
 from __future__ import annotations
@@ -141,8 +146,8 @@ def _run_sums(values: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArr
 def leaving_rings(
     coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
 ) -> NDArray[np.bool_]:
-    """``(K,)``: which rings (contiguous in ``rid``, numbered in order) have a vertex outside
-    the open disc ``B(centre[r], radius[r])``: the rings :func:`clip_to_discs` changes.
+    """``(K,)``: which rings (``rid``: each vertex's ring) have a vertex outside the open disc
+    ``B(centre[r], radius[r])``: the rings :func:`clip_to_discs` changes.
 
     Examples
     --------
@@ -150,9 +155,8 @@ def leaving_rings(
     >>> leaving_rings(sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([1.2])).tolist()
     [True]
     """
-    first = np.searchsorted(rid, np.arange(len(radius) + 1))
     if compiled.ENABLED:
-        return compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
+        return compiled.rings_leaving(np.ascontiguousarray(coords), rid, centre, radius)
     f = coords - centre[rid]
     out = np.zeros(len(radius), dtype=bool)
     out[rid[np.einsum("ij,ij->i", f, f) >= radius[rid] ** 2]] = True
@@ -229,11 +233,11 @@ def clip_to_discs(
         return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp), Caps.none()
     if compiled.ENABLED and (n < 2 or bool((rid[1:] >= rid[:-1]).all())):
         # Rings numbered in order: the compiled loop takes those that leave their discs.
-        first = np.searchsorted(rid, np.arange(len(radius) + 1))
         if leaving is None:
-            leaving = compiled.rings_leaving(np.ascontiguousarray(coords), first, centre, radius)
+            leaving = compiled.rings_leaving(np.ascontiguousarray(coords), rid, centre, radius)
         if not leaving.any():
             return coords, rid, tag, Caps.none()
+        first = np.searchsorted(rid, np.arange(len(radius) + 1))
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
             coords, first, tag, centre, radius, leaving
         )

@@ -898,17 +898,16 @@ def classify(
 
 @_jit
 def rings_leaving(
-    coords: FloatArray, first: IntArray, centre: FloatArray, radius: FloatArray
+    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    """Which rings ``coords[first[r]:first[r + 1]]`` have a vertex outside the open disc
+    """Which rings (``rid``, each vertex's ring) have a vertex outside the open disc
     ``B(centre[r], radius[r])`` (the rings :func:`clip_to_discs` changes)."""
-    out = np.zeros(len(first) - 1, dtype=np.bool_)
-    for r in range(len(first) - 1):
-        cx, cy, R2 = centre[r, 0], centre[r, 1], radius[r] * radius[r]
-        for i in range(first[r], first[r + 1]):
-            if (coords[i, 0] - cx) ** 2 + (coords[i, 1] - cy) ** 2 >= R2:
-                out[r] = True
-                break
+    out = np.zeros(len(radius), dtype=np.bool_)
+    for i in range(len(rid)):
+        r = rid[i]
+        dx, dy = coords[i, 0] - centre[r, 0], coords[i, 1] - centre[r, 1]
+        if dx * dx + dy * dy >= radius[r] * radius[r]:
+            out[r] = True
     return out
 
 

@@ -486,9 +486,9 @@ class ExactPartitioner(Partitioner):
         out.bounds = rings.bounds[which]
         box = out.bounds
         if near is not None:
-            box = np.column_stack(
-                [np.maximum(box[:, :2], near[which, :2]), np.minimum(box[:, 2:], near[which, 2:])]
-            )
+            box, disc = box.copy(), near[which]
+            np.maximum(box[:, :2], disc[:, :2], out=box[:, :2])
+            np.minimum(box[:, 2:], disc[:, 2:], out=box[:, 2:])
         status = index.classify(box)
         inside = np.flatnonzero(status == INSIDE)
         mixed = np.flatnonzero(status == MIXED)
@@ -811,9 +811,9 @@ def _disc_boxes(
 ) -> NDArray[np.float64]:
     """``(len(sites), 4)``: the box of each site's disc, of the largest radius ``half`` among
     its robots (``site_of``), so that it holds the disc of any of them."""
-    radius = np.zeros(len(sites))
-    np.maximum.at(radius, site_of, half)
-    return np.column_stack([sites - radius[:, None], sites + radius[:, None]])
+    radius = np.zeros((len(sites), 1))
+    np.maximum.at(radius[:, 0], site_of, half)
+    return np.hstack([sites - radius, sites + radius])
 
 
 def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
