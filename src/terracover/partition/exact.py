@@ -485,10 +485,9 @@ class ExactPartitioner(Partitioner):
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
         box = out.bounds
-        if near is not None:
-            box, disc = box.copy(), near[which]
-            np.maximum(box[:, :2], disc[:, :2], out=box[:, :2])
-            np.minimum(box[:, 2:], disc[:, 2:], out=box[:, 2:])
+        if near is not None:  # rows (xmin, ymin, -inf, -inf, inf, inf, xmax, ymax)
+            disc = near[which]
+            box = np.minimum(np.maximum(box, disc[:, :4]), disc[:, 4:])
         status = index.classify(box)
         inside = np.flatnonzero(status == INSIDE)
         mixed = np.flatnonzero(status == MIXED)
@@ -809,11 +808,17 @@ class _Batch:
 def _disc_boxes(
     sites: NDArray[np.float64], site_of: NDArray[np.intp], half: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``(len(sites), 4)``: the box of each site's disc, of the largest radius ``half`` among
-    its robots (``site_of``), so that it holds the disc of any of them."""
-    radius = np.zeros((len(sites), 1))
-    np.maximum.at(radius[:, 0], site_of, half)
-    return np.hstack([sites - radius, sites + radius])
+    """``(len(sites), 8)``: the box of each site's disc, of the largest radius ``half`` among
+    its robots (``site_of``), so that it holds the disc of any of them, as the bounds that a
+    box ``(xmin, ymin, xmax, ymax)`` is raised to and lowered to:
+    ``(xmin, ymin, -inf, -inf, inf, inf, xmax, ymax)``."""
+    radius = np.zeros(len(sites))
+    np.maximum.at(radius, site_of, half)
+    out = np.empty((len(sites), 8))
+    out[:, 0:2] = sites - radius[:, None]
+    out[:, 2:6] = [-np.inf, -np.inf, np.inf, np.inf]
+    out[:, 6:8] = sites + radius[:, None]
+    return out
 
 
 def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
