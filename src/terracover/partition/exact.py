@@ -33,6 +33,7 @@ from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
 from terracover.partition import compiled
+from terracover.partition.arcs import leaving_rings
 from terracover.partition.base import (
     Partition,
     Partitioner,
@@ -392,7 +393,7 @@ class ExactPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            near = None if half is None else _disc_boxes(sites, site_of, half[robots])
+            near = None if half is None else (sites, _site_radii(len(sites), site_of, half[robots]))
             cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch, near)
             cells.group, cells.robots, cells.site_of = g, robots, site_of
             pieces.append(cells)
@@ -442,10 +443,10 @@ class ExactPartitioner(Partitioner):
         sites: NDArray[np.float64],
         ids: NDArray[np.intp] | None,
         batch: _Batch,
-        near: NDArray[np.float64] | None = None,
+        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> _PieceCells:
         """The cells of ``sites`` (sorted; each the robot ``ids``, if not merged) cut to the
-        piece (and to the boxes ``near`` of their discs, if any); their integrals go to
+        piece (and to the discs ``near``, sites and radii, if any); their integrals go to
         ``batch``."""
         k = len(sites)
         out = _PieceCells(atoms, k)
@@ -475,19 +476,26 @@ class ExactPartitioner(Partitioner):
         rings: Rings,
         which: NDArray[np.intp],
         batch: _Batch,
-        near: NDArray[np.float64] | None = None,
+        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> _PieceCells:
         """The cells ``which`` of ``rings`` cut to the piece (fragment ``i``: cell
-        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's disc's box,
-        for r-limited cells), what is integrated lies in the cell's box and the disc's: only
-        that box is classified and clipped (the cells' own boxes are kept for culling)."""
+        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's disc, its
+        centre and radius, for r-limited cells), what is integrated lies in the cell's box and
+        the disc's: only that box is classified and clipped (the cells' own boxes are kept
+        for culling)."""
         out = _PieceCells(atoms, len(which))
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
         box = out.bounds
-        if near is not None:  # rows (xmin, ymin, -inf, -inf, inf, inf, xmax, ymax)
-            disc = near[which]
-            box = np.minimum(np.maximum(box, disc[:, :4]), disc[:, 4:])
+        if near is not None:
+            # Only cells that reach out of their discs have boxes larger than the discs'.
+            centre, radius = near
+            out_of = np.flatnonzero(leaving_rings(rings.coords, rings.ring, centre, radius)[which])
+            if len(out_of):
+                c, r = centre[which[out_of]], radius[which[out_of], None]
+                box = box.copy()
+                box[out_of, :2] = np.maximum(box[out_of, :2], c - r)
+                box[out_of, 2:] = np.minimum(box[out_of, 2:], c + r)
         status = index.classify(box)
         inside = np.flatnonzero(status == INSIDE)
         mixed = np.flatnonzero(status == MIXED)
@@ -539,7 +547,7 @@ class ExactPartitioner(Partitioner):
         count = np.bincount(site_of, minlength=k)
         batch = _Batch()
         pieces: list[_PieceCells] = []
-        near = None if half is None else _disc_boxes(sites, site_of, half)
+        near = None if half is None else (sites, _site_radii(k, site_of, half))
         # A robot alone at its site: its cell cut to its own accessible domain.
         alone = np.flatnonzero(count[site_of] == 1)
         for d in np.unique(access[alone]):
@@ -805,20 +813,14 @@ class _Batch:
         return Moments(mass, first, second)
 
 
-def _disc_boxes(
-    sites: NDArray[np.float64], site_of: NDArray[np.intp], half: NDArray[np.float64]
+def _site_radii(
+    k: int, site_of: NDArray[np.intp], half: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``(len(sites), 8)``: the box of each site's disc, of the largest radius ``half`` among
-    its robots (``site_of``), so that it holds the disc of any of them, as the bounds that a
-    box ``(xmin, ymin, xmax, ymax)`` is raised to and lowered to:
-    ``(xmin, ymin, -inf, -inf, inf, inf, xmax, ymax)``."""
-    radius = np.zeros(len(sites))
+    """``(k,)``: each site's largest disc radius ``half`` among its robots (``site_of``), so
+    that its disc holds the disc of any of them."""
+    radius = np.zeros(k)
     np.maximum.at(radius, site_of, half)
-    out = np.empty((len(sites), 8))
-    out[:, 0:2] = sites - radius[:, None]
-    out[:, 2:6] = [-np.inf, -np.inf, np.inf, np.inf]
-    out[:, 6:8] = sites + radius[:, None]
-    return out
+    return radius
 
 
 def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
