@@ -50,8 +50,12 @@ smaller one. The earlier route, a separate per-(robot, atom) numpy pipeline with
 of each robot's nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots
 (profiled: the nearest-neighbour queries, the half-plane clipping of every robot's box and the
 per-job bookkeeping); the centralised pipeline already carries its Delaunay triangulations
-from step to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Readings:
-``benchmarks/README.md``, "Limited communication" (``python -m benchmarks.communication``).
+from step to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Measured
+(``python -m benchmarks.communication --sizes 1000 10000 --radii 0.05 0.1 0.2 0.5 --repeats 5
+--rounds 1``, load average 0.9-1.5 at start and end, all controllers side by side): the step
+with a radius at 1.03 / 1.01 / 0.96 / 1.00 times the centralised step at 10,000 robots for
+r = 0.05 / 0.1 / 0.2 / 0.5 m, and 1.06 / 1.07 / 1.00 / 0.90 at 1,000; the partition alone at
+1.07-1.31 and 1.00-1.31 (``benchmarks/README.md``, "Limited communication").
 
 The cells' *polygons* (:attr:`Partition.cells`, for figures and ``owner``) are the fragments
 cut to the disc's inscribed regular polygon with :func:`disc_sides` vertices: the least number
