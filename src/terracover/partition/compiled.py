@@ -8,6 +8,8 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
   :func:`terracover.partition.quadrature._ring_sums` does with ``Gaussian.x_primitives``);
 * :func:`clip_rings`: Sutherland-Hodgman of many rings by their cells' half-planes (what
   :func:`terracover.partition.clip.clip_rings` does pass by pass);
+* :func:`clip_to_discs` and :func:`gaussian_cap_sums`: closed polylines cut to discs, and
+  the circular caps' integrals (what :mod:`terracover.partition.arcs` does in numpy);
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
   :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
 * :func:`fans`: each site's triangles in order around it (what
@@ -45,15 +47,19 @@ from numpy.typing import NDArray
 __all__ = [
     "ENABLED",
     "bisectors",
+    "carried_twins",
     "cells_in_order",
     "classify",
     "clip_rings",
+    "clip_to_discs",
     "fans",
+    "gaussian_cap_sums",
     "gaussian_edge_sums",
     "gaussian_ring_sums",
     "jit",
     "near",
     "ring_bounds",
+    "rings_leaving",
     "run",
     "take_rings",
     "twin_edges",
@@ -95,6 +101,21 @@ _INV_SQRT_2 = 1.0 / math.sqrt(2.0)
 
 
 @_jit
+def _primitives(
+    x: float, y: float, mux: float, muy: float, sy: float, beta: float, s: float, sign: float
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """One component's x-primitives ``F_0, F_1, F_3`` at ``(x, y)`` on the branch ``sign``
+    (``F_2 = y F_0``, ``F_4 = y F_1``, ``F_5 = y^2 F_0``)."""
+    uy = (y - muy) / sy
+    ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
+    m = mux + beta * (y - muy)
+    tt = (x - m) / s
+    pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
+    cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
+    return ny * cdf, ny * (m * cdf - s * pdf), ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+
+
+@_jit
 def _component_sums(
     out: FloatArray,
     col: int,
@@ -126,15 +147,7 @@ def _component_sums(
             t = (sub + u[q]) / n
             x = x0 + t * dx
             y = y0 + t * dy
-            uy = (y - muy) / sy
-            ny = math.exp(-0.5 * uy * uy) * (_INV_SQRT_2PI / sy)
-            m = mux + beta * (y - muy)
-            tt = (x - m) / s
-            pdf = math.exp(-0.5 * tt * tt) * _INV_SQRT_2PI
-            cdf = sign * 0.5 * math.erfc(-(sign * tt) * _INV_SQRT_2)
-            p0 = ny * cdf
-            p1 = ny * (m * cdf - s * pdf)
-            p3 = ny * ((m * m + s * s) * cdf - s * (m + x) * pdf)
+            p0, p1, p3 = _primitives(x, y, mux, muy, sy, beta, s, sign)
             wq = wu[q]
             a0 += wq * p0
             a1 += wq * p1
@@ -232,7 +245,8 @@ def gaussian_ring_sums(
     in numpy before its edge sums.
 
     Static edges are summed once: a vertex's ``tag`` names the static vertex it is (``-1``:
-    none), ``succ`` each static vertex's successor on its ring. An edge from static vertex ``e``
+    none; ``-2``: the edge from it is left out, a chord for an arc), ``succ`` each static
+    vertex's successor on its ring. An edge from static vertex ``e``
     to ``succ[e]`` is a whole static edge, whose sums per component ``c`` and branch ``b`` (0:
     the ``+`` branch) are column ``(e * C + c) * 2 + b`` of ``table`` (``(6, E * C * 2)``),
     computed the first time they are needed (NaN until then) and kept. With ``succ`` empty
@@ -246,6 +260,7 @@ def gaussian_ring_sums(
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
     cache = len(succ) > 0
+    tagged = len(tag) > 0
     twins = len(twin) > 0
     ring_of = np.empty(len(coords) if twins else 0, dtype=np.intp)
     if twins:
@@ -258,6 +273,8 @@ def gaussian_ring_sums(
         ax, ay = coords[lo, 0], coords[lo, 1]
         own = ring_owner[r]
         for i in range(lo, hi):
+            if tagged and tag[i] == -2:
+                continue  # a chord for an arc (quadrature.ARC_CHORD)
             j = i + 1 if i + 1 < hi else lo
             dx = coords[j, 0] - coords[i, 0]
             dy = coords[j, 1] - coords[i, 1]
@@ -876,4 +893,221 @@ def classify(
         not_outside,
         codes,
     )
+    return out
+
+
+@_jit
+def rings_leaving(
+    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """Which rings (``rid``, each vertex's ring) have a vertex outside the open disc
+    ``B(centre[r], radius[r])`` (the rings :func:`clip_to_discs` changes)."""
+    out = np.zeros(len(radius), dtype=np.bool_)
+    for i in range(len(rid)):
+        r = rid[i]
+        dx, dy = coords[i, 0] - centre[r, 0], coords[i, 1] - centre[r, 1]
+        if dx * dx + dy * dy >= radius[r] * radius[r]:
+            out[r] = True
+    return out
+
+
+@_jit
+def carried_twins(
+    twin: IntArray, rid: IntArray, out_rid: IntArray, leaving: NDArray[np.bool_]
+) -> IntArray:  # pragma: no cover - compiled
+    """What :func:`terracover.partition.arcs.carried_twins` does, in one pass each way."""
+    k = len(leaving)
+    first = np.full(k, -1, dtype=np.intp)
+    out_first = np.full(k, -1, dtype=np.intp)
+    for i in range(len(rid) - 1, -1, -1):
+        first[rid[i]] = i
+    for i in range(len(out_rid) - 1, -1, -1):
+        out_first[out_rid[i]] = i
+    out = np.full(len(out_rid), -1, dtype=np.intp)
+    for i in range(len(twin)):
+        t = twin[i]
+        if t < 0:
+            continue
+        r, rt = rid[i], rid[t]
+        if leaving[r] or leaving[rt]:
+            continue
+        out[i + out_first[r] - first[r]] = t + out_first[rt] - first[rt]
+    return out
+
+
+@_jit
+def _clip_to_discs(
+    xy: FloatArray,
+    tag: IntArray,
+    first: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    leaving: NDArray[np.bool_],
+) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:  # pragma: no cover - compiled
+    n_rings = len(first) - 1
+    n_out = 0
+    for r in range(n_rings):
+        n_out += (3 if leaving[r] else 1) * (first[r + 1] - first[r])
+    out = np.empty((n_out, 2))
+    orid = np.empty(n_out, dtype=np.intp)
+    otag = np.empty(n_out, dtype=np.intp)
+    size = 0
+    caps = np.empty((n_out + n_rings, 6))  # start x y, end x y, sweep, full
+    cring = np.empty(n_out + n_rings, dtype=np.intp)
+    nc = 0
+    bx = np.empty(48)  # one ring's points (vertices, enterings, leavings), reused
+    by = np.empty(48)
+    bk = np.empty(48, dtype=np.int8)
+    bt = np.empty(48, dtype=np.intp)
+    before = np.empty(48)
+    xs = np.empty(48, dtype=np.intp)
+    for r in range(n_rings):
+        lo, hi = first[r], first[r + 1]
+        if not leaving[r]:
+            for i in range(lo, hi):
+                out[size, 0], out[size, 1], orid[size], otag[size] = xy[i, 0], xy[i, 1], r, tag[i]
+                size += 1
+            continue
+        cx, cy, R = centre[r, 0], centre[r, 1], radius[r]
+        R2 = R * R
+        if len(bx) < 3 * (hi - lo):
+            bx = np.empty(6 * (hi - lo))
+            by = np.empty(6 * (hi - lo))
+            bk = np.empty(6 * (hi - lo), dtype=np.int8)
+            bt = np.empty(6 * (hi - lo), dtype=np.intp)
+            before = np.empty(6 * (hi - lo))
+            xs = np.empty(6 * (hi - lo), dtype=np.intp)
+        # The points along the ring (as in terracover.partition.arcs.clip_to_discs).
+        m = 0
+        for i in range(lo, hi):
+            j = i + 1 if i + 1 < hi else lo
+            ax, ay = xy[i, 0] - cx, xy[i, 1] - cy
+            dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
+            A = dx * dx + dy * dy
+            B = 2.0 * (dx * ax + dy * ay)
+            C = ax * ax + ay * ay - R2
+            ina = C < 0.0
+            inb = (xy[j, 0] - cx) ** 2 + (xy[j, 1] - cy) ** 2 < R2
+            disc = B * B - 4.0 * A * C
+            sq = math.sqrt(max(disc, 0.0))
+            A2 = 2.0 * A if A > 0.0 else 1.0
+            t0, t1 = (-B - sq) / A2, (-B + sq) / A2
+            through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
+            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            bx[m], by[m], bk[m], bt[m] = xy[i, 0], xy[i, 1], 0 if ina else 1, tag[i]
+            m += 1
+            if ((not ina) and inb) or through:
+                t = min(max(t0, 0.0), 1.0)
+                bx[m], by[m], bk[m], bt[m] = xy[i, 0] + t * dx, xy[i, 1] + t * dy, 2, -1
+                m += 1
+            if (ina and not inb) or through:
+                t = min(max(t1, 0.0), 1.0)
+                bx[m], by[m], bk[m], bt[m] = xy[i, 0] + t * dx, xy[i, 1] + t * dy, 3, -2
+                m += 1
+        # The angle turned around the centre before each point, and the crossings.
+        total = 0.0
+        nx = 0
+        for k in range(m):
+            before[k] = total
+            if bk[k] == 1 or bk[k] == 3:  # a step outside the disc (inside ones count 0)
+                kn = k + 1 if k + 1 < m else 0
+                ux, uy = bx[k] - cx, by[k] - cy
+                vx, vy = bx[kn] - cx, by[kn] - cy
+                total += math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+            if bk[k] >= 2:
+                xs[nx] = k
+                nx += 1
+        if nx == 0:
+            winds = round(total / (2.0 * math.pi))
+            if winds != 0:
+                caps[nc, 0], caps[nc, 1], caps[nc, 2], caps[nc, 3] = cx + R, cy, cx + R, cy
+                caps[nc, 4], caps[nc, 5] = 2.0 * math.pi * winds, 1.0
+                cring[nc] = r
+                nc += 1
+            continue
+        for q in range(nx):
+            k = xs[q]
+            if bk[k] != 3:
+                continue
+            e = xs[q + 1 if q + 1 < nx else 0]
+            sweep = before[e] - before[k] if e > k else total - before[k] + before[e]
+            caps[nc, 0], caps[nc, 1], caps[nc, 2], caps[nc, 3] = bx[k], by[k], bx[e], by[e]
+            caps[nc, 4], caps[nc, 5] = sweep, 0.0
+            cring[nc] = r
+            nc += 1
+        for k in range(m):
+            if bk[k] != 1:
+                out[size, 0], out[size, 1], orid[size], otag[size] = bx[k], by[k], r, bt[k]
+                size += 1
+    return out[:size], orid[:size], otag[:size], caps[:nc], cring[:nc]
+
+
+def clip_to_discs(
+    coords: FloatArray,
+    first: IntArray,
+    tag: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    leaving: NDArray[np.bool_],
+) -> tuple[FloatArray, IntArray, IntArray, FloatArray, IntArray]:
+    """Rings ``coords[first[r]:first[r + 1]]`` cut to the discs ``B(centre[r], radius[r])``;
+    only the rings ``leaving`` (:func:`rings_leaving`) can change.
+
+    The same points, tags and caps as :func:`terracover.partition.arcs.clip_to_discs`, in ring
+    order; the caps as ``(m, 6)`` rows ``start x, y, end x, y, sweep, full`` and their rings.
+    """
+    return _clip_to_discs(
+        np.ascontiguousarray(coords, dtype=np.float64),
+        tag.astype(np.intp),
+        first.astype(np.intp),
+        np.ascontiguousarray(centre, dtype=np.float64),
+        np.ascontiguousarray(radius, dtype=np.float64),
+        leaving,
+    )
+
+
+@_jit
+def gaussian_cap_sums(
+    caps: FloatArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    owner: IntArray,
+    pieces: IntArray,
+    k: int,
+    nodes: FloatArray,
+    weights: FloatArray,
+    count: IntArray,
+    comp: FloatArray,
+) -> FloatArray:  # pragma: no cover - compiled
+    """``(6, k)``: ``∮ F_j dy`` of a Gaussian mixture on circular caps, summed by owner.
+
+    ``caps`` rows are ``start x, y, end x, y, sweep, full, rule, anchor x, y`` (those of
+    :func:`clip_to_discs`, the rule and the x-primitives' anchor), cap ``i`` on the circle
+    ``centre[i]``, ``radius[i]`` and adding to row ``owner[i]``: the arc from the start turning
+    by the sweep, on ``pieces[i]`` equal pieces, each with the ``count[rule]`` nodes
+    ``nodes[rule]`` and weights ``weights[rule]`` on ``[0, 1]``. What
+    :func:`terracover.partition.arcs.cap_moments` does with ``Gaussian.x_primitives``.
+    """
+    out = np.zeros((6, k))
+    for i in range(len(caps)):
+        cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
+        sx, sy_, sweep = caps[i, 0], caps[i, 1], caps[i, 4]
+        th0 = math.atan2(sy_ - cy, sx - cx)
+        n = pieces[i]
+        step = sweep / n
+        rule = int(caps[i, 6])
+        for c in range(comp.shape[0]):
+            sign = _branch(comp, c, caps[i, 7], caps[i, 8])
+            w, mux, muy, sig_y, beta, s = (
+                comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
+            )  # fmt: skip
+            for sub in range(n):
+                for q in range(count[rule]):
+                    t = th0 + step * (sub + nodes[rule, q])
+                    x = cx + R * math.cos(t)
+                    y = cy + R * math.sin(t)
+                    g = w * R * math.cos(t) * step * weights[rule, q]
+                    p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
+                    for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
+                        out[j, row] += g * v
     return out

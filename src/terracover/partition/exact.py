@@ -33,6 +33,7 @@ from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
 from terracover.partition import compiled
+from terracover.partition.arcs import leaving_rings
 from terracover.partition.base import (
     Partition,
     Partitioner,
@@ -42,7 +43,7 @@ from terracover.partition.base import (
 )
 from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import Triangulations, site_ids, steady_subset
-from terracover.partition.limited import limited_regions
+from terracover.partition.limited import Discs, disc_radii
 from terracover.partition.pieces import INSIDE, MIXED, OUTSIDE, PieceIndex
 from terracover.partition.quadrature import (
     EDGE_PER_ARENA,
@@ -303,33 +304,39 @@ class ExactPartitioner(Partitioner):
     def _moments(self, geoms: NDArray[np.object_]) -> Moments:
         return polygon_moments(geoms, self.world.density, max_edge=self.max_edge, order=self.order)
 
-    def _compute(self, positions: NDArray[np.float64], access: NDArray[np.intp]) -> Partition:
+    def _compute(
+        self,
+        positions: NDArray[np.float64],
+        access: NDArray[np.intp],
+        half: NDArray[np.float64] | None = None,
+    ) -> Partition:
+        """The partition; with ``half`` (each robot's disc radius), its cells cut to the discs."""
         reach = self.world.domain_atoms[access]
         fragments: FragmentSource | NDArray[np.object_]
         try:
             if self.definition == "capable":
-                fragments, mom, owners = self._capable(positions, reach)
+                fragments, mom, owners = self._capable(positions, reach, half)
             else:
-                fragments, mom, owners = self._paper(positions, access, reach)
+                fragments, mom, owners = self._paper(positions, access, reach, half)
         except shapely.errors.GEOSException as exc:
             raise PartitionError(f"clipping the Voronoi cells failed: {exc}") from exc
+        if half is not None:
+            # The cells' polygons cut to the discs' polygons, when asked for.
+            whole, k = fragments, len(mom.mass)
+
+            def fragments() -> NDArray[np.object_]:
+                discs = Discs.of_fragments(positions, half, owners, k)
+                return discs.polygons(whole() if callable(whole) else whole)
+
+            if not self._green:
+                mom = self._moments(fragments())
         return self._partition(positions, access, fragments, mom, owners)
 
     def _limited(
         self, positions: NDArray[np.float64], access: NDArray[np.intp], radius: NDArray[np.float64]
     ) -> Partition:
-        # Each robot's cell from the robots within its radius (terracover.partition.limited).
-        got = limited_regions(
-            self.world,
-            positions,
-            access,
-            radius,
-            self.definition,
-            lambda atom: self._piece_index((atom,)),
-            max_edge=self.max_edge,
-            order=self.order,
-        )
-        return self._partition(positions, access, got.fragments, got.moments, got.owners)
+        # The centralised cells cut to the discs (terracover.partition.limited).
+        return self._compute(positions, access, disc_radii(radius, self.world.arena))
 
     def _partition(
         self,
@@ -361,7 +368,10 @@ class ExactPartitioner(Partitioner):
         )
 
     def _capable(
-        self, positions: NDArray[np.float64], reach: NDArray[np.bool_]
+        self,
+        positions: NDArray[np.float64],
+        reach: NDArray[np.bool_],
+        half: NDArray[np.float64] | None = None,
     ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
         groups = access_groups(reach)
         # Smaller robot sets first, so that a piece can leave out the robots whose cells in the
@@ -383,7 +393,8 @@ class ExactPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch)
+            near = None if half is None else (sites, _site_radii(len(sites), site_of, half[robots]))
+            cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch, near)
             cells.group, cells.robots, cells.site_of = g, robots, site_of
             pieces.append(cells)
             done.append(_Diagram(robots, site_of, cells.bounds))
@@ -393,10 +404,13 @@ class ExactPartitioner(Partitioner):
         for c in pieces:
             c.offset = offset
             offset += c.k
+        rows = _owner_rows(pieces)
+        if half is not None and self._green:
+            batch.discs = Discs.of_fragments(positions, half, rows, offset)
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
-        return _assemble(pieces, mom)
+        return _assemble(pieces, mom, rows)
 
     def _cull(
         self, robots: NDArray[np.intp], index: PieceIndex, done: list[_Diagram], n: int
@@ -429,9 +443,11 @@ class ExactPartitioner(Partitioner):
         sites: NDArray[np.float64],
         ids: NDArray[np.intp] | None,
         batch: _Batch,
+        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> _PieceCells:
         """The cells of ``sites`` (sorted; each the robot ``ids``, if not merged) cut to the
-        piece; their integrals go to ``batch``."""
+        piece (and to the discs ``near``, sites and radii, if any); their integrals go to
+        ``batch``."""
         k = len(sites)
         out = _PieceCells(atoms, k)
         if k == 1:
@@ -451,7 +467,7 @@ class ExactPartitioner(Partitioner):
         rings = self._triangulations.rings(atoms, ids, sites, self._box)
         if rings is None:
             rings = rings_from_polygons(voronoi_cells(sites, self._extent))
-        return self._cut(atoms, index, rings, np.arange(k), batch)
+        return self._cut(atoms, index, rings, np.arange(k), batch, near)
 
     def _cut(
         self,
@@ -460,13 +476,27 @@ class ExactPartitioner(Partitioner):
         rings: Rings,
         which: NDArray[np.intp],
         batch: _Batch,
+        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> _PieceCells:
         """The cells ``which`` of ``rings`` cut to the piece (fragment ``i``: cell
-        ``which[i]``); their integrals go to ``batch``."""
+        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's disc, its
+        centre and radius, for r-limited cells), what is integrated lies in the cell's box and
+        the disc's: only that box is classified and clipped (the cells' own boxes are kept
+        for culling)."""
         out = _PieceCells(atoms, len(which))
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
-        status = index.classify(out.bounds)
+        box = out.bounds
+        if near is not None:
+            # Only cells that reach out of their discs have boxes larger than the discs'.
+            centre, radius = near
+            out_of = np.flatnonzero(leaving_rings(rings.coords, rings.ring, centre, radius)[which])
+            if len(out_of):
+                c, r = centre[which[out_of]], radius[which[out_of], None]
+                box = box.copy()
+                box[out_of, :2] = np.maximum(box[out_of, :2], c - r)
+                box[out_of, 2:] = np.minimum(box[out_of, 2:], c + r)
+        status = index.classify(box)
         inside = np.flatnonzero(status == INSIDE)
         mixed = np.flatnonzero(status == MIXED)
         out.inside = inside
@@ -485,7 +515,8 @@ class ExactPartitioner(Partitioner):
                 batch.cut.append((out, mixed, out.mixed_geoms))
             else:
                 first = self._static_first[atoms]
-                batch.clip.append((out, mixed, _clip_job(index, first, rings, which[mixed])))
+                job = _clip_job(index, first, rings, which[mixed], box[mixed])
+                batch.clip.append((out, mixed, job))
         return out
 
     def _paper(
@@ -493,6 +524,7 @@ class ExactPartitioner(Partitioner):
         positions: NDArray[np.float64],
         access: NDArray[np.intp],
         reach: NDArray[np.bool_],
+        half: NDArray[np.float64] | None = None,
     ) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
         """One diagram of the whole team; each robot's cell cut to its accessible domain."""
         sites, site_of = merge_sites(positions)
@@ -505,33 +537,45 @@ class ExactPartitioner(Partitioner):
         rings = self._triangulations.rings("team", ids, sites, self._box) if k > FEW_SITES else None
         if rings is None:
             frags, owners = self._paper_geos(positions, access, reach)
+            if half is not None and self._green:
+                discs = Discs.of_fragments(positions, half, owners, len(frags))
+                mom = discs.polygon_moments(
+                    frags, self.world.density, max_edge=self.max_edge, order=self.order
+                )
+                return (lambda: frags), mom, owners
             return (lambda: frags), self._moments(frags), owners
         count = np.bincount(site_of, minlength=k)
         batch = _Batch()
         pieces: list[_PieceCells] = []
+        near = None if half is None else (sites, _site_radii(k, site_of, half))
         # A robot alone at its site: its cell cut to its own accessible domain.
         alone = np.flatnonzero(count[site_of] == 1)
         for d in np.unique(access[alone]):
             robots = alone[access[alone] == d]
             atoms = tuple(int(a) for a in np.flatnonzero(self.world.domain_atoms[d]))
-            cells = self._cut(atoms, self._piece_index(atoms), rings, site_of[robots], batch)
+            index = self._piece_index(atoms)
+            cells = self._cut(atoms, index, rings, site_of[robots], batch, near)
             cells.robots, cells.site_of = robots, np.arange(len(robots))
             pieces.append(cells)
         # Robots sharing a site share the points that several of them can reach.
         for s in np.flatnonzero(count > 1):
             tied = np.flatnonzero(site_of == s)
             for atoms, sub in access_groups(reach[tied]):
-                cells = self._cut(atoms, self._piece_index(atoms), rings, np.array([s]), batch)
+                index = self._piece_index(atoms)
+                cells = self._cut(atoms, index, rings, np.array([s]), batch, near)
                 cells.robots, cells.site_of = tied[sub], np.zeros(len(sub), dtype=np.intp)
                 pieces.append(cells)
         offset = 0
         for c in pieces:
             c.offset = offset
             offset += c.k
+        rows = _owner_rows(pieces)
+        if half is not None and self._green:
+            batch.discs = Discs.of_fragments(positions, half, rows, offset)
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
-        return _assemble(pieces, mom)
+        return _assemble(pieces, mom, rows)
 
     def _paper_geos(
         self,
@@ -611,10 +655,16 @@ class _PieceCells:
         return out
 
 
-def _clip_job(index: PieceIndex, first: int, rings: Rings, cells: NDArray[np.intp]) -> _ClipJob:
-    """The piece's rings near each of ``cells``, and the cells' bisectors to clip them by
-    (the piece's vertices numbered from ``first`` in the partitioner's static edges)."""
-    bounds = rings.bounds[cells]
+def _clip_job(
+    index: PieceIndex,
+    first: int,
+    rings: Rings,
+    cells: NDArray[np.intp],
+    bounds: NDArray[np.float64],
+) -> _ClipJob:
+    """The piece's rings near each of ``cells`` (in ``bounds``, a box holding what is
+    integrated of each), and the cells' bisectors to clip them by (the piece's vertices
+    numbered from ``first`` in the partitioner's static edges)."""
     normal, offset = rings.half_planes(cells)  # these cells' only, laid end to end
     n = rings.counts[cells]
     lo = np.cumsum(n) - n
@@ -651,6 +701,8 @@ class _Batch:
         default_factory=list
     )
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
+    #: Each fragment's disc, for r-limited cells: everything is cut to it.
+    discs: Discs | None = None
 
     def integrate(
         self,
@@ -668,8 +720,15 @@ class _Batch:
         def put(at: NDArray[np.intp], m: Moments) -> None:
             mass[at], first[at], second[at] = m.mass, m.first, m.second
 
+        discs = self.discs
         for piece, idx, m in self.known:
-            put(piece.offset + idx, m)
+            at = piece.offset + idx
+            if discs is not None and np.isfinite(discs.radius[at]).any():
+                assert piece.mixed_geoms is not None  # a piece of one site: the whole piece
+                m = discs.subset(at).polygon_moments(
+                    piece.mixed_geoms[idx], density, max_edge=max_edge, order=order
+                )
+            put(at, m)
         # Closed polylines integrated as they run, in one call: the inside cells' rings
         # (counter-clockwise) and the clipped rings.
         lines: list[
@@ -694,7 +753,8 @@ class _Batch:
         if self.cut:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.cut])
             geoms = np.concatenate([g for _, _, g in self.cut])
-            put(at, polygon_moments(geoms, density, max_edge=max_edge, order=order))
+            cut = polygon_moments if discs is None else discs.subset(at).polygon_moments
+            put(at, cut(geoms, density, max_edge=max_edge, order=order))
         if self.clip:
             parts: dict[str, list[NDArray[np.generic]]] = {
                 k: []
@@ -734,7 +794,8 @@ class _Batch:
                 for b, t in twins:
                     if t is not None:
                         twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
-            m = oriented_ring_moments(
+            integrate = oriented_ring_moments if discs is None else discs.ring_moments
+            m = integrate(
                 coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
                 np.concatenate([line[2] for line in lines]),
@@ -752,19 +813,34 @@ class _Batch:
         return Moments(mass, first, second)
 
 
-def _assemble(
-    pieces: list[_PieceCells], mom: Moments
-) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
-    """Fragments (made on demand) and owner rows of all pieces, one fragment per site."""
-    if not pieces:
-        return (lambda: np.empty(0, dtype=object)), mom, np.empty((0, 3))
-    rows = []
+def _site_radii(
+    k: int, site_of: NDArray[np.intp], half: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(k,)``: each site's largest disc radius ``half`` among its robots (``site_of``), so
+    that its disc holds the disc of any of them."""
+    radius = np.zeros(k)
+    np.maximum.at(radius, site_of, half)
+    return radius
+
+
+def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
+    """The owner rows ``(fragment, robot, share)`` of all pieces, one fragment per site."""
+    rows = [np.empty((0, 3))]
     for c in pieces:
         count = np.bincount(c.site_of, minlength=c.k)
         share = 1.0 / count[c.site_of]
         rows.append(np.column_stack([c.offset + c.site_of, c.robots, share]).astype(float))
+    return np.concatenate(rows)
+
+
+def _assemble(
+    pieces: list[_PieceCells], mom: Moments, rows: NDArray[np.float64]
+) -> tuple[FragmentSource, Moments, NDArray[np.float64]]:
+    """Fragments (made on demand) and the owner rows of all pieces."""
+    if not pieces:
+        return (lambda: np.empty(0, dtype=object)), mom, rows
 
     def fragments() -> NDArray[np.object_]:
         return np.concatenate([c.fragments() for c in pieces])
 
-    return fragments, mom, np.concatenate(rows)
+    return fragments, mom, rows
