@@ -791,7 +791,9 @@ def _take_rings(
 def take_rings(coords: FloatArray, start: IntArray, index: IntArray) -> tuple[FloatArray, IntArray]:
     """:meth:`terracover.partition.voronoi.Rings.subset` as one loop: the rings ``index``'
     ``coords, start``."""
-    out: tuple[FloatArray, IntArray] = _take_rings(coords, start, index)
+    out: tuple[FloatArray, IntArray] = _take_rings(
+        coords, start, np.ascontiguousarray(index, dtype=np.intp)
+    )
     return out
 
 
