@@ -34,6 +34,8 @@ pid = os.fork()
 if pid == 0:
     try:
         os.execvp(sys.argv[2], sys.argv[2:])
+    except OSError as exc:
+        sys.stderr.write(f"{sys.argv[2]}: {exc}\\n")
     finally:
         os._exit(127)
 _, status, usage = os.wait4(pid, 0)
@@ -45,7 +47,10 @@ with open(sys.argv[1], "w") as f:
 def run_peak(
     cmd: Sequence[str], env: Mapping[str, str] | None = None
 ) -> tuple[float, float, int, str]:
-    """Run ``cmd`` (stdout discarded): wall seconds, peak RSS (MB), exit code, stderr."""
+    """Run ``cmd`` (stdout discarded): wall seconds, peak RSS (MB), exit code, stderr.
+
+    The wall time includes starting the launcher (about 30 ms on the benchmarks' machine).
+    """
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "peak"
         start = time.perf_counter()

@@ -366,7 +366,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "| terracover run, robots x steps | trajectory | writing share of the command, wall "
             "(range) | CPU | of the process | per sample: writing / rest of the step (ms) "
             "| data files (s) | page data (s) | viewer.json + scenario.yaml (s) | simulate (s) "
-            "| command (s) | process (s) | writer thread, CPU (s) |"
+            "| command (s) | process (s) | other threads, CPU (s) |"
         )
         print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for w in rows:
