@@ -157,3 +157,14 @@ def test_a_childs_peak_memory_is_its_own_not_its_parents():
     _, large, _, _ = run_peak([sys.executable, "-c", "x = bytearray(150_000_000)"])
     assert code == 0 and small < 100.0 < 140.0 < large < 300.0
     assert held.sum() == 40_000_000
+
+
+def test_phases_benchmark_times_the_steps_parts(capsys):
+    from benchmarks.phases import main as phases_main
+
+    (row,) = phases_main(["--sizes", "40", "--steps", "3", "--warmup", "1"])
+    out = capsys.readouterr().out
+    assert "Controller.step" in out and "ring clip" in out
+    step_ms, calls = row["phases"]["Controller.step"]
+    assert calls == 1.0 and step_ms >= row["phases"]["Partitioner.__call__"][0] > 0.0
+    assert row["vertices"]["clip in"] >= row["vertices"]["clip out"] > 0

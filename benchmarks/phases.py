@@ -1,0 +1,138 @@
+"""Where a control step's time goes: inclusive time per step of the partition's phases.
+
+The team of :mod:`benchmarks.step` (half rabbits, half turtles, uniform in their accessible
+domains of ``paper-exp2``, fixed seed) runs ``Controller.step`` in closed loop. Chosen functions
+of the partition and the filter are wrapped with a timer (about a microsecond per call, far
+less than cProfile's overhead), and each one's time per step is printed, inclusive of what it
+calls, with its calls per step; also the vertices going into the ring clip and out of it per
+step. The step's median is printed first, over the same steps.
+
+Run: ``python -m benchmarks.phases [--sizes 100 1000] [--steps 300] [--warmup 10]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import importlib
+import time
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from benchmarks.step import random_team
+from terracover import Controller, load_scenario
+from terracover.scenario import RobotSpec
+
+#: (module, attribute path) of each timed function, as the step calls it.
+PHASES: tuple[tuple[str, str], ...] = (
+    ("terracover.control.controller", "Controller.step"),
+    ("terracover.partition.base", "Partitioner.__call__"),
+    ("terracover.partition.exact", "ExactPartitioner._capable"),
+    ("terracover.partition.exact", "ExactPartitioner._piece_cells"),
+    ("terracover.partition.exact", "ExactPartitioner._cut"),
+    ("terracover.partition.exact", "_clip_job"),
+    ("terracover.partition.exact", "_Batch.integrate"),
+    ("terracover.partition.exact", "oriented_ring_moments"),
+    ("terracover.partition.exact", "clip_rings"),
+    ("terracover.partition.exact", "ExactPartitioner._partition"),
+    ("terracover.partition.kinetic", "Triangulations.rings"),
+    ("terracover.partition.voronoi", "Rings.half_planes"),
+    ("terracover.partition.compiled", "twin_edges"),
+    ("terracover.control.filter", "SafetyFilter.__call__"),
+)
+
+
+def _wrap(
+    module: str, path: str, spent: dict[str, float], calls: dict[str, int]
+) -> Callable[[], None]:
+    """Time ``module.path`` into ``spent`` and ``calls``; returns what undoes it."""
+    owner: Any = importlib.import_module(module)
+    *parents, name = path.split(".")
+    for p in parents:
+        owner = getattr(owner, p)
+    real = getattr(owner, name)
+
+    @functools.wraps(real)
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        t = time.perf_counter()
+        try:
+            return real(*args, **kwargs)
+        finally:
+            spent[path] += time.perf_counter() - t
+            calls[path] += 1
+
+    setattr(owner, name, timed)
+    return lambda: setattr(owner, name, real)
+
+
+def phases(n: int, steps: int, warmup: int, seed: int = 0) -> dict[str, Any]:
+    """The step's median (ms) and each phase's ms and calls per step, for ``n`` robots."""
+    base = load_scenario("paper-exp2")
+    species, start = random_team(base.world, n, np.random.default_rng(seed))
+    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
+    scenario = base.with_team(team)
+    ctrl = Controller(scenario)
+    dt = scenario.simulation.dt
+    p = scenario.start_poses
+    for _ in range(warmup):
+        p = p + dt * ctrl.step(p).velocity
+    spent: dict[str, float] = defaultdict(float)
+    calls: dict[str, int] = defaultdict(int)
+    vertices = {"clip in": 0, "clip out": 0}
+    undo = [_wrap(m, path, spent, calls) for m, path in PHASES]
+    exact: Any = importlib.import_module("terracover.partition.exact")
+    clip = exact.clip_rings
+
+    def counted(coords: Any, *args: Any, **kwargs: Any) -> Any:
+        out = clip(coords, *args, **kwargs)
+        vertices["clip in"] += len(coords)
+        vertices["clip out"] += len(out[0])
+        return out
+
+    exact.clip_rings = counted
+    walls = []
+    try:
+        for _ in range(steps):
+            t = time.perf_counter()
+            cmd = ctrl.step(p)
+            walls.append(time.perf_counter() - t)
+            p = p + dt * cmd.velocity
+    finally:
+        exact.clip_rings = clip
+        for u in reversed(undo):
+            u()
+    return {
+        "n": n,
+        "step_ms": 1e3 * float(np.median(walls)),
+        "phases": {k: (1e3 * spent[k] / steps, calls[k] / steps) for k in spent},
+        "vertices": {k: v / steps for k, v in vertices.items()},
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000])
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--warmup", type=int, default=10)
+    args = ap.parse_args(argv)
+    with open("/proc/loadavg", encoding="ascii") as f:
+        print(f"load average at the start: {f.read().strip()}")
+    rows = []
+    for n in args.sizes:
+        row = phases(n, args.steps, args.warmup)
+        rows.append(row)
+        print(f"n = {n:,}: step median {row['step_ms']:.3f} ms")
+        for name, (ms, per) in sorted(row["phases"].items(), key=lambda kv: -kv[1][0]):
+            print(f"  {name:32s} {ms:8.3f} ms per step  {per:4.1f} calls")
+        v = row["vertices"]
+        print(f"  ring clip: {v['clip in']:,.0f} vertices in, {v['clip out']:,.0f} out per step")
+    with open("/proc/loadavg", encoding="ascii") as f:
+        print(f"load average at the end: {f.read().strip()}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
