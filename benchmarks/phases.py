@@ -22,9 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.step import random_team
-from terracover import Controller, load_scenario
-from terracover.scenario import RobotSpec
+from benchmarks.step import team_scenario
+from terracover import Controller
 
 #: (module, attribute path) of each timed function, as the step calls it.
 PHASES: tuple[tuple[str, str], ...] = (
@@ -70,10 +69,7 @@ def _wrap(
 
 def phases(n: int, steps: int, warmup: int, seed: int = 0) -> dict[str, Any]:
     """The step's median (ms) and each phase's ms and calls per step, for ``n`` robots."""
-    base = load_scenario("paper-exp2")
-    species, start = random_team(base.world, n, np.random.default_rng(seed))
-    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
-    scenario = base.with_team(team)
+    scenario = team_scenario(n, seed)
     ctrl = Controller(scenario)
     dt = scenario.simulation.dt
     p = scenario.start_poses

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.peak import run_peak
-from benchmarks.step import random_team
+from benchmarks.step import random_team, team_scenario
 from terracover import Controller, load_scenario
 from terracover.io.team import team_to_csv
 from terracover.scenario import RobotSpec
@@ -56,10 +56,7 @@ SIZES = (100, 1000, 10000)
 
 def controller_step(n: int, repeats: int, warmup: int, seed: int = 0) -> dict[str, Any]:
     """Median wall and CPU time (ms) of ``Controller.step`` for ``n`` robots in closed loop."""
-    base = load_scenario(SCENARIO)
-    species, start = random_team(base.world, n, np.random.default_rng(seed))
-    team = [RobotSpec(s, (x, y)) for s, (x, y) in zip(species, start.tolist(), strict=True)]
-    scenario = base.with_team(team)
+    scenario = team_scenario(n, seed, SCENARIO)
     ctrl = Controller(scenario)
     dt = scenario.simulation.dt
     p = scenario.start_poses
