@@ -32,7 +32,6 @@ from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from terracover.errors import PartitionError
-from terracover.partition import compiled
 from terracover.partition.arcs import leaving_rings
 from terracover.partition.base import (
     Partition,
@@ -502,10 +501,7 @@ class ExactPartitioner(Partitioner):
         out.inside = inside
         if len(inside):
             cells = which[inside]
-            twin = None
-            if compiled.ENABLED and rings.other is not None:  # edges two inside cells share
-                twin = compiled.twin_edges(rings.start, rings.other, cells)
-            batch.inside.append((out, inside, rings.subset(cells), twin))
+            batch.inside.append((out, inside, rings.subset(cells), rings.twins(cells)))
         if len(mixed):
             out.mixed = mixed
             out.piece = index.geometry

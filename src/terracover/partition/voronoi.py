@@ -117,6 +117,17 @@ class Rings:
         take, start = self._vertices(index)
         return Rings(self.coords[take], start)
 
+    def twins(self, index: IntArray) -> IntArray | None:
+        """For :meth:`subset` ``(index)``: each vertex's twin, the vertex whose edge is its own
+        run backwards in the ring of the cell across it, where that cell is among ``index``
+        (``-1``: none; :func:`terracover.partition.compiled.twin_edges`), so that the compiled
+        quadrature sums a shared edge once. ``None`` where the rings carry no bisector
+        information or the kernels are off (the numpy quadrature sums every edge).
+        """
+        if not compiled.ENABLED or self.other is None:
+            return None
+        return compiled.twin_edges(self.start, self.other, index)
+
     def half_planes(self, index: IntArray | None = None) -> tuple[FloatArray, FloatArray]:
         """Each edge's bisector as ``(normal, offset)``: the cell is ``normal . q <= offset``;
         of the rings ``index`` only (laid end to end in that order), or of all.
