@@ -158,3 +158,47 @@ def test_interrupt_at_a_named_moment(tmp_path, capsys, monkeypatch, moment):
     code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
     assert code == 130, capsys.readouterr().err
     assert_untouched(out)
+
+
+@pytest.mark.parametrize("where", ["command", "parser"])
+def test_an_interrupt_an_import_turns_into_another_error_is_still_one(
+    tmp_path, capsys, monkeypatch, where
+):
+    """SIGINT inside a C extension's initialisation comes out as ``ImportError`` (pybind11 says
+    "initialization failed", as CI saw from matplotlib): exit 130, the old folder untouched."""
+    import terracover.cli as cli
+    import terracover.viz
+
+    def import_interrupted(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt as exc:  # what pybind11's module init does with it
+            raise ImportError("initialization failed") from exc
+        raise AssertionError("the SIGINT did not interrupt")
+
+    if where == "command":
+        monkeypatch.setattr(terracover.viz, "save_figures", import_interrupted)
+    else:
+        monkeypatch.setattr(cli, "build_parser", import_interrupted)
+    out = old_folder(tmp_path)
+    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    err = capsys.readouterr().err
+    assert code == 130, err
+    assert err.strip().endswith("interrupted; no output was written"), err
+    assert "internal error" not in err
+    assert_untouched(out)
+
+
+def test_an_internal_error_without_an_interrupt_is_still_reported(tmp_path, capsys, monkeypatch):
+    """The other side: an ImportError with no SIGINT is an internal error, exit 1."""
+    import terracover.viz
+
+    def broken(*args, **kwargs):
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(terracover.viz, "save_figures", broken)
+    out = old_folder(tmp_path)
+    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    assert code == 1
+    assert "internal error: ImportError: initialization failed" in capsys.readouterr().err
+    assert_untouched(out)

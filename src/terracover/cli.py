@@ -500,6 +500,11 @@ def _main(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt:
         print("terracover: interrupted; no output was written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception:
+        if not _interrupted():
+            raise
+        print("terracover: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if getattr(args, "steps", None) is not None and args.steps < 0:
         parser.error("--steps must be >= 0")
     code = _run(args)
@@ -519,25 +524,42 @@ def _run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("terracover: interrupted; no output was written", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (SafetyFilterError, PartitionError) as exc:
+    except Exception as exc:
         if args.debug:
             traceback.print_exc()
+        if _interrupted():
+            print("terracover: interrupted; no output was written", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        return _report(exc)
+
+
+def _report(exc: Exception) -> int:
+    """Say what went wrong in one line; return the exit code for it."""
+    if isinstance(exc, (SafetyFilterError, PartitionError)):
         print(f"terracover: error: {exc}", file=sys.stderr)
         return EXIT_NUMERIC
-    except TerracoverError as exc:
-        if args.debug:
-            traceback.print_exc()
+    if isinstance(exc, TerracoverError):
         print(f"terracover: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
-    except Exception as exc:  # an internal error: say so, and how to learn more
-        if args.debug:
-            traceback.print_exc()
-        print(
-            f"terracover: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
-            "(rerun with --debug and report it)",
-            file=sys.stderr,
-        )
-        return 1
+    # an internal error: say so, and how to learn more
+    print(
+        f"terracover: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+        "(rerun with --debug and report it)",
+        file=sys.stderr,
+    )
+    return 1
+
+
+def _interrupted() -> bool:
+    """Whether an error that is not a KeyboardInterrupt came from one (the run is interrupted).
+
+    A SIGINT that lands while a C extension initialises comes out of the import as another
+    error: pybind11 modules (matplotlib's ``_path``, ``ft2font``, ...) raise ``ImportError:
+    initialization failed`` from the KeyboardInterrupt. Once SIGINT has arrived and nothing is
+    committed, the run was interrupted whatever the error says, and the writer has already
+    removed its staged folder while the error unwound.
+    """
+    return interrupt.interrupted() and not interrupt.committed()
 
 
 def _one_line(text: str) -> str:
