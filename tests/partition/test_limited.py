@@ -66,6 +66,19 @@ def test_a_radius_beyond_twice_the_diagonal_is_the_centralised_partition(
     np.testing.assert_allclose(limited.cost, central.cost, rtol=1e-10, atol=1e-13)
 
 
+@pytest.mark.parametrize(("backend", "definition"), CASES)
+def test_discs_twice_the_diagonal_are_no_discs(backend: str, definition: str) -> None:
+    """r / 2 at least twice the diagonal (disc_radii: inf): the centralised partition, bit for
+    bit, and for its price (no disc work)."""
+    _, p, acc = team(24, 2)
+    inner = PARTITIONERS[(backend, definition)]
+    central = inner(p, acc)
+    limited = LimitedPartitioner(inner, [4.0 * DIAGONAL] * 23 + [np.inf])(p, acc)
+    for name in ("mass", "centroid", "cost"):
+        np.testing.assert_array_equal(getattr(limited, name), getattr(central, name))
+    assert all(a.equals(b) for a, b in zip(limited.cells, central.cells, strict=True))
+
+
 @settings(max_examples=15, deadline=None)
 @given(
     st.floats(0.1, 2.5 * DIAGONAL),

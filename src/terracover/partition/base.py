@@ -407,10 +407,14 @@ class Partitioner(ABC):
         ArgumentError
             As for a call, or radii that are not ``n`` positive numbers.
         """
+        from terracover.partition.limited import disc_radii  # limited builds on this module
+
         p, acc = self._checked(positions, access)
         r = np.asarray(radius, dtype=float)
         if r.shape != (len(p),) or not bool((r > 0).all()):
             raise ArgumentError(f"radius must be {len(p)} numbers > 0 (m), got {radius!r}")
+        if not np.isfinite(disc_radii(r, self.world.arena)).any():
+            return self._compute(p, acc)  # every disc holds the arena: the centralised cells
         return self._limited(p, acc, r)
 
     def _limited(
