@@ -136,12 +136,15 @@ def radii(radius: ArrayLike | None, n: int) -> FloatArray:
     """
     if radius is None:
         return np.full(n, np.inf)
-    try:
-        obj = np.array(radius, dtype=object)
-        arr = np.array([np.inf if v is None else v for v in obj.ravel()], dtype=float)
-        arr = arr.reshape(obj.shape)
-    except (TypeError, ValueError) as exc:
-        raise ArgumentError(f"communication radius must be numbers (m): {exc}") from None
+    if isinstance(radius, np.ndarray) and radius.dtype.kind == "f":
+        arr = radius.astype(float, copy=False)  # each call of a LimitedPartitioner: no loop
+    else:
+        try:
+            obj = np.array(radius, dtype=object)
+            arr = np.array([np.inf if v is None else v for v in obj.ravel()], dtype=float)
+            arr = arr.reshape(obj.shape)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(f"communication radius must be numbers (m): {exc}") from None
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
@@ -358,7 +361,9 @@ class LimitedPartitioner(Partitioner):
         super().__init__(inner.world, inner.definition)
         self.inner = inner
         self.backend = inner.backend
-        self.radius = radius
+        # One per robot: checked and made floats once, here, not at each call.
+        per_robot = isinstance(radius, list | tuple) or np.ndim(radius) == 1
+        self.radius = radii(radius, len(np.asarray(radius, dtype=object))) if per_robot else radius
 
     def _compute(self, positions: FloatArray, access: IntArray) -> Partition:
         return self.inner.limited(positions, access, radii(self.radius, len(positions)))
