@@ -356,29 +356,33 @@ def test_the_compiled_caps_integrate_as_the_numpy_caps(seed: int, edge: float) -
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.booleans())
-def test_the_compiled_twins_carried_through_a_cut_are_the_numpy_ones(
-    seed: int, kept_first: bool
-) -> None:
-    # Rings in order, twins in pairs across rings; the cut keeps the rings that stay in their
-    # discs as they were (in order, or first as the numpy cut lays them) and changes the rest.
+@given(st.integers(0, 2**32 - 1))
+def test_the_compiled_twins_carried_through_a_cut_are_the_numpy_ones(seed: int) -> None:
+    # Rings cut to random discs, twins in random pairs of edges across rings: the same edges are
+    # kept, and a kept edge came out whole, as did its twin.
     rng = np.random.default_rng(seed)
-    k = int(rng.integers(1, 12))
-    size = rng.integers(3, 8, k)
-    rid = np.repeat(np.arange(k), size).astype(np.intp)
+    coords, rid, _ = polygon_rings(holed_regions(rng))
+    k = int(rid.max()) + 1
+    centre = rng.uniform(-0.8, 0.8, (k, 2))
+    radius = np.where(rng.random(k) < 0.3, np.inf, rng.uniform(0.05, 1.2, k))
+    _, out_rid, source, _ = clip_to_discs(coords, rid, centre, radius, np.arange(len(rid)))
     twin = np.full(len(rid), -1, dtype=np.intp)
     free = rng.permutation(len(rid))
-    for a, b in zip(free[0::2][:4], free[1::2][:4], strict=False):
+    for a, b in zip(free[0::2][:40], free[1::2][:40], strict=False):
         if rid[a] != rid[b]:
             twin[a], twin[b] = b, a
-    leaving = rng.random(k) < 0.4
-    out_size = np.where(leaving, rng.integers(0, 9, k), size)
-    order = np.argsort(leaving, kind="stable") if kept_first else np.arange(k)
-    out_rid = np.repeat(order, out_size[order]).astype(np.intp)
-    got = carried_twins(twin, rid, out_rid, leaving)
+    got = carried_twins(twin, rid, source)
     with numpy_only():
-        want = carried_twins(twin, rid, out_rid, leaving)
+        want = carried_twins(twin, rid, source)
     np.testing.assert_array_equal(got, want)
-    # Each kept pair still names each other, on the same points.
     kept = np.flatnonzero(got >= 0)
-    np.testing.assert_array_equal(got[got[kept]], kept)
+    np.testing.assert_array_equal(got[got[kept]], kept)  # pairs still name each other
+    np.testing.assert_array_equal(twin[source[kept]], source[got[kept]])  # the same pairs
+    # Whole: the next vertex out is the next vertex in, on both sides.
+    nxt_in = np.where(np.append(rid[1:] == rid[:-1], False), np.arange(1, len(rid) + 1), 0)
+    firsts = np.searchsorted(rid, rid)
+    nxt_in = np.where(nxt_in > 0, nxt_in, firsts)
+    same = np.append(out_rid[1:] == out_rid[:-1], False)
+    nxt_out = np.where(same, np.arange(1, len(out_rid) + 1), np.searchsorted(out_rid, out_rid))
+    for o in kept:
+        assert source[nxt_out[o]] == nxt_in[source[o]]

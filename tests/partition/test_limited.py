@@ -288,3 +288,21 @@ def test_robots_beyond_the_radius_do_not_change_a_cell(
     assert after.mass[0] == pytest.approx(before.mass[0], rel=1e-9, abs=1e-14)
     np.testing.assert_allclose(after.centroid[0], before.centroid[0], rtol=1e-9, atol=1e-12)
     assert shapely.symmetric_difference(after.cells[0], before.cells[0]).area <= 1e-12
+
+
+@pytest.mark.parametrize("radius", [0.08, 0.3])
+def test_shared_edges_summed_once_through_the_cut_change_nothing(
+    radius: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Edges shared by two cells that come out of the cut whole are summed once (their twins
+    carried through it, arcs.carried_twins): the same moments as every edge summed."""
+    from terracover.partition import make_partitioner
+    from terracover.partition.voronoi import Rings
+
+    _, p, acc = team(400, 5)
+    once = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    monkeypatch.setattr(Rings, "twins", lambda self, index: None)
+    every = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    np.testing.assert_allclose(once.mass, every.mass, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(once.centroid, every.centroid, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(once.cost, every.cost, rtol=1e-10, atol=1e-15)

@@ -163,28 +163,49 @@ def leaving_rings(
     return out
 
 
-def carried_twins(
-    twin: IntArray, rid: IntArray, out_rid: IntArray, leaving: NDArray[np.bool_]
-) -> IntArray:
+def carried_twins(twin: IntArray, rid: IntArray, source: IntArray) -> IntArray:
     """The twin edges (:func:`terracover.partition.compiled.twin_edges`) of rings in order
-    (``rid``) after :func:`clip_to_discs` (``out_rid``): renumbered in the rings it leaves as
-    they were, dropped in and across from those it cut (``leaving``)."""
-    if not leaving.any():
-        return twin
+    (``rid``) after :func:`clip_to_discs`, whose vertex ``o`` is the input vertex ``source[o]``
+    (negative: a point on a circle, as :func:`clip_to_discs` gives with ``tag`` the input's
+    indices): an edge and its twin are kept, renumbered, where both come out whole, else
+    dropped.
+
+    An edge comes out whole when both its ends are kept: both lie in the open disc, which is
+    convex, so the edge crosses no circle and nothing comes between its ends; the edge and its
+    twin are the same points, so their sums still cancel. An edge of a ring that stays in its
+    disc always comes out whole.
+
+    Examples
+    --------
+    A unit square and a 2 x 1 rectangle sharing the edge x = 1, the rectangle cut to a disc
+    around (1.5, 0.5): of radius 0.75 it holds the shared edge (both ends at 0.71) but not the
+    far corners; of radius 0.6, neither end (three of its edges pass through the disc):
+
+    >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> wide = np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])
+    >>> coords, rid = np.concatenate([sq, wide]), np.repeat([0, 1], 4)
+    >>> twin = np.array([-1, 7, -1, -1, -1, -1, -1, 1])  # edge 1 is edge 7 run backwards
+    >>> centre = np.array([[0.5, 0.5], [1.5, 0.5]])
+    >>> for r in (0.75, 0.6):
+    ...     out, out_rid, source, caps = clip_to_discs(
+    ...         coords, rid, centre, np.array([np.inf, r]), np.arange(8))
+    ...     kept = carried_twins(twin, rid, source)
+    ...     print(r, source.tolist(), [(int(o), int(kept[o])) for o in np.flatnonzero(kept >= 0)])
+    0.75 [0, 1, 2, 3, 4, -2, -1, 7] [(1, 7), (7, 1)]
+    0.6 [0, 1, 2, 3, -1, -2, -1, -2, -1, -2] []
+    """
     if compiled.ENABLED:
-        out: IntArray = compiled.carried_twins(twin.astype(np.intp), rid, out_rid, leaving)
+        out: IntArray = compiled.carried_twins(twin.astype(np.intp), rid, source.astype(np.intp))
         return out
-    k = len(leaving)
-    first = np.searchsorted(rid, np.arange(k))
-    starts = _firsts(out_rid) if len(out_rid) else np.empty(0, dtype=np.intp)
-    out_first = np.zeros(k, dtype=np.intp)
-    out_first[out_rid[starts]] = starts
-    shift = out_first - first
-    ok = np.flatnonzero((twin >= 0) & ~leaving[rid])
-    ok = ok[~leaving[rid[twin[ok]]]]
-    kept = np.full(len(out_rid), -1, dtype=np.intp)
-    kept[ok + shift[rid[ok]]] = twin[ok] + shift[rid[twin[ok]]]
-    return kept
+    pos = np.full(len(rid), -1, dtype=np.intp)
+    kept = np.flatnonzero(source >= 0)
+    pos[source[kept]] = kept
+    whole = (pos >= 0) & (pos[_following(rid)] >= 0)
+    ok = np.flatnonzero((twin >= 0) & whole)
+    ok = ok[whole[twin[ok]]]
+    out = np.full(len(source), -1, dtype=np.intp)
+    out[pos[ok]] = pos[twin[ok]]
+    return out
 
 
 def clip_to_discs(
@@ -237,12 +258,18 @@ def clip_to_discs(
             leaving = compiled.rings_leaving(np.ascontiguousarray(coords), rid, centre, radius)
         if not leaving.any():
             return coords, rid, tag, Caps.none()
-        first = np.searchsorted(rid, np.arange(len(radius) + 1))
+        first = np.zeros(len(radius) + 1, dtype=np.intp)
+        np.cumsum(np.bincount(rid, minlength=len(radius)), out=first[1:])
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
             coords, first, tag, centre, radius, leaving
         )
-        caps = Caps(cap[:, 0:2], cap[:, 2:4], ring, cap[:, 5] != 0.0, cap[:, 4].copy())
-        return out, out_rid, out_tag, caps.anchored(out, out_rid, centre)
+        full = cap[:, 5] != 0.0
+        return (
+            out,
+            out_rid,
+            out_tag,
+            Caps(cap[:, 0:2], cap[:, 2:4], ring, full, cap[:, 4], cap[:, 6:8]),
+        )
     c, R = centre[rid], radius[rid]
     f = coords - c
     inside = np.einsum("ij,ij->i", f, f) < R * R

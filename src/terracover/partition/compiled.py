@@ -915,25 +915,28 @@ def rings_leaving(
 
 @_jit
 def carried_twins(
-    twin: IntArray, rid: IntArray, out_rid: IntArray, leaving: NDArray[np.bool_]
+    twin: IntArray, rid: IntArray, source: IntArray
 ) -> IntArray:  # pragma: no cover - compiled
     """What :func:`terracover.partition.arcs.carried_twins` does, in one pass each way."""
-    k = len(leaving)
-    first = np.full(k, -1, dtype=np.intp)
-    out_first = np.full(k, -1, dtype=np.intp)
-    for i in range(len(rid) - 1, -1, -1):
-        first[rid[i]] = i
-    for i in range(len(out_rid) - 1, -1, -1):
-        out_first[out_rid[i]] = i
-    out = np.full(len(out_rid), -1, dtype=np.intp)
-    for i in range(len(twin)):
+    n = len(rid)
+    pos = np.full(n, -1, dtype=np.intp)
+    for o in range(len(source)):
+        if source[o] >= 0:
+            pos[source[o]] = o
+    nxt = np.empty(n, dtype=np.intp)  # each vertex's successor on its ring
+    last = n - 1
+    for i in range(n - 1, -1, -1):
+        if i == n - 1 or rid[i + 1] != rid[i]:
+            last = i  # the last vertex of its ring
+        nxt[i] = i + 1 if i < last else i
+        if i == 0 or rid[i - 1] != rid[i]:
+            nxt[last] = i  # the last vertex's successor: the first
+    out = np.full(len(source), -1, dtype=np.intp)
+    for i in range(n):
         t = twin[i]
-        if t < 0:
+        if t < 0 or pos[i] < 0 or pos[t] < 0 or pos[nxt[i]] < 0 or pos[nxt[t]] < 0:
             continue
-        r, rt = rid[i], rid[t]
-        if leaving[r] or leaving[rt]:
-            continue
-        out[i + out_first[r] - first[r]] = t + out_first[rt] - first[rt]
+        out[pos[i]] = pos[t]
     return out
 
 
@@ -954,7 +957,7 @@ def _clip_to_discs(
     orid = np.empty(n_out, dtype=np.intp)
     otag = np.empty(n_out, dtype=np.intp)
     size = 0
-    caps = np.empty((n_out + n_rings, 6))  # start x y, end x y, sweep, full
+    caps = np.empty((n_out + n_rings, 8))  # start x y, end x y, sweep, full, anchor x y
     cring = np.empty(n_out + n_rings, dtype=np.intp)
     nc = 0
     bx = np.empty(48)  # one ring's points (vertices, enterings, leavings), reused
@@ -1024,9 +1027,11 @@ def _clip_to_discs(
             if winds != 0:
                 caps[nc, 0], caps[nc, 1], caps[nc, 2], caps[nc, 3] = cx + R, cy, cx + R, cy
                 caps[nc, 4], caps[nc, 5] = 2.0 * math.pi * winds, 1.0
+                caps[nc, 6], caps[nc, 7] = cx, cy  # a whole circle: anchored at its centre
                 cring[nc] = r
                 nc += 1
             continue
+        ring_caps, ring_start = nc, size
         for q in range(nx):
             k = xs[q]
             if bk[k] != 3:
@@ -1041,6 +1046,8 @@ def _clip_to_discs(
             if bk[k] != 1:
                 out[size, 0], out[size, 1], orid[size], otag[size] = bx[k], by[k], r, bt[k]
                 size += 1
+        for q in range(ring_caps, nc):  # arcs: anchored at their ring's first vertex
+            caps[q, 6], caps[q, 7] = out[ring_start, 0], out[ring_start, 1]
     return out[:size], orid[:size], otag[:size], caps[:nc], cring[:nc]
 
 
@@ -1056,7 +1063,8 @@ def clip_to_discs(
     only the rings ``leaving`` (:func:`rings_leaving`) can change.
 
     The same points, tags and caps as :func:`terracover.partition.arcs.clip_to_discs`, in ring
-    order; the caps as ``(m, 6)`` rows ``start x, y, end x, y, sweep, full`` and their rings.
+    order; the caps as ``(m, 8)`` rows ``start x, y, end x, y, sweep, full, anchor x, y`` and
+    their rings (the anchor of :meth:`terracover.partition.arcs.Caps.anchored`).
     """
     return _clip_to_discs(
         np.ascontiguousarray(coords, dtype=np.float64),

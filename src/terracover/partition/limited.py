@@ -272,15 +272,23 @@ class Discs:
     ) -> Moments:
         """:func:`~terracover.partition.quadrature.oriented_ring_moments` of the closed
         polylines cut to their fragments' discs (ring ``r``, numbered in order, of fragment
-        ``owner[r]`` of the ``k`` fragments); twin edges are kept where no ring was cut."""
+        ``owner[r]`` of the ``k`` fragments); twin edges are kept where both come out whole."""
         centre, radius = self.centre[owner], self.radius[owner]
         leaving = leaving_rings(coords, rid, centre, radius)
-        out, out_rid, tag, caps = clip_to_discs(coords, rid, centre, radius, tag, leaving)
-        if twin is not None:
-            twin = carried_twins(twin, rid, out_rid, leaving)
+        caps = None
+        if leaving.any():  # else the rings are their own cut
+            index = np.arange(len(coords), dtype=np.intp)
+            coords, out_rid, source, caps = clip_to_discs(
+                coords, rid, centre, radius, index, leaving
+            )
+            # The points on the circles keep the cut's tags (ARC_CHORD: the chord of an arc).
+            tag = source if tag is None else np.where(source >= 0, tag[source], source)
+            if twin is not None:
+                twin = carried_twins(twin, rid, source)
+            rid = out_rid
         m = oriented_ring_moments(
-            out,
-            out_rid,
+            coords,
+            rid,
             owner,
             k,
             density,
@@ -290,7 +298,7 @@ class Discs:
             static=static,
             twin=twin,
         )
-        if not len(caps.ring):
+        if caps is None or not len(caps.ring):
             return m
         edge = _edge_length(density, max_edge)
         c = cap_moments(caps, centre, radius, owner, k, density, edge, order)

@@ -96,9 +96,9 @@ def _discs() -> None:
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     centre, radius = np.array([[0.5, 0.5]]), np.array([0.6])
     rid = np.zeros(4, dtype=np.intp)
-    _, out_rid, _, caps = clip_to_discs(square, rid, centre, radius)
+    _, _, source, caps = clip_to_discs(square, rid, centre, radius, np.arange(4))
     cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
-    carried_twins(np.full(4, -1, dtype=np.intp), rid, out_rid, np.ones(1, dtype=bool))
+    carried_twins(np.full(4, -1, dtype=np.intp), rid, source)
 
 
 Stage = Callable[[], None]
