@@ -14,7 +14,13 @@ from hypothesis import strategies as st
 
 from terracover import Controller, load_scenario
 from terracover.partition import compiled
-from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs
+from terracover.partition.arcs import (
+    cap_moments,
+    carried_twins,
+    clip_to_discs,
+    leaving_rings,
+    ring_starts,
+)
 from terracover.partition.clip import clip_rings
 from terracover.partition.kinetic import _in_order
 from terracover.partition.limited import polygon_rings
@@ -386,3 +392,23 @@ def test_the_compiled_twins_carried_through_a_cut_are_the_numpy_ones(seed: int) 
     nxt_out = np.where(same, np.arange(1, len(out_rid) + 1), np.searchsorted(out_rid, out_rid))
     for o in kept:
         assert source[nxt_out[o]] == nxt_in[source[o]]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_the_compiled_scan_for_rings_leaving_is_the_numpy_one(seed: int, masked: bool) -> None:
+    rng = np.random.default_rng(seed)
+    coords, rid, _ = polygon_rings(holed_regions(rng))
+    k = int(rid.max()) + 1
+    centre = rng.uniform(-0.8, 0.8, (k, 2))
+    radius = np.where(rng.random(k) < 0.2, np.inf, rng.uniform(0.05, 1.2, k))
+    only = rng.random(k) < 0.5 if masked else None
+    start = ring_starts(rid, k)
+    got = leaving_rings(coords, start, centre, radius, only)
+    with numpy_only():
+        want = leaving_rings(coords, start, centre, radius, only)
+    np.testing.assert_array_equal(got, want)
+    # The definition: a vertex at or beyond the radius, in the rings scanned.
+    far = np.hypot(*(coords - centre[rid]).T) >= radius[rid]
+    expect = np.bincount(rid, far, minlength=k) > 0
+    np.testing.assert_array_equal(got, expect if only is None else expect & only)

@@ -306,3 +306,48 @@ def test_shared_edges_summed_once_through_the_cut_change_nothing(
     np.testing.assert_allclose(once.mass, every.mass, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(once.centroid, every.centroid, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(once.cost, every.cost, rtol=1e-10, atol=1e-15)
+
+
+@pytest.mark.parametrize(("radius", "seed"), [(0.06, 7), (0.25, 8)])
+def test_a_large_team_cut_to_its_discs_matches_shapely(radius: float, seed: int) -> None:
+    """At 400 robots (pieces with kept triangulations, cells inside and across terrain
+    boundaries, which cells may leave their discs decided from their boxes): the moments of 60
+    cells are the centralised cells cut to the circle (a 20,000-gon)."""
+    from terracover.partition import make_partitioner
+
+    _, p, acc = team(400, seed)
+    inner = make_partitioner(WORLD)
+    central = inner(p, acc)
+    limited = LimitedPartitioner(inner, radius)(p, acc)
+    pick = np.random.default_rng(seed).choice(400, 60, replace=False)
+    fine = np.array(
+        [
+            shapely.intersection(central.cells[i], polygon_disc(p[i], radius / 2, 20000))
+            for i in pick
+        ],
+        dtype=object,
+    )
+    want = polygon_moments(fine, WORLD.density)
+    slack = 1e-7 * want.mass + 1e-14
+    assert (np.abs(limited.mass[pick] - want.mass) <= slack).all()
+    got_first = limited.mass[pick, None] * limited.centroid[pick]
+    assert (np.abs(got_first - want.first) <= slack[:, None]).all()
+
+
+def test_robots_at_one_place_share_the_smallest_disc() -> None:
+    """Two robots at one point (one site) with radii 0.2 and 0.6 m: their shared fragment is cut
+    to the disc of 0.2 m, as if both had it (the module's rule), and not to 0.6 m."""
+    species, p, acc = team(30, 4)
+    j = next(i for i in range(1, 30) if species[i] == species[0])
+    p[j], acc[j] = p[0], acc[0]
+    inner = PARTITIONERS[("exact", "capable")]
+    radii = np.full(30, 0.6)
+    radii[0] = 0.2
+    got = LimitedPartitioner(inner, radii)(p, acc)
+    small, large = radii.copy(), radii.copy()
+    small[j], large[0] = 0.2, 0.6
+    want = LimitedPartitioner(inner, small)(p, acc)
+    other = LimitedPartitioner(inner, large)(p, acc)
+    np.testing.assert_array_equal(got.mass, want.mass)
+    np.testing.assert_array_equal(got.centroid, want.centroid)
+    assert got.mass[0] < other.mass[0]

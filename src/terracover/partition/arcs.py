@@ -63,7 +63,15 @@ from terracover.partition import compiled
 from terracover.partition.quadrature import ARC_CHORD, Moments, _gauss_legendre01
 from terracover.world.density import Density
 
-__all__ = ["Caps", "cap_moments", "carried_twins", "circle_nodes", "clip_to_discs", "leaving_rings"]
+__all__ = [
+    "Caps",
+    "cap_moments",
+    "carried_twins",
+    "circle_nodes",
+    "clip_to_discs",
+    "leaving_rings",
+    "ring_starts",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -144,23 +152,47 @@ def _run_sums(values: FloatArray, first: IntArray) -> tuple[FloatArray, FloatArr
 
 
 def leaving_rings(
-    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
+    coords: FloatArray,
+    start: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    only: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.bool_]:
-    """``(K,)``: which rings (``rid``: each vertex's ring) have a vertex outside the open disc
-    ``B(centre[r], radius[r])``: the rings :func:`clip_to_discs` changes.
+    """``(K,)``: which rings ``coords[start[r]:start[r + 1]]`` have a vertex outside the open
+    disc ``B(centre[r], radius[r])``: the rings :func:`clip_to_discs` changes. With ``only``
+    ``(K,)``, the rings it does not mark are known to stay in their discs: not scanned,
+    ``False``.
 
     Examples
     --------
     >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    >>> leaving_rings(sq, np.zeros(4, dtype=np.intp), np.zeros((1, 2)), np.array([1.2])).tolist()
+    >>> leaving_rings(sq, np.array([0, 4]), np.zeros((1, 2)), np.array([1.2])).tolist()
     [True]
+    >>> leaving_rings(sq, np.array([0, 4]), np.zeros((1, 2)), np.array([1.5])).tolist()
+    [False]
     """
+    start = np.asarray(start, dtype=np.intp)
     if compiled.ENABLED:
-        return compiled.rings_leaving(np.ascontiguousarray(coords), rid, centre, radius)
+        mask = np.zeros(0, dtype=np.bool_) if only is None else np.asarray(only, dtype=np.bool_)
+        return compiled.rings_leaving(np.ascontiguousarray(coords), start, centre, radius, mask)
+    rid = np.repeat(np.arange(len(start) - 1, dtype=np.intp), np.diff(start))
     f = coords - centre[rid]
     out = np.zeros(len(radius), dtype=bool)
     out[rid[np.einsum("ij,ij->i", f, f) >= radius[rid] ** 2]] = True
-    return out
+    return out if only is None else out & only
+
+
+def ring_starts(rid: IntArray, k: int) -> IntArray:
+    """``(k + 1,)``: where each of ``k`` rings starts in ``rid`` (rings contiguous, in order).
+
+    Examples
+    --------
+    >>> ring_starts(np.array([0, 0, 0, 2, 2]), 3).tolist()
+    [0, 3, 3, 5]
+    """
+    first = np.zeros(k + 1, dtype=np.intp)
+    np.cumsum(np.bincount(rid, minlength=k), out=first[1:])
+    return first
 
 
 def carried_twins(twin: IntArray, rid: IntArray, source: IntArray) -> IntArray:
@@ -254,12 +286,11 @@ def clip_to_discs(
         return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp), Caps.none()
     if compiled.ENABLED and (n < 2 or bool((rid[1:] >= rid[:-1]).all())):
         # Rings numbered in order: the compiled loop takes those that leave their discs.
+        first = ring_starts(rid, len(radius))
         if leaving is None:
-            leaving = compiled.rings_leaving(np.ascontiguousarray(coords), rid, centre, radius)
+            leaving = leaving_rings(coords, first, centre, radius)
         if not leaving.any():
             return coords, rid, tag, Caps.none()
-        first = np.zeros(len(radius) + 1, dtype=np.intp)
-        np.cumsum(np.bincount(rid, minlength=len(radius)), out=first[1:])
         out, out_rid, out_tag, cap, ring = compiled.clip_to_discs(
             coords, first, tag, centre, radius, leaving
         )

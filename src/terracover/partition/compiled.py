@@ -900,16 +900,27 @@ def classify(
 
 @_jit
 def rings_leaving(
-    coords: FloatArray, rid: IntArray, centre: FloatArray, radius: FloatArray
+    coords: FloatArray,
+    start: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    only: NDArray[np.bool_],
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    """Which rings (``rid``, each vertex's ring) have a vertex outside the open disc
-    ``B(centre[r], radius[r])`` (the rings :func:`clip_to_discs` changes)."""
-    out = np.zeros(len(radius), dtype=np.bool_)
-    for i in range(len(rid)):
-        r = rid[i]
-        dx, dy = coords[i, 0] - centre[r, 0], coords[i, 1] - centre[r, 1]
-        if dx * dx + dy * dy >= radius[r] * radius[r]:
-            out[r] = True
+    """Which rings ``coords[start[r]:start[r + 1]]`` have a vertex outside the open disc
+    ``B(centre[r], radius[r])`` (the rings :func:`clip_to_discs` changes); with ``only``
+    non-empty, only the rings it marks are scanned (the others: ``False``)."""
+    k = len(start) - 1
+    out = np.zeros(k, dtype=np.bool_)
+    every = len(only) == 0
+    for r in range(k):
+        if not (every or only[r]):
+            continue
+        cx, cy, R2 = centre[r, 0], centre[r, 1], radius[r] * radius[r]
+        for i in range(start[r], start[r + 1]):
+            dx, dy = coords[i, 0] - cx, coords[i, 1] - cy
+            if dx * dx + dy * dy >= R2:
+                out[r] = True
+                break
     return out
 
 

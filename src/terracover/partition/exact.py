@@ -21,6 +21,7 @@ approximation is the terrain polylines and the edge quadrature.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -486,10 +487,12 @@ class ExactPartitioner(Partitioner):
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
         box = out.bounds
+        leave = None
         if near is not None:
             # Only cells that reach out of their discs have boxes larger than the discs'.
             centre, radius = near
-            out_of = np.flatnonzero(leaving_rings(rings.coords, rings.ring, centre, radius)[which])
+            leave = leaving_rings(rings.coords, rings.start, centre, radius)[which]
+            out_of = np.flatnonzero(leave)
             if len(out_of):
                 c, r = centre[which[out_of]], radius[which[out_of], None]
                 box = box.copy()
@@ -501,7 +504,8 @@ class ExactPartitioner(Partitioner):
         out.inside = inside
         if len(inside):
             cells = which[inside]
-            batch.inside.append((out, inside, rings.subset(cells), rings.twins(cells)))
+            flags = None if leave is None else leave[inside]
+            batch.inside.append((out, inside, rings.subset(cells), rings.twins(cells), flags))
         if len(mixed):
             out.mixed = mixed
             out.piece = index.geometry
@@ -512,7 +516,9 @@ class ExactPartitioner(Partitioner):
             else:
                 first = self._static_first[atoms]
                 job = _clip_job(index, first, rings, which[mixed], box[mixed])
-                batch.clip.append((out, mixed, job))
+                # A part of a cell that stays in its disc stays in it too.
+                flags = None if leave is None else leave[mixed][job.cell]
+                batch.clip.append((out, mixed, job, flags))
         return out
 
     def _paper(
@@ -604,6 +610,8 @@ class ExactPartitioner(Partitioner):
 
 
 FragmentSource = Callable[[], NDArray[np.object_]]
+#: Per ring, whether it may leave its disc (r-limited cells); ``None``: not known.
+_Flags = NDArray[np.bool_] | None
 
 #: Pieces with at most this many sites take GEOS's diagram and plain intersections.
 FEW_SITES = 16
@@ -690,13 +698,17 @@ class _Batch:
     """What all pieces of one partition need integrated: done in one call per method."""
 
     known: list[tuple[_PieceCells, NDArray[np.intp], Moments]] = field(default_factory=list)
-    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings, NDArray[np.intp] | None]] = field(
-        default_factory=list
+    #: The inside cells: their rings, twin edges and, for r-limited cells, which leave their
+    #: discs (``None``: not known).
+    inside: list[tuple[_PieceCells, NDArray[np.intp], Rings, NDArray[np.intp] | None, _Flags]] = (
+        field(default_factory=list)
     )
     cut: list[tuple[_PieceCells, NDArray[np.intp], NDArray[np.object_]]] = field(
         default_factory=list
     )
-    clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob]] = field(default_factory=list)
+    #: The cells to clip to their pieces and, for r-limited cells, which of their clipped rings
+    #: may leave their discs (those of cells that do; ``None``: not known).
+    clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob, _Flags]] = field(default_factory=list)
     #: Each fragment's disc, for r-limited cells: everything is cut to it.
     discs: Discs | None = None
 
@@ -730,18 +742,20 @@ class _Batch:
         lines: list[
             tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
         ] = []
+        flags: list[_Flags] = []  # per line, which of its rings may leave their discs
         # the inside cells' rings' twin edges (laid first: where each starts, its twins)
         twins: list[tuple[int, NDArray[np.intp] | None]] = []
         if self.inside:
-            at = np.concatenate([p.offset + idx for p, idx, _, _ in self.inside])
-            rings = [r for _, _, r, _ in self.inside]
+            at = np.concatenate([p.offset + idx for p, idx, *_ in self.inside])
+            rings = [r for _, _, r, *_ in self.inside]
             counts = np.concatenate([r.counts for r in rings])
             coords = np.concatenate([r.coords for r in rings])
             if green:
                 rid = np.repeat(np.arange(len(counts)), counts)
                 lines.append((coords, rid, at, np.full(len(coords), -1, dtype=np.intp)))
+                flags.append(_joined([f for *_, f in self.inside]))
                 base = np.cumsum([0] + [len(r.coords) for r in rings[:-1]])
-                twins = [(int(b), t) for b, (*_, t) in zip(base, self.inside, strict=True)]
+                twins = [(int(b), t) for b, (*_, t, _) in zip(base, self.inside, strict=True)]
             else:
                 start = np.zeros(len(counts) + 1, dtype=np.intp)
                 np.cumsum(counts, out=start[1:])
@@ -757,7 +771,7 @@ class _Batch:
                 for k in ("coords", "tag", "rid", "owner", "lo", "n", "normal", "offset", "box")
             }
             rings_so_far = planes_so_far = 0
-            for piece, idx, job in self.clip:
+            for piece, idx, job, _ in self.clip:
                 parts["coords"].append(job.coords)
                 parts["tag"].append(job.tag)
                 parts["rid"].append(job.rid + rings_so_far)
@@ -781,6 +795,7 @@ class _Batch:
                 cat["tag"],
             )
             lines.append((clipped, crid, cat["owner"], ctag))
+            flags.append(_joined([f for *_, f in self.clip]))
         if lines:
             ring_base = np.cumsum([0] + [len(line[2]) for line in lines[:-1]])
             coords = np.concatenate([line[0] for line in lines])
@@ -790,7 +805,9 @@ class _Batch:
                 for b, t in twins:
                     if t is not None:
                         twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
-            integrate = oriented_ring_moments if discs is None else discs.ring_moments
+            integrate: Callable[..., Moments] = oriented_ring_moments
+            if discs is not None:
+                integrate = functools.partial(discs.ring_moments, maybe=_joined(flags))
             m = integrate(
                 coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
@@ -807,6 +824,12 @@ class _Batch:
             first += m.first
             second += m.second
         return Moments(mass, first, second)
+
+
+def _joined(parts: list[_Flags]) -> _Flags:
+    """The parts end to end, or ``None`` if one is not known."""
+    known = [f for f in parts if f is not None]
+    return np.concatenate(known) if parts and len(known) == len(parts) else None
 
 
 def _site_radii(

@@ -76,7 +76,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from terracover.errors import ArgumentError
-from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs, leaving_rings
+from terracover.partition.arcs import (
+    cap_moments,
+    carried_twins,
+    clip_to_discs,
+    leaving_rings,
+    ring_starts,
+)
 from terracover.partition.base import Partition, Partitioner
 from terracover.partition.quadrature import (
     Moments,
@@ -247,9 +253,12 @@ class Discs:
         its robots' disc (robots sharing a fragment stand at one place), the smallest."""
         frag, robot = owners[:, 0].astype(np.intp), owners[:, 1].astype(np.intp)
         centre = np.zeros((k, 2))
-        centre[frag] = positions[robot]
+        centre[frag] = positions.take(robot, axis=0)
         radius = np.full(k, np.inf)
-        np.minimum.at(radius, frag, half[robot])
+        if len(frag) == k and bool((np.bincount(frag, minlength=k) == 1).all()):
+            radius[frag] = half.take(robot)  # one robot per fragment, the common case
+        else:
+            np.minimum.at(radius, frag, half.take(robot))
         return cls(centre, radius)
 
     def subset(self, which: IntArray) -> Discs:
@@ -269,12 +278,15 @@ class Discs:
         tag: IntArray | None = None,
         static: StaticEdges | None = None,
         twin: IntArray | None = None,
+        maybe: NDArray[np.bool_] | None = None,
     ) -> Moments:
         """:func:`~terracover.partition.quadrature.oriented_ring_moments` of the closed
         polylines cut to their fragments' discs (ring ``r``, numbered in order, of fragment
-        ``owner[r]`` of the ``k`` fragments); twin edges are kept where both come out whole."""
+        ``owner[r]`` of the ``k`` fragments); twin edges are kept where both come out whole.
+        ``maybe`` (per ring): the rings that may leave their discs, if known (the others are
+        not scanned)."""
         centre, radius = self.centre[owner], self.radius[owner]
-        leaving = leaving_rings(coords, rid, centre, radius)
+        leaving = leaving_rings(coords, ring_starts(rid, len(owner)), centre, radius, maybe)
         caps = None
         if leaving.any():  # else the rings are their own cut
             index = np.arange(len(coords), dtype=np.intp)
