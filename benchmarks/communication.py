@@ -8,8 +8,10 @@ machine's load weighs on all rows alike. The table gives the median time per ste
 ``--warmup`` untimed steps), the median partition time alone (the same partition again, from
 the same positions), their ratios to the centralised ones, and the mean number of robots each
 robot hears, with the time to find them (``communication_graph``: the k-d tree, built and
-queried from scratch, every pair listed). The whole is run ``--rounds`` times; the table gives
-the median over the rounds.
+queried from scratch, every pair listed). The whole is run ``--rounds`` times; the times are
+medians over all timed steps of all rounds, and the ratios are *paired*: the median, over the
+same steps, of each step's time over the centralised step's of the same round of controllers
+(a ratio of medians taken over different moments would carry the machine's drift).
 
 Run: ``python -m benchmarks.communication [--sizes 1000 10000] [--radii 0.05 0.1 0.2]
 [--repeats 10] [--rounds 3]``
@@ -28,14 +30,15 @@ from terracover.control.controller import Controller
 from terracover.partition.limited import communication_graph
 from terracover.scenario.load import load_scenario
 
-Row = tuple[float, float, float, float]  # step, partition, search (ms), mean degree
+Times = tuple[list[float], list[float], list[float]]  # per step: step, partition, search (s)
 
 
 def run_size(
     n: int, radii: Sequence[float | None], repeats: int, warmup: int, seed: int
-) -> dict[float | None, Row]:
-    """Per radius (``None``: centralised): median step, partition and neighbour-search times
-    (ms) and the graph's mean degree, all controllers stepped side by side."""
+) -> tuple[dict[float | None, Times], dict[float | None, float]]:
+    """Per radius (``None``: centralised): the step, partition and neighbour-search times of
+    each timed step (s, aligned: entry ``i`` of every radius is the same round of controllers)
+    and the graph's mean degree, all controllers stepped side by side."""
     sc = load_scenario(SCENARIO)
     species, start = random_team(sc.world, n, np.random.default_rng(seed))
     ctrls = {
@@ -45,9 +48,7 @@ def run_size(
         for r in radii
     }
     p = {r: start.copy() for r in radii}
-    times: dict[float | None, tuple[list[float], list[float], list[float]]] = {
-        r: ([], [], []) for r in radii
-    }
+    times: dict[float | None, Times] = {r: ([], [], []) for r in radii}
     keys = list(radii)
     for k in range(warmup + repeats):
         for r in keys[k % len(keys) :] + keys[: k % len(keys)]:
@@ -64,12 +65,8 @@ def run_size(
                 for got, dt in zip(times[r], (t1 - t0, t2 - t1, t3 - t2), strict=True):
                     got.append(dt)
             p[r] = p[r] + ctrl.dt * cmd.velocity
-    out: dict[float | None, Row] = {}
-    for r in radii:
-        degree = 0.0 if r is None else len(communication_graph(p[r], r)) / n
-        step, part, search = (1e3 * float(np.median(v)) for v in times[r])
-        out[r] = (step, part, search, degree)
-    return out
+    degree = {r: 0.0 if r is None else len(communication_graph(p[r], r)) / n for r in radii}
+    return times, degree
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -84,28 +81,33 @@ def main(argv: Sequence[str] | None = None) -> None:
     with open("/proc/loadavg", encoding="ascii") as f:
         print(f"load average at the start: {f.read().strip()}")
     radii: list[float | None] = [None, *args.radii]
-    rows: dict[tuple[int, float | None], list[Row]] = {}
+    times: dict[tuple[int, float | None], Times] = {}
+    degree: dict[tuple[int, float | None], float] = {}
     for _ in range(args.rounds):
         for n in args.sizes:
-            for r, got in run_size(n, radii, args.repeats, args.warmup, args.seed).items():
-                rows.setdefault((n, r), []).append(got)
+            got, deg = run_size(n, radii, args.repeats, args.warmup, args.seed)
+            for r in radii:
+                rows = times.setdefault((n, r), ([], [], []))
+                for into, new in zip(rows, got[r], strict=True):
+                    into.extend(new)
+                degree[(n, r)] = deg[r]
     print(
         "| n | radius (m) | robots heard (mean) | neighbour search (ms) | step (ms) "
         "| partition (ms) | step / centralised | partition / centralised |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for n in args.sizes:
-        base_step = float(np.median([g[0] for g in rows[(n, None)]]))
-        base_part = float(np.median([g[1] for g in rows[(n, None)]]))
+        step_c, part_c, _ = (np.array(v) for v in times[(n, None)])
         for r in radii:
-            got = rows[(n, r)]
-            s, q, g = (float(np.median([row[i] for row in got])) for i in range(3))
-            d = got[0][3]
+            step, part, search = (np.array(v) for v in times[(n, r)])
             name = "centralised" if r is None else f"{r:g}"
-            search = "—" if r is None else f"{g:.1f}"
+            found = "—" if r is None else f"{1e3 * np.median(search):.1f}"
+            # Paired: each step's time over the centralised step's of the same round of
+            # controllers, so that the machine's load between rounds does not enter the ratio.
             print(
-                f"| {n:,} | {name} | {d:.1f} | {search} | {s:.1f} | {q:.1f} "
-                f"| {s / base_step:.2f} | {q / base_part:.2f} |"
+                f"| {n:,} | {name} | {degree[(n, r)]:.1f} | {found} "
+                f"| {1e3 * np.median(step):.1f} | {1e3 * np.median(part):.1f} "
+                f"| {np.median(step / step_c):.2f} | {np.median(part / part_c):.2f} |"
             )
     with open("/proc/loadavg", encoding="ascii") as f:
         print(f"load average: {f.read().strip()}")
