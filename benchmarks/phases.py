@@ -5,9 +5,12 @@ domains of ``paper-exp2``, fixed seed) runs ``Controller.step`` in closed loop. 
 of the partition and the filter are wrapped with a timer (about a microsecond per call, far
 less than cProfile's overhead), and each one's time per step is printed, inclusive of what it
 calls, with its calls per step; also the vertices going into the ring clip and out of it per
-step. The step's median is printed first, over the same steps.
+step. The step's median is printed first, over the same steps. With ``--radius`` the team
+has that communication radius (the r-limited cells of :mod:`terracover.partition.limited`),
+and the cut to the discs is timed too.
 
-Run: ``python -m benchmarks.phases [--sizes 100 1000] [--steps 300] [--warmup 10]``
+Run: ``python -m benchmarks.phases [--sizes 100 1000] [--steps 300] [--warmup 10]
+[--radius R]``
 """
 
 from __future__ import annotations
@@ -41,6 +44,13 @@ PHASES: tuple[tuple[str, str], ...] = (
     ("terracover.partition.voronoi", "Rings.half_planes"),
     ("terracover.partition.compiled", "twin_edges"),
     ("terracover.control.filter", "SafetyFilter.__call__"),
+    # the cut to the discs, with a communication radius
+    ("terracover.partition.exact", "leaving_rings"),
+    ("terracover.partition.limited", "Discs.ring_moments"),
+    ("terracover.partition.limited", "clip_to_discs"),
+    ("terracover.partition.limited", "carried_twins"),
+    ("terracover.partition.limited", "cap_moments"),
+    ("terracover.partition.limited", "oriented_ring_moments"),  # the cut rings' quadrature
 )
 
 
@@ -67,9 +77,14 @@ def _wrap(
     return lambda: setattr(owner, name, real)
 
 
-def phases(n: int, steps: int, warmup: int, seed: int = 0) -> dict[str, Any]:
-    """The step's median (ms) and each phase's ms and calls per step, for ``n`` robots."""
+def phases(
+    n: int, steps: int, warmup: int, seed: int = 0, radius: float | None = None
+) -> dict[str, Any]:
+    """The step's median (ms) and each phase's ms and calls per step, for ``n`` robots (with
+    the communication ``radius``, m, if given)."""
     scenario = team_scenario(n, seed)
+    if radius is not None:
+        scenario = scenario.with_settings({"controller.communication_radius": radius})
     ctrl = Controller(scenario)
     dt = scenario.simulation.dt
     p = scenario.start_poses
@@ -113,14 +128,16 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000])
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--warmup", type=int, default=10)
+    ap.add_argument("--radius", type=float, default=None, help="communication radius (m)")
     args = ap.parse_args(argv)
     with open("/proc/loadavg", encoding="ascii") as f:
         print(f"load average at the start: {f.read().strip()}")
     rows = []
     for n in args.sizes:
-        row = phases(n, args.steps, args.warmup)
+        row = phases(n, args.steps, args.warmup, radius=args.radius)
         rows.append(row)
-        print(f"n = {n:,}: step median {row['step_ms']:.3f} ms")
+        heard = "centralised" if args.radius is None else f"radius {args.radius:g} m"
+        print(f"n = {n:,} ({heard}): step median {row['step_ms']:.3f} ms")
         for name, (ms, per) in sorted(row["phases"].items(), key=lambda kv: -kv[1][0]):
             print(f"  {name:32s} {ms:8.3f} ms per step  {per:4.1f} calls")
         v = row["vertices"]

@@ -168,3 +168,13 @@ def test_phases_benchmark_times_the_steps_parts(capsys):
     step_ms, calls = row["phases"]["Controller.step"]
     assert calls == 1.0 and step_ms >= row["phases"]["Partitioner.__call__"][0] > 0.0
     assert row["vertices"]["clip in"] >= row["vertices"]["clip out"] > 0
+    assert "Discs.ring_moments" not in row["phases"]  # centralised: no cut to discs
+
+
+def test_phases_benchmark_times_the_cut_to_discs_with_a_radius(capsys):
+    from benchmarks.phases import main as phases_main
+
+    (row,) = phases_main(["--sizes", "40", "--steps", "2", "--warmup", "1", "--radius", "0.3"])
+    assert "radius 0.3 m" in capsys.readouterr().out
+    ms, calls = row["phases"]["Discs.ring_moments"]
+    assert calls == 1.0 and row["phases"]["Partitioner.__call__"][0] >= ms > 0.0
