@@ -412,3 +412,31 @@ def test_the_compiled_scan_for_rings_leaving_is_the_numpy_one(seed: int, masked:
     far = np.hypot(*(coords - centre[rid]).T) >= radius[rid]
     expect = np.bincount(rid, far, minlength=k) > 0
     np.testing.assert_array_equal(got, expect if only is None else expect & only)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.booleans())
+def test_the_compiled_split_of_leaving_rings_is_the_numpy_one(
+    seed: int, tagged: bool, twinned: bool
+) -> None:
+    from terracover.partition.limited import split_leaving
+
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 12))
+    rid = np.repeat(np.arange(k), rng.integers(3, 8, k)).astype(np.intp)
+    leaving = rng.random(k) < 0.4
+    tag = rng.integers(-2, 50, len(rid)).astype(np.intp) if tagged else None
+    twin = None
+    if twinned:
+        twin = np.full(len(rid), -1, dtype=np.intp)
+        free = rng.permutation(len(rid))
+        for a, b in zip(free[0::2][:6], free[1::2][:6], strict=False):
+            if rid[a] != rid[b]:
+                twin[a], twin[b] = b, a
+    got = split_leaving(rid, leaving, tag, twin)
+    with numpy_only():
+        want = split_leaving(rid, leaving, tag, twin)
+    for g, w in zip(got, want, strict=True):
+        assert (g is None) == (w is None)
+        if g is not None:
+            np.testing.assert_array_equal(g, w)

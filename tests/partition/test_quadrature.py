@@ -512,3 +512,21 @@ def test_triangle_chunks_do_not_change_the_result(monkeypatch: pytest.MonkeyPatc
     whole = polygon_moments(polys, wrapped)
     monkeypatch.setattr(quadrature, "_MAX_POINTS", 1000)
     close(polygon_moments(polys, wrapped), whole, atol=1e-14)
+
+
+@pytest.mark.parametrize("compiled_on", [True, False])
+def test_rings_whose_edges_are_all_left_out_have_float_zero_moments(compiled_on, monkeypatch):
+    """Every edge left out (ARC_CHORD, as the cut to discs does with the rings it takes apart):
+    zero moments, as floats (bincount over no edge gave int64, which in-place sums refuse)."""
+    from terracover.partition import compiled
+    from terracover.partition.quadrature import ARC_CHORD, oriented_ring_moments
+    from terracover.world.density import Gaussian, Uniform
+
+    monkeypatch.setattr(compiled, "ENABLED", compiled_on and compiled.ENABLED)
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    for density in (Uniform(1.0), Gaussian([0.0, 0.0], np.eye(2))):
+        m = oriented_ring_moments(
+            sq, np.zeros(4, dtype=np.intp), np.array([0]), 2, density, tag=np.full(4, ARC_CHORD)
+        )
+        for a in (m.mass, m.first, m.second):
+            assert a.dtype == np.float64 and not a.any()

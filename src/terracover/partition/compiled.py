@@ -61,6 +61,7 @@ __all__ = [
     "ring_bounds",
     "rings_leaving",
     "run",
+    "split_leaving",
     "take_rings",
     "twin_edges",
 ]
@@ -922,6 +923,41 @@ def rings_leaving(
                 out[r] = True
                 break
     return out
+
+
+@_jit
+def split_leaving(
+    rid: IntArray, leaving: NDArray[np.bool_], tag: IntArray, twin: IntArray
+) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:  # pragma: no cover - compiled
+    """What :func:`terracover.partition.limited.split_leaving` does, in two passes."""
+    n = len(rid)
+    stay_tag = np.empty(n, dtype=np.intp)
+    new = np.full(n, -1, dtype=np.intp)
+    count = 0
+    for i in range(n):
+        if leaving[rid[i]]:
+            stay_tag[i] = -2  # quadrature.ARC_CHORD: left out
+            new[i] = count
+            count += 1
+        else:
+            stay_tag[i] = tag[i] if len(tag) else -1
+    sel = np.empty(count, dtype=np.intp)
+    sub_rid = np.empty(count, dtype=np.intp)
+    ring_rank = np.cumsum(leaving) - 1
+    twins = len(twin) > 0
+    stay_twin = np.full(n if twins else 0, -1, dtype=np.intp)
+    sub_twin = np.full(count if twins else 0, -1, dtype=np.intp)
+    for i in range(n):
+        q = new[i]
+        t = twin[i] if twins else -1
+        if q >= 0:
+            sel[q] = i
+            sub_rid[q] = ring_rank[rid[i]]
+            if t >= 0:
+                sub_twin[q] = new[t]
+        elif t >= 0 and new[t] < 0:
+            stay_twin[i] = t
+    return stay_tag, stay_twin, sel, sub_rid, sub_twin
 
 
 @_jit

@@ -76,6 +76,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from terracover.errors import ArgumentError
+from terracover.partition import compiled
 from terracover.partition.arcs import (
     cap_moments,
     carried_twins,
@@ -85,6 +86,7 @@ from terracover.partition.arcs import (
 )
 from terracover.partition.base import Partition, Partitioner
 from terracover.partition.quadrature import (
+    ARC_CHORD,
     Moments,
     _edge_length,
     oriented_ring_moments,
@@ -105,6 +107,7 @@ __all__ = [
     "masked_labels",
     "polygon_rings",
     "radii",
+    "split_leaving",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -237,6 +240,55 @@ def polygon_rings(geoms: NDArray[np.object_]) -> tuple[FloatArray, IntArray, Int
     return coords[~closing], rid[~closing].astype(np.intp), of_part[of_ring].astype(np.intp)
 
 
+def split_leaving(
+    rid: IntArray, leaving: NDArray[np.bool_], tag: IntArray | None, twin: IntArray | None
+) -> tuple[IntArray, IntArray | None, IntArray, IntArray, IntArray | None]:
+    """Closed polylines (``rid``: each vertex's ring, in order) split into the rings that stay
+    in their discs and those ``leaving`` them (see :meth:`Discs.ring_moments`).
+
+    Returns the tags for the whole, with the leaving rings' edges left out
+    (:data:`~terracover.partition.quadrature.ARC_CHORD`), and the twins for the whole, with
+    none in or across to a leaving ring; the leaving rings' vertices (``sel``), their rings
+    numbered among themselves, and their twins among themselves (renumbered as ``sel``).
+
+    Examples
+    --------
+    >>> rid = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2])
+    >>> twin = np.array([3, -1, 6, 0, -1, 7, 2, 5, -1])
+    >>> stay_tag, stay_twin, sel, sub_rid, sub_twin = split_leaving(
+    ...     rid, np.array([False, True, True]), None, twin)
+    >>> stay_tag.tolist(), stay_twin.tolist()
+    ([-1, -1, -1, -2, -2, -2, -2, -2, -2], [-1, -1, -1, -1, -1, -1, -1, -1, -1])
+    >>> sel.tolist(), sub_rid.tolist(), sub_twin.tolist()
+    ([3, 4, 5, 6, 7, 8], [0, 0, 0, 1, 1, 1], [-1, -1, 4, -1, 2, -1])
+    """
+    if compiled.ENABLED:
+        empty = np.empty(0, dtype=np.intp)
+        got = compiled.split_leaving(
+            rid,
+            leaving,
+            empty if tag is None else tag.astype(np.intp, copy=False),
+            empty if twin is None else twin.astype(np.intp, copy=False),
+        )
+        st, stw, sel, sub_rid, sub_twin = got
+        return st, None if twin is None else stw, sel, sub_rid, None if twin is None else sub_twin
+    out_of = leaving[rid]
+    stay_tag = np.full(len(rid), -1, dtype=np.intp) if tag is None else tag.astype(np.intp)
+    stay_tag[out_of] = ARC_CHORD
+    sel = np.flatnonzero(out_of)
+    sub_rid = (np.cumsum(leaving) - 1)[rid[sel]]
+    if twin is None:
+        return stay_tag, None, sel, sub_rid, None
+    across = twin >= 0
+    across[across] = out_of[twin[across]]
+    stay_twin = np.where(out_of | across, -1, twin)
+    new = np.full(len(rid), -1, dtype=np.intp)
+    new[sel] = np.arange(len(sel))
+    t = twin[sel]
+    sub_twin = np.where(t >= 0, new[np.maximum(t, 0)], -1)
+    return stay_tag, stay_twin, sel, sub_rid, sub_twin
+
+
 @dataclass(frozen=True, eq=False)
 class Discs:
     """The disc each fragment of a partition is cut to: ``centre`` ``(k, 2)`` and ``radius``
@@ -287,34 +339,49 @@ class Discs:
         not scanned)."""
         centre, radius = self.centre[owner], self.radius[owner]
         leaving = leaving_rings(coords, ring_starts(rid, len(owner)), centre, radius, maybe)
-        caps = None
-        if leaving.any():  # else the rings are their own cut
-            index = np.arange(len(coords), dtype=np.intp)
-            coords, out_rid, source, caps = clip_to_discs(
-                coords, rid, centre, radius, index, leaving
-            )
-            # The points on the circles keep the cut's tags (ARC_CHORD: the chord of an arc).
-            tag = source if tag is None else np.where(source >= 0, tag[source], source)
-            if twin is not None:
-                twin = carried_twins(twin, rid, source)
-            rid = out_rid
-        m = oriented_ring_moments(
-            coords,
-            rid,
-            owner,
-            k,
-            density,
-            max_edge=max_edge,
-            order=order,
-            tag=tag,
-            static=static,
-            twin=twin,
+
+        def integrate(
+            xy: FloatArray,
+            ring: IntArray,
+            of: IntArray,
+            t: IntArray | None,
+            tw: IntArray | None,
+            rows: int = k,
+        ) -> Moments:
+            return oriented_ring_moments(
+                xy, ring, of, rows, density, max_edge=max_edge, order=order, tag=t,
+                static=static, twin=tw,
+            )  # fmt: skip
+
+        if not leaving.any():  # the rings are their own cut
+            return integrate(coords, rid, owner, tag, twin)
+        # The rings that stay in their discs, as they are: the others' edges left out
+        # (ARC_CHORD), and no twin across to them. Then those that leave, cut, on their own.
+        stay_tag, stay_twin, sel, sub_rid, sub_twin = split_leaving(rid, leaving, tag, twin)
+        m = integrate(coords, rid, owner, stay_tag, stay_twin)
+        rings = np.flatnonzero(leaving)
+        # Their fragments, numbered among themselves: the sums below are as long as they are few.
+        frags, own = np.unique(owner[rings], return_inverse=True)
+        c, r = centre[rings], radius[rings]
+        out, out_rid, source, caps = clip_to_discs(
+            coords[sel],
+            sub_rid,
+            c,
+            r,
+            np.arange(len(sel), dtype=np.intp),
+            np.ones(len(rings), bool),
         )
-        if caps is None or not len(caps.ring):
-            return m
+        # The points on the circles keep the cut's tags (ARC_CHORD: the chord of an arc).
+        sub_tag = source if tag is None else np.where(source >= 0, tag[sel][source], source)
+        if sub_twin is not None:
+            sub_twin = carried_twins(sub_twin, sub_rid, source)
+        cut = integrate(out, out_rid, own, sub_tag, sub_twin, len(frags))
         edge = _edge_length(density, max_edge)
-        c = cap_moments(caps, centre, radius, owner, k, density, edge, order)
-        return Moments(m.mass + c.mass, m.first + c.first, m.second + c.second)
+        arcs = cap_moments(caps, c, r, own, len(frags), density, edge, order)
+        m.mass[frags] += cut.mass + arcs.mass
+        m.first[frags] += cut.first + arcs.first
+        m.second[frags] += cut.second + arcs.second
+        return m
 
     def polygon_moments(
         self, geoms: NDArray[np.object_], density: Density, *, max_edge: float | None, order: int

@@ -432,6 +432,7 @@ def oriented_ring_moments(
 
 def _moments_of(sums: FloatArray, k: int) -> Moments:
     """The moments of ``k`` regions from their ``(6, k)`` sums of ``w_j phi``."""
+    sums = np.asarray(sums, dtype=float)  # bincount over no edge at all gives integers
     second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
     return Moments(mass=sums[0], first=np.stack([sums[1], sums[2]], axis=-1), second=second)
 

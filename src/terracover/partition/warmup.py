@@ -89,13 +89,22 @@ def _diagrams() -> None:
 
 
 def _discs() -> None:
-    from terracover.partition.arcs import cap_moments, carried_twins, clip_to_discs
+    from terracover.partition.arcs import (
+        cap_moments,
+        carried_twins,
+        clip_to_discs,
+        leaving_rings,
+        ring_starts,
+    )
+    from terracover.partition.limited import split_leaving
     from terracover.world.density import Gaussian
 
     density = Gaussian([0.5, 0.5], [[0.1, 0.0], [0.0, 0.1]])
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     centre, radius = np.array([[0.5, 0.5]]), np.array([0.6])
     rid = np.zeros(4, dtype=np.intp)
+    leaving = leaving_rings(square, ring_starts(rid, 1), centre, radius, np.ones(1, dtype=bool))
+    split_leaving(rid, leaving, np.full(4, -1, dtype=np.intp), np.full(4, -1, dtype=np.intp))
     _, _, source, caps = clip_to_discs(square, rid, centre, radius, np.arange(4))
     cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
     carried_twins(np.full(4, -1, dtype=np.intp), rid, source)
