@@ -43,19 +43,28 @@ polygonal disc). Robots that share a site (within ``MERGE_DISTANCE``) share the 
 smallest radius among them, as the ``grid`` backend does. Who hears whom, for figures and
 counts, is :func:`communication_graph` (a k-d tree, never all pairs).
 
-**Cost.** The step with a radius costs the centralised step plus the cut of the fragments that
-reach beyond their radius (a compiled scan finds them; at 10,000 robots on paper-exp2 a third of
-the cells at ``r = 0.05`` m, 2 % at 0.1 m, none from 0.2 m), where the region integrated is the
-smaller one. The earlier route, a separate per-(robot, atom) numpy pipeline with a k-d tree
-of each robot's nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots
-(profiled: the nearest-neighbour queries, the half-plane clipping of every robot's box and the
-per-job bookkeeping); the centralised pipeline already carries its Delaunay triangulations
-from step to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Measured
-(``python -m benchmarks.communication --sizes 1000 10000 --radii 0.05 0.1 0.2 0.5 --repeats 5
---rounds 1``, load average 0.9-1.5 at start and end, all controllers side by side): the step
-with a radius at 1.03 / 1.01 / 0.96 / 1.00 times the centralised step at 10,000 robots for
-r = 0.05 / 0.1 / 0.2 / 0.5 m, and 1.06 / 1.07 / 1.00 / 0.90 at 1,000; the partition alone at
-1.07-1.31 and 1.00-1.31 (``benchmarks/README.md``, "Limited communication").
+**Cost.** The partition with a radius is the centralised one plus the cut of the rings that
+leave their discs. One compiled scan per piece finds them (at 10,000 robots on paper-exp2, five
+steps from a uniform start: 2,724 of 10,260 rings at ``r = 0.05`` m, 27 at 0.1 m, none from 0.2
+m); they alone are gathered, cut and integrated over their own fragments, while the rings that
+stay in their discs are integrated where they are, as in the centralised partition, with the
+edges two cells share summed once (also through the cut, where both copies come out whole:
+:func:`~terracover.partition.arcs.carried_twins`). Where no ring leaves, what is added is the
+scan and the discs' bookkeeping, about 1 ms at 10,000 robots; where many do, the cut's own
+work, which the centralised partition does not do: at ``r = 0.05`` m and 10,000 robots, per
+step, the arcs 1.8 ms, the compiled cut 0.9 ms, the carried twins 0.25 ms and the scans 0.2 ms
+(``python -m benchmarks.phases --sizes 10000 --steps 30 --warmup 3 --radius 0.05``).
+The earlier route, a separate per-(robot, atom) numpy pipeline with a k-d tree of each robot's
+nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots (profiled: the
+nearest-neighbour queries, the half-plane clipping of every robot's box and the per-job
+bookkeeping); the centralised pipeline already carries its Delaunay triangulations from step
+to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Measured (``python -m
+benchmarks.communication --sizes 1000 10000 --radii 0.05 0.1 0.2 0.5 --repeats 5 --rounds 3``,
+load average 0.76 at the start and 0.98 at the end, all controllers side by side, ratios paired
+step by step): the step with a radius at 1.10 / 1.00 / 1.03 / 1.05 times the centralised step
+at 10,000 robots for r = 0.05 / 0.1 / 0.2 / 0.5 m, and 1.10 / 1.16 / 1.00 / 0.90 at 1,000; the
+partition alone at 1.29 / 1.07 / 1.04 / 1.04 and 1.30 / 1.37 / 1.19 / 1.04
+(``benchmarks/README.md``, "Limited communication").
 
 The cells' *polygons* (:attr:`Partition.cells`, for figures and ``owner``) are the fragments
 cut to the disc's inscribed regular polygon with :func:`disc_sides` vertices: the least number
