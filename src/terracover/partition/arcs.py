@@ -30,7 +30,7 @@ sub-arcs no longer than the quadrature's ``max_edge`` nor ``pi / 8``, each with 
 of ``order`` points (the rule of the polygon edges; on ``pi / 8`` 4 points integrate ``cos``
 and ``sin`` to 1e-13), or, where that takes fewer points, into sub-arcs no longer than
 ``max_edge`` nor ``pi / 2`` with twice the points (the error of 8 points on ``pi / 2`` is
-``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 4e-21 for ``cos``; on ``max_edge`` it is finer
+``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 3.7e-20 for ``cos``; on ``max_edge`` it is finer
 than 4 points).
 
 **Whole circles** (a disc inside its region, the common case at small radii) take the
@@ -421,7 +421,7 @@ def _cap_pieces(
     """Per arc, its rule and its pieces: Gauss-Legendre of ``order`` points on sub-arcs no
     longer than ``edge`` nor ``_MAX_ANGLE``, or, where that takes fewer points, of twice the
     points on sub-arcs no longer than ``edge`` nor ``_MAX_ANGLE_HIGH`` (as accurate on each
-    count: 8 points on ``pi / 2`` integrate ``cos`` to 4e-21); for whole circles of a Gaussian
+    count: 8 points on ``pi / 2`` integrate ``cos`` to 3.7e-20); for whole circles of a Gaussian
     mixture, the trapezoidal rule's nodes."""
     turn = np.abs(caps.sweep)
     low = np.maximum(np.ceil(turn * np.maximum(R / edge, 1.0 / _MAX_ANGLE)), 1).astype(np.intp)
