@@ -334,20 +334,26 @@ def test_a_large_team_cut_to_its_discs_matches_shapely(radius: float, seed: int)
     assert (np.abs(got_first - want.first) <= slack[:, None]).all()
 
 
-def test_robots_at_one_place_share_the_smallest_disc() -> None:
-    """Two robots at one point (one site) with radii 0.2 and 0.6 m: their shared fragment is cut
-    to the disc of 0.2 m, as if both had it (the module's rule), and not to 0.6 m."""
-    species, p, acc = team(30, 4)
-    j = next(i for i in range(1, 30) if species[i] == species[0])
-    p[j], acc[j] = p[0], acc[0]
-    inner = PARTITIONERS[("exact", "capable")]
-    radii = np.full(30, 0.6)
-    radii[0] = 0.2
+@pytest.mark.parametrize(("n", "pairs"), [(30, 1), (400, 20)])
+def test_robots_at_one_place_share_the_smallest_disc(n: int, pairs: int) -> None:
+    """Robots put at one point (one site) with radii 0.3 and 0.04 m: their shared fragment is
+    cut to the disc of 0.04 m, as if both had it (the module's rule), and not to 0.3 m; at 30
+    robots on GEOS's cells, at 400 on the kept triangulations (where which cells leave their
+    discs is decided before the cut)."""
+    species, p, acc = team(n, 4)
+    radii = np.full(n, 0.3)
+    moved = []
+    for a in range(pairs):
+        b = next(i for i in range(n - 1, a, -1) if species[i] == species[a] and i not in moved)
+        p[b], acc[b] = p[a], acc[a]
+        radii[a] = 0.04
+        moved.append(b)
+    inner = make_partitioner(WORLD)
     got = LimitedPartitioner(inner, radii)(p, acc)
     small, large = radii.copy(), radii.copy()
-    small[j], large[0] = 0.2, 0.6
-    want = LimitedPartitioner(inner, small)(p, acc)
-    other = LimitedPartitioner(inner, large)(p, acc)
-    np.testing.assert_array_equal(got.mass, want.mass)
-    np.testing.assert_array_equal(got.centroid, want.centroid)
-    assert got.mass[0] < other.mass[0]
+    small[moved], large[:pairs] = 0.04, 0.3
+    want = LimitedPartitioner(make_partitioner(WORLD), small)(p, acc)
+    other = LimitedPartitioner(make_partitioner(WORLD), large)(p, acc)
+    np.testing.assert_allclose(got.mass, want.mass, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got.centroid, want.centroid, rtol=1e-12, atol=1e-14)
+    assert (got.mass[:pairs] < other.mass[:pairs]).any()

@@ -393,7 +393,9 @@ class ExactPartitioner(Partitioner):
             rank = np.empty_like(order)
             rank[order] = np.arange(len(order))
             sites, site_of = sites[order], rank[site_of]
-            near = None if half is None else (sites, _site_radii(len(sites), site_of, half[robots]))
+            near = (
+                None if half is None else (sites, *_site_radii(len(sites), site_of, half[robots]))
+            )
             cells = self._piece_cells(atoms, index, sites, site_ids(robots, site_of), batch, near)
             cells.group, cells.robots, cells.site_of = g, robots, site_of
             pieces.append(cells)
@@ -443,7 +445,7 @@ class ExactPartitioner(Partitioner):
         sites: NDArray[np.float64],
         ids: NDArray[np.intp] | None,
         batch: _Batch,
-        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        near: _Near | None = None,
     ) -> _PieceCells:
         """The cells of ``sites`` (sorted; each the robot ``ids``, if not merged) cut to the
         piece (and to the discs ``near``, sites and radii, if any); their integrals go to
@@ -476,23 +478,30 @@ class ExactPartitioner(Partitioner):
         rings: Rings,
         which: NDArray[np.intp],
         batch: _Batch,
-        near: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        near: _Near | None = None,
     ) -> _PieceCells:
         """The cells ``which`` of ``rings`` cut to the piece (fragment ``i``: cell
-        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's disc, its
-        centre and radius, for r-limited cells), what is integrated lies in the cell's box and
-        the disc's: only that box is classified and clipped (the cells' own boxes are kept
-        for culling)."""
+        ``which[i]``); their integrals go to ``batch``. With ``near`` (each site's centre and
+        largest and smallest disc radius, :data:`_Near`, for r-limited cells), what is
+        integrated lies in the cell's box and the largest disc's: only that box is classified
+        and clipped (the cells' own boxes are kept for culling)."""
         out = _PieceCells(atoms, len(which))
         out.rings, out.which = rings, which
         out.bounds = rings.bounds[which]
         box = out.bounds
         leave = None
         if near is not None:
-            # Only cells that reach out of their discs have boxes larger than the discs'.
-            centre, radius = near
-            leave = leaving_rings(rings.coords, rings.start, centre, radius)[which]
-            out_of = np.flatnonzero(leave)
+            # Which cells leave the disc their fragment is cut to (that of the site's robot of
+            # the smallest radius), for the cut; only cells that leave the largest of their
+            # robots' discs have boxes larger than that disc's.
+            centre, radius, smallest = near
+            leave = leaving_rings(rings.coords, rings.start, centre, smallest)[which]
+            if smallest is not radius:
+                out_of = np.flatnonzero(
+                    leaving_rings(rings.coords, rings.start, centre, radius)[which]
+                )
+            else:
+                out_of = np.flatnonzero(leave)
             if len(out_of):
                 c, r = centre[which[out_of]], radius[which[out_of], None]
                 box = box.copy()
@@ -549,7 +558,7 @@ class ExactPartitioner(Partitioner):
         count = np.bincount(site_of, minlength=k)
         batch = _Batch()
         pieces: list[_PieceCells] = []
-        near = None if half is None else (sites, _site_radii(k, site_of, half))
+        near = None if half is None else (sites, *_site_radii(k, site_of, half))
         # A robot alone at its site: its cell cut to its own accessible domain.
         alone = np.flatnonzero(count[site_of] == 1)
         for d in np.unique(access[alone]):
@@ -610,6 +619,9 @@ class ExactPartitioner(Partitioner):
 
 
 FragmentSource = Callable[[], NDArray[np.object_]]
+#: Per site of a piece, for r-limited cells: the site, and the largest and smallest disc radius
+#: among its robots (:func:`_site_radii`).
+_Near = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 #: Per ring, whether it may leave its disc (r-limited cells); ``None``: not known.
 _Flags = NDArray[np.bool_] | None
 
@@ -834,12 +846,16 @@ def _joined(parts: list[_Flags]) -> _Flags:
 
 def _site_radii(
     k: int, site_of: NDArray[np.intp], half: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """``(k,)``: each site's largest disc radius ``half`` among its robots (``site_of``), so
-    that its disc holds the disc of any of them."""
-    radius = np.zeros(k)
-    np.maximum.at(radius, site_of, half)
-    return radius
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(k,)`` twice: each site's largest disc radius ``half`` among its robots
+    (``site_of``), whose disc holds the disc of any of them, and its smallest, the disc its
+    fragment is cut to (:meth:`~terracover.partition.limited.Discs.of_fragments`); the same
+    array where no site has robots of different radii."""
+    largest = np.zeros(k)
+    np.maximum.at(largest, site_of, half)
+    smallest = np.full(k, np.inf)
+    np.minimum.at(smallest, site_of, half)
+    return largest, largest if np.array_equal(largest, smallest) else smallest
 
 
 def _owner_rows(pieces: list[_PieceCells]) -> NDArray[np.float64]:
