@@ -308,13 +308,18 @@ def test_shared_edges_summed_once_through_the_cut_change_nothing(
     np.testing.assert_allclose(once.cost, every.cost, rtol=1e-10, atol=1e-15)
 
 
+@pytest.mark.parametrize("kernels", [True, False])
 @pytest.mark.parametrize(("radius", "seed"), [(0.06, 7), (0.25, 8)])
-def test_a_large_team_cut_to_its_discs_matches_shapely(radius: float, seed: int) -> None:
+def test_a_large_team_cut_to_its_discs_matches_shapely(
+    radius: float, seed: int, kernels: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """At 400 robots (pieces with kept triangulations, cells inside and across terrain
-    boundaries, which cells may leave their discs decided from their boxes): the moments of 60
-    cells are the centralised cells cut to the circle (a 20,000-gon)."""
-    from terracover.partition import make_partitioner
+    boundaries, which cells may leave their discs decided before the cut), with the compiled
+    kernels and with numpy alone: the moments of 60 cells are the centralised cells cut to the
+    circle (a 20,000-gon)."""
+    from terracover.partition import compiled, make_partitioner
 
+    monkeypatch.setattr(compiled, "ENABLED", kernels and compiled.ENABLED)
     _, p, acc = team(400, seed)
     inner = make_partitioner(WORLD)
     central = inner(p, acc)
@@ -357,3 +362,21 @@ def test_robots_at_one_place_share_the_smallest_disc(n: int, pairs: int) -> None
     np.testing.assert_allclose(got.mass, want.mass, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(got.centroid, want.centroid, rtol=1e-12, atol=1e-14)
     assert (got.mass[:pairs] < other.mass[:pairs]).any()
+
+
+@pytest.mark.parametrize(("seed", "radius"), [(0, 0.1), (5, 0.3)])
+def test_numpy_alone_cuts_as_the_kernels_do(
+    seed: int, radius: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """400 robots: the r-limited partition with numpy alone (no numba, or TERRACOVER_COMPILED=0)
+    is the compiled one. (numpy's ring clip once gave its rings out of order, and the scan for
+    rings leaving their discs then read each vertex against another ring's disc: 0.08 and 21 %
+    off in mass on these two teams.)"""
+    from terracover.partition import compiled
+
+    _, p, acc = team(400, seed)
+    fast = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    slow = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    np.testing.assert_allclose(slow.mass, fast.mass, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(slow.centroid, fast.centroid, rtol=1e-10, atol=1e-13)

@@ -93,8 +93,9 @@ def clip_rings(
     Returns
     -------
     coords, rid, tag
-        The clipped rings (rings clipped away have no vertices left), each contiguous, and the
-        tag of the vertex each output vertex was kept from (``-1``: a crossing point).
+        The clipped rings (rings clipped away have no vertices left), each contiguous and in
+        the order of their numbers, and the tag of the vertex each output vertex was kept from
+        (``-1``: a crossing point).
     """
     if len(rid) == 0:
         return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
@@ -146,4 +147,6 @@ def clip_rings(
     out = np.column_stack(
         [np.concatenate([d[0] for d in done]), np.concatenate([d[1] for d in done])]
     )
-    return out, order[np.concatenate([d[2] for d in done])], np.concatenate([d[3] for d in done])
+    out_rid = order[np.concatenate([d[2] for d in done])]
+    by_id = np.argsort(out_rid, kind="stable")  # rings in order, as the compiled loop gives them
+    return out[by_id], out_rid[by_id], np.concatenate([d[3] for d in done])[by_id]
