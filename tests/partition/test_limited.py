@@ -364,6 +364,13 @@ def test_robots_at_one_place_share_the_smallest_disc(n: int, pairs: int) -> None
     assert (got.mass[:pairs] < other.mass[:pairs]).any()
 
 
+def test_the_rings_of_nothing_but_empty_geometries_are_none() -> None:
+    from terracover.partition.limited import polygon_rings
+
+    xy, rid, of = polygon_rings(np.array([shapely.Polygon(), shapely.Polygon()], dtype=object))
+    assert xy.shape == (0, 2) and len(rid) == 0 and len(of) == 0
+
+
 @pytest.mark.parametrize(("seed", "radius"), [(0, 0.1), (5, 0.3)])
 def test_numpy_alone_cuts_as_the_kernels_do(
     seed: int, radius: float, monkeypatch: pytest.MonkeyPatch

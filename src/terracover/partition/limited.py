@@ -245,6 +245,8 @@ def polygon_rings(geoms: NDArray[np.object_]) -> tuple[FloatArray, IntArray, Int
     parts, of_part = shapely.orient_polygons(parts[polygonal]), of_part[polygonal]
     rings, of_ring = shapely.get_rings(parts, return_index=True)
     coords, rid = shapely.get_coordinates(rings, return_index=True)
+    if len(coords) == 0:  # nothing but empty geometries
+        return np.empty((0, 2)), np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
     closing = np.append(rid[1:] != rid[:-1], True)  # each ring's repeated first vertex
     return coords[~closing], rid[~closing].astype(np.intp), of_part[of_ring].astype(np.intp)
 
@@ -381,7 +383,9 @@ class Discs:
             np.ones(len(rings), bool),
         )
         # The points on the circles keep the cut's tags (ARC_CHORD: the chord of an arc).
-        sub_tag = source if tag is None else np.where(source >= 0, tag[sel][source], source)
+        # (Without tags, the kept vertices get none: -1, never a static edge's number.)
+        kept = np.full(len(source), -1, dtype=np.intp) if tag is None else tag[sel][source]
+        sub_tag = np.where(source >= 0, kept, source)
         if sub_twin is not None:
             sub_twin = carried_twins(sub_twin, sub_rid, source)
         cut = integrate(out, out_rid, own, sub_tag, sub_twin, len(frags))
