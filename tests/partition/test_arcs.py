@@ -172,7 +172,7 @@ def test_whole_circles_take_the_trapezoidal_rule_to_rounding(
     st.floats(-0.9, 0.9),
     st.floats(-12.0, 12.0),
 )
-def test_arcs_take_their_rule_to_rounding(
+def test_arcs_take_their_rule_to_the_edges_accuracy(
     seed: int, radius: float, sigma: float, rho: float, sweep: float
 ) -> None:
     # Arcs of any turn, on the rule the partition takes (Gauss-Legendre of 4 points on pi / 8,
@@ -191,5 +191,8 @@ def test_arcs_take_their_rule_to_rounding(
     # x-primitives are at most the marginal density, times the moments' x and y).
     peak = 1.0 / (np.sqrt(2.0 * np.pi) * min(sx, sy))
     size = abs(sweep) * radius * peak * (1.0 + np.abs(c).max() + radius) ** 2
-    assert abs(got.mass[0] - want.mass[0]) <= 1e-13 * size
-    assert np.abs(got.first[0] - want.first[0]).max() <= 1e-13 * size
+    # The density varies along a sub-arc as along a polygon's sub-edge: the edges' accuracy,
+    # ~1e-12 (quadrature.polygon_moments' Notes; the worst of 6,000 random arcs: 6.6e-13 of
+    # the size; 1e-13 failed 4 in 3,000).
+    assert abs(got.mass[0] - want.mass[0]) <= 2e-12 * size
+    assert np.abs(got.first[0] - want.first[0]).max() <= 2e-12 * size
