@@ -387,3 +387,22 @@ def test_numpy_alone_cuts_as_the_kernels_do(
     slow = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
     np.testing.assert_allclose(slow.mass, fast.mass, rtol=1e-10, atol=1e-15)
     np.testing.assert_allclose(slow.centroid, fast.centroid, rtol=1e-10, atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    ("radius", "message"),
+    [
+        ([0.5, -1.0], "communication radius of robot 1: expected a number > 0 (m), found -1.0"),
+        ([0.5, float("nan")], "robot 1: expected a number > 0 (m), found nan"),
+        ([0.5, 0.5, 0.5], "a number or one per robot (2), got shape (3,)"),
+        ("x", "communication radius must be numbers (m)"),
+    ],
+)
+def test_bad_radii_are_refused_where_they_are(radius: object, message: str) -> None:
+    """Per-robot radii are checked when the partitioner is made, a radius for all at a call;
+    either way one located ArgumentError."""
+    inner = PARTITIONERS[("exact", "capable")]
+    _, p, acc = team(2, 0)
+    with pytest.raises(ArgumentError) as err:
+        LimitedPartitioner(inner, radius)(p, acc)  # type: ignore[arg-type]
+    assert message in str(err.value)

@@ -173,7 +173,7 @@ def radii(radius: ArrayLike | None, n: int) -> FloatArray:
     if len(bad):
         raise ArgumentError(
             f"communication radius of robot {int(bad[0])}: expected a number > 0 (m), found "
-            f"{arr[bad[0]]!r}"
+            f"{float(arr[bad[0]])!r}"
         )
     return arr
 
@@ -442,6 +442,12 @@ class LimitedPartitioner(Partitioner):
     radius : float or (n,) array
         The communication radius (m), one for all or one per robot (``None``/``inf``:
         centralised).
+
+    Raises
+    ------
+    ArgumentError
+        Here, radii per robot that are not positive numbers; at a call, a radius for all that
+        is not one, or radii per robot for another number of robots.
 
     Examples
     --------
