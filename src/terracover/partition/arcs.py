@@ -60,6 +60,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from terracover.errors import ArgumentError
 from terracover.partition import compiled
 from terracover.partition.quadrature import ARC_CHORD, Moments, _gauss_legendre01
 from terracover.world.density import Density
@@ -186,11 +187,27 @@ def leaving_rings(
 def ring_starts(rid: IntArray, k: int) -> IntArray:
     """``(k + 1,)``: where each of ``k`` rings starts in ``rid`` (rings contiguous, in order).
 
+    Raises
+    ------
+    ArgumentError
+        Rings not in order: their starts would be another ring's (checked, since a scan by
+        these starts would otherwise read vertices against the wrong rings).
+
     Examples
     --------
     >>> ring_starts(np.array([0, 0, 0, 2, 2]), 3).tolist()
     [0, 3, 3, 5]
+    >>> ring_starts(np.array([1, 1, 0]), 2)
+    Traceback (most recent call last):
+    ...
+    terracover.errors.ArgumentError: rings must be numbered in order: ring 0 follows ring 1
     """
+    back = np.flatnonzero(rid[1:] < rid[:-1])
+    if len(back):
+        i = int(back[0])
+        raise ArgumentError(
+            f"rings must be numbered in order: ring {int(rid[i + 1])} follows ring {int(rid[i])}"
+        )
     first = np.zeros(k + 1, dtype=np.intp)
     np.cumsum(np.bincount(rid, minlength=k), out=first[1:])
     return first
