@@ -21,10 +21,9 @@ approximation is the terrain polylines and the edge quadrature.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 
 import numpy as np
 import shapely
@@ -819,7 +818,7 @@ class _Batch:
                         twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
             integrate: Callable[..., Moments] = oriented_ring_moments
             if discs is not None:
-                integrate = functools.partial(discs.ring_moments, maybe=_joined(flags))
+                integrate = partial(discs.ring_moments, maybe=_joined(flags))
             m = integrate(
                 coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
