@@ -26,6 +26,11 @@ def old_folder(tmp_path: Path) -> Path:
     return out
 
 
+def short_run(out: Path) -> int:
+    """``terracover run`` of two steps of paper-exp2 into ``out``, from Python."""
+    return main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+
+
 def assert_untouched(out: Path) -> None:
     assert [p.name for p in out.iterdir()] == ["precious.txt"]
     assert (out / "precious.txt").read_text() == "the previous results\n"
@@ -45,7 +50,7 @@ def test_an_interrupt_a_library_swallows_still_stops_the_job(tmp_path, capsys, m
 
     monkeypatch.setattr(jobs, "ResultsWriter", Swallowing)
     out = old_folder(tmp_path)
-    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    code = short_run(out)
     assert code == 130
     assert "interrupted" in capsys.readouterr().err
     assert_untouched(out)
@@ -155,7 +160,7 @@ def test_interrupt_at_a_named_moment(tmp_path, capsys, monkeypatch, moment):
     else:
         monkeypatch.setattr(jobs, "ResultsWriter", Interrupted)
     out = old_folder(tmp_path)
-    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    code = short_run(out)
     assert code == 130, capsys.readouterr().err
     assert_untouched(out)
 
@@ -181,7 +186,7 @@ def test_an_interrupt_an_import_turns_into_another_error_is_still_one(
     else:
         monkeypatch.setattr(cli, "build_parser", import_interrupted)
     out = old_folder(tmp_path)
-    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    code = short_run(out)
     err = capsys.readouterr().err
     assert code == 130, err
     assert err.strip().endswith("interrupted; no output was written"), err
@@ -198,7 +203,7 @@ def test_an_internal_error_without_an_interrupt_is_still_reported(tmp_path, caps
 
     monkeypatch.setattr(terracover.viz, "save_figures", broken)
     out = old_folder(tmp_path)
-    code = main(["run", "paper-exp2", "--out", str(out), "--steps", "2", "--quiet", "--force"])
+    code = short_run(out)
     assert code == 1
     assert "internal error: ImportError: initialization failed" in capsys.readouterr().err
     assert_untouched(out)
