@@ -7,7 +7,7 @@ less than cProfile's overhead), and each one's time per step is printed, inclusi
 calls, with its calls per step; also the vertices going into the ring clip and out of it per
 step. The step's median is printed first, over the same steps. With ``--radius`` the team
 has that communication radius (the r-limited cells of :mod:`terracover.partition.limited`),
-and the cut to the discs is timed too.
+the cut to the discs is timed too, and how many rings leave their discs is counted.
 
 Run: ``python -m benchmarks.phases [--sizes 100 1000] [--steps 300] [--warmup 10]
 [--radius R]``
@@ -95,7 +95,9 @@ def phases(
     vertices = {"clip in": 0, "clip out": 0}
     undo = [_wrap(m, path, spent, calls) for m, path in PHASES]
     exact: Any = importlib.import_module("terracover.partition.exact")
-    clip = exact.clip_rings
+    limited: Any = importlib.import_module("terracover.partition.limited")
+    clip, scan = exact.clip_rings, limited.leaving_rings
+    rings = {"against discs": 0, "leaving": 0}
 
     def counted(coords: Any, *args: Any, **kwargs: Any) -> Any:
         out = clip(coords, *args, **kwargs)
@@ -103,7 +105,13 @@ def phases(
         vertices["clip out"] += len(out[0])
         return out
 
-    exact.clip_rings = counted
+    def scanned(*args: Any, **kwargs: Any) -> Any:  # in Discs.ring_moments: rings, discs
+        leaving = scan(*args, **kwargs)
+        rings["against discs"] += len(leaving)
+        rings["leaving"] += int(leaving.sum())
+        return leaving
+
+    exact.clip_rings, limited.leaving_rings = counted, scanned
     walls = []
     try:
         for _ in range(steps):
@@ -112,7 +120,7 @@ def phases(
             walls.append(time.perf_counter() - t)
             p = p + dt * cmd.velocity
     finally:
-        exact.clip_rings = clip
+        exact.clip_rings, limited.leaving_rings = clip, scan
         for u in reversed(undo):
             u()
     return {
@@ -120,6 +128,7 @@ def phases(
         "step_ms": 1e3 * float(np.median(walls)),
         "phases": {k: (1e3 * spent[k] / steps, calls[k] / steps) for k in spent},
         "vertices": {k: v / steps for k, v in vertices.items()},
+        "rings": {k: v / steps for k, v in rings.items()},
     }
 
 
@@ -142,6 +151,12 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
             print(f"  {name:32s} {ms:8.3f} ms per step  {per:4.1f} calls")
         v = row["vertices"]
         print(f"  ring clip: {v['clip in']:,.0f} vertices in, {v['clip out']:,.0f} out per step")
+        if args.radius is not None:
+            c = row["rings"]
+            print(
+                f"  discs: {c['leaving']:,.0f} of {c['against discs']:,.0f} rings leave"
+                " theirs, per step"
+            )
     with open("/proc/loadavg", encoding="ascii") as f:
         print(f"load average at the end: {f.read().strip()}")
     return rows

@@ -178,3 +178,5 @@ def test_phases_benchmark_times_the_cut_to_discs_with_a_radius(capsys):
     assert "radius 0.3 m" in capsys.readouterr().out
     ms, calls = row["phases"]["Discs.ring_moments"]
     assert calls == 1.0 and row["phases"]["Partitioner.__call__"][0] >= ms > 0.0
+    rings = row["rings"]
+    assert rings["against discs"] >= rings["leaving"] > 0  # 40 robots' cells reach beyond 0.15 m

@@ -44,11 +44,12 @@ smallest radius among them, as the ``grid`` backend does. Who hears whom, for fi
 counts, is :func:`communication_graph` (a k-d tree, never all pairs).
 
 **Cost.** The partition with a radius is the centralised one plus the cut of the rings that
-leave their discs. One compiled scan per piece finds them (at 10,000 robots on paper-exp2, five
-steps from a uniform start: 2,724 of 10,260 rings at ``r = 0.05`` m, 27 at 0.1 m, none from 0.2
-m); they alone are gathered, cut and integrated over their own fragments, while the rings that
-stay in their discs are integrated where they are, as in the centralised partition, with the
-edges two cells share summed once (also through the cut, where both copies come out whole:
+leave their discs. One compiled scan per piece finds them (at 10,000 robots on paper-exp2, per
+step, 2,588 of 10,262 rings at ``r = 0.05`` m, 24 at 0.1 m, none at 0.2 m: ``python -m
+benchmarks.phases --sizes 10000 --steps 10 --warmup 3 --radius R``); they alone are
+gathered, cut and integrated over their own fragments, while the rings that stay in their
+discs are integrated where they are, as in the centralised partition, with the edges two
+cells share summed once (also through the cut, where both copies come out whole:
 :func:`~terracover.partition.arcs.carried_twins`). Where no ring leaves, what is added is the
 scan and the discs' bookkeeping, about 1 ms at 10,000 robots; where many do, the cut's own
 work, which the centralised partition does not do: at ``r = 0.05`` m and 10,000 robots, per
