@@ -180,3 +180,12 @@ def test_phases_benchmark_times_the_cut_to_discs_with_a_radius(capsys):
     assert calls == 1.0 and row["phases"]["Partitioner.__call__"][0] >= ms > 0.0
     rings = row["rings"]
     assert rings["against discs"] >= rings["leaving"] > 0  # 40 robots' cells reach beyond 0.15 m
+
+
+def test_arcs_benchmark_reads_the_rules_error(capsys):
+    from benchmarks.arcs import main as arcs_main
+
+    row = arcs_main(["--draws", "20", "--seed", "3"])
+    assert row["draws"] == 20.0 and 0.0 < row["worst"] < 1e-9
+    assert row["over 1e-13"] >= row["over 2e-12"] >= 0.0
+    assert "random arcs" in capsys.readouterr().out

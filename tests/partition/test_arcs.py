@@ -192,7 +192,7 @@ def test_arcs_take_their_rule_to_the_edges_accuracy(
     peak = 1.0 / (np.sqrt(2.0 * np.pi) * min(sx, sy))
     size = abs(sweep) * radius * peak * (1.0 + np.abs(c).max() + radius) ** 2
     # The density varies along a sub-arc as along a polygon's sub-edge: the edges' accuracy,
-    # ~1e-12 (quadrature.polygon_moments' Notes; the worst of 6,000 random arcs: 6.6e-13 of
-    # the size; 1e-13 failed 4 in 3,000).
+    # ~1e-12 (quadrature.polygon_moments' Notes). python -m benchmarks.arcs draws these arcs:
+    # the worst of 30,000 is 1.7e-12 of the size, and 1e-13 fails about 5 in 3,000.
     assert abs(got.mass[0] - want.mass[0]) <= 2e-12 * size
     assert np.abs(got.first[0] - want.first[0]).max() <= 2e-12 * size

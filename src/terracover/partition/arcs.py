@@ -51,8 +51,9 @@ against 64 for Gauss-Legendre on sub-arcs of ``pi / 8``. Other densities keep Ga
 relative in mass and first moment, for a uniform density and a Gaussian; whole circles by the
 trapezoidal rule agree with Gauss-Legendre on 1 mm sub-arcs to 1e-12 for correlated Gaussians
 and radii from 5 mm to 3 m, and so do arcs of any turn on their rule, to 2e-12 of the
-integrand's size, the accuracy of the polygon edges' rule on the same sub-edges (the worst of
-6,000 random arcs: 6.6e-13; ``tests/partition/test_arcs.py``).
+integrand's size, the accuracy of the polygon edges' rule on the same sub-edges
+(``tests/partition/test_arcs.py``; the worst of 30,000 random arcs, ``python -m
+benchmarks.arcs --seed S`` for S = 1 .. 10: 1.7e-12, short arcs of a few tenths of a radian).
 """
 
 from __future__ import annotations
