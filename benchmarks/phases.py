@@ -47,6 +47,11 @@ PHASES: tuple[tuple[str, str], ...] = (
     # the cut to the discs, with a communication radius
     ("terracover.partition.exact", "leaving_rings"),
     ("terracover.partition.limited", "Discs.ring_moments"),
+    ("terracover.partition.limited", "cut_ring_moments"),  # cut and integrated in one pass:
+    ("terracover.partition.compiled", "discs_inside"),  # the vertices in their discs,
+    ("terracover.partition.compiled", "gaussian_ring_sums"),  # the whole edges (all rings),
+    ("terracover.partition.compiled", "gaussian_cut_sums"),  # the rest of the leaving ones
+    # (else the cut rings laid out, Discs.cut_then_integrated)
     ("terracover.partition.limited", "clip_to_discs"),
     ("terracover.partition.limited", "carried_twins"),
     ("terracover.partition.limited", "cap_moments"),
@@ -96,7 +101,8 @@ def phases(
     undo = [_wrap(m, path, spent, calls) for m, path in PHASES]
     exact: Any = importlib.import_module("terracover.partition.exact")
     limited: Any = importlib.import_module("terracover.partition.limited")
-    clip, scan = exact.clip_rings, limited.leaving_rings
+    compiled: Any = importlib.import_module("terracover.partition.compiled")
+    clip, scan, inside = exact.clip_rings, limited.leaving_rings, compiled.discs_inside
     rings = {"against discs": 0, "leaving": 0}
 
     def counted(coords: Any, *args: Any, **kwargs: Any) -> Any:
@@ -105,13 +111,21 @@ def phases(
         vertices["clip out"] += len(out[0])
         return out
 
-    def scanned(*args: Any, **kwargs: Any) -> Any:  # in Discs.ring_moments: rings, discs
-        leaving = scan(*args, **kwargs)
+    def count(leaving: Any) -> None:  # the scan of Discs.ring_moments, either way
         rings["against discs"] += len(leaving)
         rings["leaving"] += int(leaving.sum())
+
+    def scanned(*args: Any, **kwargs: Any) -> Any:
+        leaving = scan(*args, **kwargs)
+        count(leaving)
         return leaving
 
-    exact.clip_rings, limited.leaving_rings = counted, scanned
+    def found(*args: Any) -> Any:
+        got = inside(*args)
+        count(got[1])
+        return got
+
+    exact.clip_rings, limited.leaving_rings, compiled.discs_inside = counted, scanned, found
     walls = []
     try:
         for _ in range(steps):
@@ -120,7 +134,7 @@ def phases(
             walls.append(time.perf_counter() - t)
             p = p + dt * cmd.velocity
     finally:
-        exact.clip_rings, limited.leaving_rings = clip, scan
+        exact.clip_rings, limited.leaving_rings, compiled.discs_inside = clip, scan, inside
         for u in reversed(undo):
             u()
     return {

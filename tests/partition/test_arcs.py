@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terracover.partition.arcs import Caps, cap_moments, clip_to_discs
-from terracover.partition.quadrature import oriented_ring_moments, polygon_moments
+from terracover.partition import compiled
+from terracover.partition.arcs import Caps, cap_moments, clip_to_discs, cut_ring_moments
+from terracover.partition.quadrature import _edge_length, oriented_ring_moments, polygon_moments
 from terracover.world.density import Gaussian, Uniform
 
 DENSITIES = [Uniform(1.0), Gaussian([0.1, -0.2], [[0.3, 0.05], [0.05, 0.2]])]
@@ -47,6 +49,32 @@ def cut_moments(
     return float(mass), first
 
 
+def one_pass_moments(
+    coords: np.ndarray, rid: np.ndarray, c: np.ndarray, radius: float, density: object
+) -> tuple[float, np.ndarray] | None:
+    """What :func:`cut_moments` gives, from the compiled pass that cuts and integrates at once
+    (``None`` where it does not serve: no kernels, or no Gaussian mixture)."""
+    terms = density.kernel_terms() if compiled.ENABLED else None  # type: ignore[attr-defined]
+    if terms is None:
+        return None
+    k = int(rid.max()) + 1
+    owner = np.zeros(k, dtype=np.intp)
+    edge = _edge_length(density, None)  # type: ignore[arg-type]
+    m = cut_ring_moments(
+        coords, rid, owner, 1, terms, c[None, :], np.array([radius]), edge=edge, order=4
+    )
+    return float(m.mass[0]), m.first[0]
+
+
+def assert_near(
+    got: tuple[float, np.ndarray] | None, mass: float, first: np.ndarray, tol: float
+) -> None:
+    """The mass and first moment ``got`` (if any) within ``tol`` of ``mass`` and ``first``."""
+    if got is not None:
+        assert abs(got[0] - mass) <= tol
+        assert np.abs(got[1] - first).max() <= tol
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.integers(0, 2**32 - 1),
@@ -69,6 +97,8 @@ def test_a_convex_polygon_cut_to_a_disc_has_the_moments_of_the_intersection(
     ref = polygon_moments([shapely.intersection(hull, fine_disc(c, radius))], density)
     assert abs(mass - ref.mass[0]) <= 1e-7 * ref.mass[0]
     assert np.abs(first - ref.first[0]).max() <= 1e-7 * ref.mass[0]
+    # The pass that cuts and integrates at once: the same, up to the arcs' rounding.
+    assert_near(one_pass_moments(coords, rid, c, radius, density), mass, first, 1e-11)
 
 
 @settings(max_examples=60, deadline=None)
@@ -103,6 +133,39 @@ def test_any_polygon_with_holes_cut_to_a_disc_has_the_moments_of_the_intersectio
     scale = max(ref.mass[0], np.pi * radius**2)  # the 20,000-gon errs by 1.6e-8 of the disc
     assert abs(mass - ref.mass[0]) <= 1e-7 * scale
     assert np.abs(first - ref.first[0]).max() <= 1e-7 * scale
+    assert_near(one_pass_moments(coords, rid, c, radius, density), mass, first, 1e-11 * scale)
+
+
+@pytest.mark.parametrize(
+    ("centre", "radius", "arcs", "circles"),
+    [
+        ((0.0, 0.0), 1.2, 4, 0),  # every edge passes through the disc, no vertex in it
+        ((0.9, 0.9), 0.5, 1, 0),  # the first vertex outside: the arc across the ring's start
+        ((-0.99, -0.99), 0.3, 1, 0),  # the first vertex inside
+        ((0.0, 0.0), 0.5, 0, 1),  # the disc inside the square: one whole circle
+        ((3.0, 0.0), 0.5, 0, 0),  # the disc outside: nothing
+    ],
+)
+@pytest.mark.parametrize("clockwise", [False, True])
+def test_one_pass_cuts_as_the_cut_rings_are_integrated(
+    centre: tuple[float, float], radius: float, arcs: int, circles: int, clockwise: bool
+) -> None:
+    # A square (a hole when clockwise) against discs that meet it in every way the walk
+    # tells apart, with the cut rings and their arcs integrated as a reference.
+    sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    sq = sq[::-1] if clockwise else sq
+    rid, c = np.zeros(4, dtype=np.intp), np.array(centre)
+    density = DENSITIES[1]
+    _, _, _, caps = clip_to_discs(sq, rid, c[None, :], np.array([radius]))
+    assert (int((~caps.full).sum()), int(caps.full.sum())) == (arcs, circles)
+    mass, first = cut_moments(sq, rid, c, radius, density)
+    got = one_pass_moments(sq, rid, c, radius, density)
+    if got is None:
+        pytest.skip("the kernels are off")
+    assert_near(got, mass, first, 1e-12)
+    if circles or not arcs:  # all or nothing of the disc
+        whole = polygon_moments([fine_disc(c, radius)], density).mass[0] * circles
+        assert abs(got[0] - (-whole if clockwise else whole)) <= 1e-7 * max(whole, 1e-3)
 
 
 def test_a_disc_inside_the_polygon_is_one_whole_circle() -> None:

@@ -308,6 +308,33 @@ def test_shared_edges_summed_once_through_the_cut_change_nothing(
     np.testing.assert_allclose(once.cost, every.cost, rtol=1e-10, atol=1e-15)
 
 
+@pytest.mark.parametrize(
+    ("radius", "seed", "spread"), [(0.05, 3, 1.0), (0.12, 4, 1.0), (0.05, 5, 3.0)]
+)
+def test_one_pass_cuts_as_the_cut_rings_are_integrated(
+    radius: float, seed: int, spread: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At 400 robots (twins between cells that stay in their discs and cells that leave them,
+    static terrain edges, holes, which rings may leave decided before the cut), the compiled
+    pass that cuts and integrates at once (arcs.cut_ring_moments) gives the moments of the cut
+    rings laid out and integrated with their arcs (Discs.cut_then_integrated). With radii
+    from ``radius`` to ``spread`` times it, an edge two cells share can come out whole in one
+    disc and cut in the other (with one radius a point of it is as far from both robots)."""
+    from terracover.partition import compiled, make_partitioner
+    from terracover.partition.limited import Discs
+
+    if not compiled.ENABLED:
+        pytest.skip("the kernels are off")
+    _, p, acc = team(400, seed)
+    radius = radius * np.random.default_rng(seed).uniform(1.0, spread, 400)
+    one = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    monkeypatch.setattr(Discs, "ring_moments", Discs.cut_then_integrated)
+    laid = LimitedPartitioner(make_partitioner(WORLD), radius)(p, acc)
+    np.testing.assert_allclose(one.mass, laid.mass, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(one.centroid, laid.centroid, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(one.cost, laid.cost, rtol=1e-8, atol=1e-15)
+
+
 @pytest.mark.parametrize("kernels", [True, False])
 @pytest.mark.parametrize(("radius", "seed"), [(0.06, 7), (0.25, 8)])
 def test_a_large_team_cut_to_its_discs_matches_shapely(

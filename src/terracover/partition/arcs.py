@@ -63,7 +63,14 @@ from numpy.typing import NDArray
 
 from terracover.errors import ArgumentError
 from terracover.partition import compiled
-from terracover.partition.quadrature import ARC_CHORD, Moments, _gauss_legendre01
+from terracover.partition.quadrature import (
+    ARC_CHORD,
+    Moments,
+    _gauss_legendre01,
+    _moments_of,
+    ring_kernel_args,
+)
+from terracover.partition.static_edges import StaticEdges
 from terracover.world.density import Density
 
 __all__ = [
@@ -72,6 +79,7 @@ __all__ = [
     "carried_twins",
     "circle_nodes",
     "clip_to_discs",
+    "cut_ring_moments",
     "leaving_rings",
     "ring_starts",
 ]
@@ -419,12 +427,16 @@ def circle_nodes(radius: FloatArray, density: Density) -> IntArray | None:
     terms = density.kernel_terms()
     if terms is None:
         return None
-    # The x-primitives are entire; along z = c + R e^{it} with |Im t| <= tau, R sinh(tau) = ell,
-    # their arguments move off the real line by at most about one length scale.
-    ell = float(np.min(np.minimum(terms[:, 3], terms[:, 5]) / (1.0 + np.abs(terms[:, 4]))))
-    q = ell / np.asarray(radius, dtype=float)
+    q = _circle_scale(terms) / np.asarray(radius, dtype=float)
     need = (_CIRCLE_DIGITS + 2.0 * np.log1p(q)) / np.arcsinh(q)
     return np.maximum(np.ceil(need), _CIRCLE_MIN).astype(np.intp)
+
+
+def _circle_scale(terms: FloatArray) -> float:
+    """``ell`` of a Gaussian mixture's kernel terms (see the module): the x-primitives are
+    entire, and along ``z = c + R e^{it}`` with ``|Im t| <= tau``, ``R sinh(tau) = ell``, their
+    arguments move off the real line by at most about one length scale."""
+    return float(np.min(np.minimum(terms[:, 3], terms[:, 5]) / (1.0 + np.abs(terms[:, 4]))))
 
 
 #: The rules of the arcs (see :func:`_cap_pieces`).
@@ -526,3 +538,50 @@ def cap_moments(
             sums[kk] += np.bincount(row[cap], F[kk] * dy, minlength=k)
     second = np.stack([sums[3], sums[4], sums[4], sums[5]], axis=-1).reshape(k, 2, 2)
     return Moments(sums[0].copy(), np.column_stack([sums[1], sums[2]]), second)
+
+
+def cut_ring_moments(
+    coords: FloatArray,
+    rid: IntArray,
+    owner: IntArray,
+    k: int,
+    terms: FloatArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    *,
+    edge: float,
+    order: int,
+    tag: IntArray | None = None,
+    static: StaticEdges | None = None,
+    twin: IntArray | None = None,
+    maybe: NDArray[np.bool_] | None = None,
+) -> Moments:
+    """The moments of closed polylines cut to their rows' discs, in one compiled pass.
+
+    What :func:`clip_to_discs` and the quadrature of the cut polylines and their arcs
+    (:func:`~terracover.partition.quadrature.oriented_ring_moments` with the chords left out,
+    :func:`cap_moments`) give, for a Gaussian mixture of kernel terms ``terms``: ring ``r``
+    (numbered in order) of row ``owner[r]`` of ``k`` is cut to ``B(centre[row], radius[row])``
+    (``(k, 2)`` and ``(k,)``; ``inf``: no disc) and integrated as it is walked
+    (:func:`~terracover.partition.compiled.gaussian_disc_ring_sums`), each arc on its ring's
+    branch of the x-primitives; ``edge`` is the longest (sub-)edge, ``tag``, ``static`` and
+    ``twin`` as for ``oriented_ring_moments``; ``maybe`` (per ring): the rings that may leave
+    their discs, if known. The same moments up to rounding.
+    """
+    args = ring_kernel_args(coords, rid, owner, terms, edge, order, tag, static, twin)
+    first, ring_owner = args[1], args[2]
+    flags = np.zeros(0, dtype=np.bool_) if maybe is None else maybe[rid[first[:-1]]]
+    c = np.ascontiguousarray(centre, dtype=np.float64)
+    R = np.ascontiguousarray(radius, dtype=np.float64)
+    inside, leaving = compiled.discs_inside(coords, first, ring_owner, c, R, flags)
+    sums = compiled.gaussian_ring_sums(*args[:3], k, *args[3:-1], inside)
+    if leaving.any():
+        nodes, weights, count = _rules(order)
+        rules = np.array(
+            [_MAX_ANGLE, _MAX_ANGLE_HIGH, _CIRCLE_DIGITS, _CIRCLE_MIN, _circle_scale(terms)]
+        )
+        sums += compiled.gaussian_cut_sums(
+            coords, first, ring_owner, k, edge, *args[4:8], inside, leaving, c, R,
+            nodes, weights, count, rules,
+        )  # fmt: skip
+    return _moments_of(sums, k)

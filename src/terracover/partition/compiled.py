@@ -237,6 +237,7 @@ def gaussian_ring_sums(
     succ: IntArray,
     table: FloatArray,
     twin: IntArray,
+    inside: NDArray[np.bool_],
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -257,17 +258,18 @@ def gaussian_ring_sums(
     is the vertex whose edge is vertex ``i``'s edge run backwards (two Voronoi cells' common
     edge), in another ring. The first of the two sums it, per component, and the second ring
     takes the negative where it uses the same branch of the x-primitive (else it sums its own).
+
+    With ``inside`` (per vertex; empty: all), only the edges with both ends inside are summed
+    (the rest of the rings cut to discs is :func:`gaussian_cut_sums`'), and twins only where
+    both are.
     """
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
     cache = len(succ) > 0
     tagged = len(tag) > 0
     twins = len(twin) > 0
-    ring_of = np.empty(len(coords) if twins else 0, dtype=np.intp)
-    if twins:
-        for r in range(len(first) - 1):
-            for i in range(first[r], first[r + 1]):
-                ring_of[i] = r
+    cut = len(inside) > 0
+    ring_of = _ring_of(first) if twins else np.empty(0, dtype=np.intp)
     one = np.zeros((6, 1))
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
@@ -277,6 +279,8 @@ def gaussian_ring_sums(
             if tagged and tag[i] == -2:
                 continue  # a chord for an arc (quadrature.ARC_CHORD)
             j = i + 1 if i + 1 < hi else lo
+            if cut and not (inside[i] and inside[j]):
+                continue  # not whole in its disc: gaussian_cut_sums
             dx = coords[j, 0] - coords[i, 0]
             dy = coords[j, 1] - coords[i, 1]
             if dy == 0.0:
@@ -284,6 +288,8 @@ def gaussian_ring_sums(
             n = max(math.ceil(math.hypot(dx, dy) / max_edge), 1)
             x0, y0 = coords[i, 0], coords[i, 1]
             t = twin[i] if twins else -1
+            if t >= 0 and cut and not _whole(inside, t, first, ring_of):
+                t = -1  # the twin comes out cut: each sums its own
             if t >= 0:
                 if t < i:
                     continue  # summed with its twin, or below when the branches differ
@@ -321,6 +327,16 @@ def gaussian_ring_sums(
                     _component_sums(table, col, x0, y0, dx, dy, n, dy / n, u, wu, comp, c, sign)
                 for row in range(6):
                     out[row, own] += table[row, col]
+    return out
+
+
+@_jit
+def _ring_of(first: IntArray) -> IntArray:  # pragma: no cover - compiled
+    """Each vertex's ring, the rings ``first[r]:first[r + 1]``."""
+    out = np.empty(first[-1], dtype=np.intp)
+    for r in range(len(first) - 1):
+        for i in range(first[r], first[r + 1]):
+            out[i] = r
     return out
 
 
@@ -1147,24 +1163,254 @@ def gaussian_cap_sums(
     """
     out = np.zeros((6, k))
     for i in range(len(caps)):
-        cx, cy, R, row = centre[i, 0], centre[i, 1], radius[i], owner[i]
-        sx, sy_, sweep = caps[i, 0], caps[i, 1], caps[i, 4]
-        th0 = math.atan2(sy_ - cy, sx - cx)
-        n = pieces[i]
-        step = sweep / n
+        cx, cy = centre[i, 0], centre[i, 1]
+        th0 = math.atan2(caps[i, 1] - cy, caps[i, 0] - cx)
         rule = int(caps[i, 6])
-        for c in range(comp.shape[0]):
-            sign = _branch(comp, c, caps[i, 7], caps[i, 8])
-            w, mux, muy, sig_y, beta, s = (
-                comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
-            )  # fmt: skip
-            for sub in range(n):
-                for q in range(count[rule]):
-                    t = th0 + step * (sub + nodes[rule, q])
-                    x = cx + R * math.cos(t)
-                    y = cy + R * math.sin(t)
-                    g = w * R * math.cos(t) * step * weights[rule, q]
-                    p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
-                    for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
-                        out[j, row] += g * v
+        _arc_sums(
+            out, owner[i], cx, cy, radius[i], th0, caps[i, 4], pieces[i], nodes[rule],
+            weights[rule], count[rule], caps[i, 7], caps[i, 8], comp,
+        )  # fmt: skip
     return out
+
+
+@_jit
+def _arc_sums(
+    out: FloatArray,
+    row: int,
+    cx: float,
+    cy: float,
+    R: float,
+    th0: float,
+    sweep: float,
+    n: int,
+    nodes: FloatArray,
+    weights: FloatArray,
+    count: int,
+    ax: float,
+    ay: float,
+    comp: FloatArray,
+) -> None:  # pragma: no cover - compiled
+    """Add ``∮ F_j dy`` of the arc of ``B(c, R)`` from angle ``th0`` turning by ``sweep``, on
+    ``n`` equal pieces of ``count`` nodes each, to ``out[:, row]``, on the x-primitives'
+    branch of the anchor ``(ax, ay)``."""
+    step = sweep / n
+    for c in range(comp.shape[0]):
+        sign = _branch(comp, c, ax, ay)
+        w, mux, muy, sig_y, beta, s = (
+            comp[c, 0], comp[c, 1], comp[c, 2], comp[c, 3], comp[c, 4], comp[c, 5],
+        )  # fmt: skip
+        for sub in range(n):
+            for q in range(count):
+                t = th0 + step * (sub + nodes[q])
+                x = cx + R * math.cos(t)
+                y = cy + R * math.sin(t)
+                g = w * R * math.cos(t) * step * weights[q]
+                p0, p1, p3 = _primitives(x, y, mux, muy, sig_y, beta, s, sign)
+                for j, v in enumerate((p0, p1, y * p0, p3, y * p1, y * y * p0)):
+                    out[j, row] += g * v
+
+
+@_jit
+def _turn(ux: float, uy: float, vx: float, vy: float) -> float:  # pragma: no cover - compiled
+    """The angle from ``u`` to ``v`` (both from a circle's centre), in ``(-pi, pi]``."""
+    return math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+
+
+@_jit
+def _arc_rule(
+    turn: float, R: float, max_edge: float, low_angle: float, high_angle: float
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """An arc's pieces and rule (0: the lower Gauss-Legendre rule on sub-arcs of at most
+    ``low_angle``, 1: the higher on ``high_angle``, whichever takes fewer points), both on
+    sub-arcs of at most ``max_edge``: what :func:`terracover.partition.arcs._cap_pieces`
+    does."""
+    low = max(math.ceil(turn * max(R / max_edge, 1.0 / low_angle)), 1)
+    high = max(math.ceil(turn * max(R / max_edge, 1.0 / high_angle)), 1)
+    return (high, 1) if 2 * high < low else (low, 0)
+
+
+@_jit
+def _whole(
+    inside: NDArray[np.bool_], v: int, first: IntArray, ring_of: IntArray
+) -> bool:  # pragma: no cover - compiled
+    """Whether vertex ``v``'s edge has both ends in its disc (``inside``)."""
+    r = ring_of[v]
+    w = v + 1 if v + 1 < first[r + 1] else first[r]
+    return inside[v] and inside[w]
+
+
+@_jit
+def discs_inside(
+    coords: FloatArray,
+    first: IntArray,
+    ring_owner: IntArray,
+    centre: FloatArray,
+    radius: FloatArray,
+    maybe: NDArray[np.bool_],
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # pragma: no cover - compiled
+    """Which vertices of the rings ``first[r]:first[r + 1]`` lie in their rows' open discs
+    ``B(centre[row], radius[row])`` (``row = ring_owner[r]``), and which rings leave theirs;
+    ``maybe`` (per ring; empty: all): the rings that may, the others not scanned."""
+    n_rings = len(first) - 1
+    inside = np.ones(len(coords), dtype=np.bool_)
+    leaving = np.zeros(n_rings, dtype=np.bool_)
+    every = len(maybe) == 0
+    for r in range(n_rings):
+        if every or maybe[r]:
+            f = ring_owner[r]
+            cx, cy, R2 = centre[f, 0], centre[f, 1], radius[f] * radius[f]
+            for i in range(first[r], first[r + 1]):
+                dx, dy = coords[i, 0] - cx, coords[i, 1] - cy
+                if dx * dx + dy * dy >= R2:
+                    inside[i] = False
+                    leaving[r] = True
+    return inside, leaving
+
+
+@_jit
+def gaussian_cut_sums(
+    coords: FloatArray,
+    first: IntArray,
+    ring_owner: IntArray,
+    k: int,
+    max_edge: float,
+    u: FloatArray,
+    wu: FloatArray,
+    comp: FloatArray,
+    tag: IntArray,
+    inside: NDArray[np.bool_],
+    leaving: NDArray[np.bool_],
+    centre: FloatArray,
+    radius: FloatArray,
+    nodes: FloatArray,
+    weights: FloatArray,
+    count: IntArray,
+    rules: FloatArray,
+) -> FloatArray:  # pragma: no cover - compiled
+    """``(6, k)``: the rest of ``∮ F_j dy`` of the rings ``leaving`` their rows' discs, cut to
+    them (:func:`discs_inside`), beyond their whole edges (:func:`gaussian_ring_sums` with
+    ``inside``): the parts of the other edges inside, and the arcs.
+
+    What :func:`clip_to_discs` and the quadrature of its rings and caps give
+    (:func:`gaussian_ring_sums`, :func:`gaussian_cap_sums`), without laying the cut rings out:
+    each ring is walked once, the parts of its edges inside its disc summed as they come, and
+    each arc where the ring enters the disc again, turning by the angle the ring turned outside
+    (summed as :func:`clip_to_discs` sums it). Everything is on the ring's branch of the
+    x-primitives, its first vertex's, whether in the disc or not; a ring that never enters its
+    disc becomes whole circles, as often as it winds around it, each on its own branch (the
+    centre's).
+
+    The arcs take the rules ``nodes``, ``weights``, ``count`` (lower and higher Gauss-Legendre,
+    trapezoidal) of :func:`terracover.partition.arcs._rules`; ``rules`` is ``(longest sub-arc of
+    the lower rule, of the higher, circle digits, least circle nodes, ell)`` of
+    :mod:`terracover.partition.arcs`.
+    """
+    out = np.zeros((6, k))
+    tagged = len(tag) > 0
+    for r in range(len(first) - 1):
+        if not leaving[r]:
+            continue
+        lo, hi = first[r], first[r + 1]
+        ax, ay = coords[lo, 0], coords[lo, 1]
+        own = ring_owner[r]
+        cx, cy, R = centre[own, 0], centre[own, 1], radius[own]
+        R2 = R * R
+        # The excursion under way (from where the ring left the disc, the angle turned since),
+        # the turn before the first entry (when the ring starts outside), and whether it came.
+        away, lx, ly, turned = False, 0.0, 0.0, 0.0
+        head, entered = 0.0, False
+        for i in range(lo, hi):
+            j = i + 1 if i + 1 < hi else lo
+            ina, inb = inside[i], inside[j]
+            if ina and inb:
+                continue  # a whole edge: gaussian_ring_sums
+            # Where the edge crosses the circle (as clip_to_discs finds it).
+            x0, y0 = coords[i, 0], coords[i, 1]
+            dx, dy = coords[j, 0] - x0, coords[j, 1] - y0
+            px, py = x0 - cx, y0 - cy
+            A = dx * dx + dy * dy
+            B = 2.0 * (dx * px + dy * py)
+            C = px * px + py * py - R2
+            disc = B * B - 4.0 * A * C
+            sq = math.sqrt(max(disc, 0.0))
+            A2 = 2.0 * A if A > 0.0 else 1.0
+            t0, t1 = (-B - sq) / A2, (-B + sq) / A2
+            through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
+            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            enter = ((not ina) and inb) or through
+            leave = (ina and not inb) or through
+            ex, ey = coords[j, 0], coords[j, 1]  # the end of the step from vertex i
+            if enter:
+                te = min(max(t0, 0.0), 1.0)
+                ex, ey = x0 + te * dx, y0 + te * dy
+            if not ina:  # a step outside, from vertex i
+                a = _turn(px, py, ex - cx, ey - cy)
+                if away:
+                    turned += a
+                else:
+                    head += a
+            if enter:
+                if away:
+                    _disc_arc(
+                        out, own, cx, cy, R, lx, ly, turned, ax, ay, max_edge, nodes, weights,
+                        count, rules, comp,
+                    )  # fmt: skip
+                    away = False
+                entered = True
+            gx, gy = coords[j, 0], coords[j, 1]  # the end of the part inside
+            if leave:
+                tl = min(max(t1, 0.0), 1.0)
+                gx, gy = x0 + tl * dx, y0 + tl * dy
+            # The part inside, from vertex i or from the entry (from a chord's vertex: none).
+            if enter or (ina and not (tagged and tag[i] == -2)):
+                sx, sy = (x0, y0) if ina else (ex, ey)
+                sdx, sdy = gx - sx, gy - sy
+                if sdy != 0.0:
+                    n = max(math.ceil(math.hypot(sdx, sdy) / max_edge), 1)
+                    _edge_sums(out, own, sx, sy, sdx, sdy, ax, ay, n, sdy / n, u, wu, comp)
+            if leave:
+                away, lx, ly = True, gx, gy
+                turned = _turn(gx - cx, gy - cy, coords[j, 0] - cx, coords[j, 1] - cy)
+        if away and entered:  # the excursion across the ring's start, to the first entry
+            _disc_arc(
+                out, own, cx, cy, R, lx, ly, turned + head, ax, ay, max_edge, nodes, weights,
+                count, rules, comp,
+            )  # fmt: skip
+        elif not entered:  # never in the disc: whole circles, as often as it winds
+            winds = round(head / (2.0 * math.pi))
+            if winds != 0:
+                q = rules[4] / R
+                need = (rules[2] + 2.0 * math.log1p(q)) / math.asinh(q)
+                m = max(math.ceil(need), int(rules[3])) * abs(winds)
+                _arc_sums(
+                    out, own, cx, cy, R, 0.0, 2.0 * math.pi * winds, m, nodes[2], weights[2],
+                    count[2], cx, cy, comp,
+                )  # fmt: skip
+    return out
+
+
+@_jit
+def _disc_arc(
+    out: FloatArray,
+    row: int,
+    cx: float,
+    cy: float,
+    R: float,
+    sx: float,
+    sy: float,
+    sweep: float,
+    ax: float,
+    ay: float,
+    max_edge: float,
+    nodes: FloatArray,
+    weights: FloatArray,
+    count: IntArray,
+    rules: FloatArray,
+    comp: FloatArray,
+) -> None:  # pragma: no cover - compiled
+    """Add the arc of ``B(c, R)`` from ``(sx, sy)`` turning by ``sweep`` on its rule."""
+    n, rule = _arc_rule(abs(sweep), R, max_edge, rules[0], rules[1])
+    th0 = math.atan2(sy - cy, sx - cx)
+    _arc_sums(
+        out, row, cx, cy, R, th0, sweep, n, nodes[rule], weights[rule], count[rule], ax, ay, comp
+    )

@@ -91,6 +91,7 @@ from terracover.partition.arcs import (
     cap_moments,
     carried_twins,
     clip_to_discs,
+    cut_ring_moments,
     leaving_rings,
     ring_starts,
 )
@@ -348,7 +349,45 @@ class Discs:
         polylines cut to their fragments' discs (ring ``r``, numbered in order, of fragment
         ``owner[r]`` of the ``k`` fragments); twin edges are kept where both come out whole.
         ``maybe`` (per ring): the rings that may leave their discs, if known (the others are
-        not scanned)."""
+        not scanned).
+
+        For a Gaussian mixture with the kernels on, the rings are cut and integrated in one
+        compiled pass (:func:`~terracover.partition.arcs.cut_ring_moments`); else as
+        :meth:`cut_then_integrated`, which lays the cut rings out. The same moments up to
+        rounding.
+        """
+        terms = density.kernel_terms() if compiled.ENABLED else None
+        if terms is None:
+            return self.cut_then_integrated(
+                coords, rid, owner, k, density, max_edge=max_edge, order=order, tag=tag,
+                static=static, twin=twin, maybe=maybe,
+            )  # fmt: skip
+        edge = _edge_length(density, max_edge)
+        return cut_ring_moments(
+            coords, rid, owner, k, terms, self.centre, self.radius, edge=edge, order=order,
+            tag=tag, static=static, twin=twin, maybe=maybe,
+        )  # fmt: skip
+
+    def cut_then_integrated(
+        self,
+        coords: FloatArray,
+        rid: IntArray,
+        owner: IntArray,
+        k: int,
+        density: Density,
+        *,
+        max_edge: float | None = None,
+        order: int = 4,
+        tag: IntArray | None = None,
+        static: StaticEdges | None = None,
+        twin: IntArray | None = None,
+        maybe: NDArray[np.bool_] | None = None,
+    ) -> Moments:
+        """:meth:`ring_moments` by laying the cut rings out: the rings that stay in their
+        discs are integrated where they are, the leaving ones' edges left out and no twin
+        across to them; those that leave are gathered, cut
+        (:func:`~terracover.partition.arcs.clip_to_discs`) and integrated with their arcs
+        (:func:`~terracover.partition.arcs.cap_moments`) over their own fragments."""
         centre, radius = self.centre[owner], self.radius[owner]
         leaving = leaving_rings(coords, ring_starts(rid, len(owner)), centre, radius, maybe)
 

@@ -386,22 +386,12 @@ def oriented_ring_moments(
     edge_len = _edge_length(density, max_edge)
     if len(coords) == 0:
         return Moments(np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2, 2)))
-    n = len(coords)
-    cut = np.flatnonzero(rid[1:] != rid[:-1])
     terms = density.kernel_terms() if compiled.ENABLED else None
     if terms is not None:
-        first = np.concatenate([[0], cut + 1, [n]])
-        u, wu = _gauss_legendre01(order)
-        none = np.empty(0, dtype=np.intp)
-        given = none if tag is None else tag.astype(np.intp)
-        cache: tuple[IntArray, IntArray, FloatArray] = (given, none, np.empty((6, 0)))
-        if static is not None and tag is not None and static.n:
-            cache = (tag, static.successor, static.table(terms, edge_len, order))
-        pairs = none if twin is None else np.ascontiguousarray(twin, dtype=np.intp)
-        sums = compiled.gaussian_ring_sums(
-            coords, first, owner[rid[first[:-1]]], k, edge_len, u, wu, terms, *cache, pairs
-        )
-        return _moments_of(sums, k)
+        args = ring_kernel_args(coords, rid, owner, terms, edge_len, order, tag, static, twin)
+        return _moments_of(compiled.gaussian_ring_sums(*args[:3], k, *args[3:]), k)
+    n = len(coords)
+    cut = np.flatnonzero(rid[1:] != rid[:-1])
     first = np.concatenate([[0], cut + 1])
     last = np.concatenate([cut, [n - 1]])
     nxt = np.arange(1, n + 1, dtype=np.intp)
@@ -428,6 +418,33 @@ def oriented_ring_moments(
         signs=np.ones(len(first)),
     )
     return _moments_of(sums, k)
+
+
+def ring_kernel_args(
+    coords: FloatArray,
+    rid: IntArray,
+    owner: IntArray,
+    terms: FloatArray,
+    edge_len: float,
+    order: int,
+    tag: IntArray | None,
+    static: StaticEdges | None,
+    twin: IntArray | None,
+) -> tuple[Any, ...]:
+    """The arguments of :func:`~terracover.partition.compiled.gaussian_ring_sums` but ``k``
+    (see :func:`oriented_ring_moments`): ``coords, first, ring_owner``, then ``max_edge, u,
+    wu, comp, tag, succ, table, twin, inside`` (every vertex inside: empty)."""
+    cut = np.flatnonzero(rid[1:] != rid[:-1])
+    first = np.concatenate([[0], cut + 1, [len(coords)]])
+    u, wu = _gauss_legendre01(order)
+    none = np.empty(0, dtype=np.intp)
+    given = none if tag is None else tag.astype(np.intp)
+    cache: tuple[IntArray, IntArray, FloatArray] = (given, none, np.empty((6, 0)))
+    if static is not None and tag is not None and static.n:
+        cache = (tag, static.successor, static.table(terms, edge_len, order))
+    pairs = none if twin is None else np.ascontiguousarray(twin, dtype=np.intp)
+    inside = np.empty(0, dtype=np.bool_)
+    return (coords, first, owner[rid[first[:-1]]], edge_len, u, wu, terms, *cache, pairs, inside)
 
 
 def _moments_of(sums: FloatArray, k: int) -> Moments:

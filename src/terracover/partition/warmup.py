@@ -93,6 +93,7 @@ def _discs() -> None:
         cap_moments,
         carried_twins,
         clip_to_discs,
+        cut_ring_moments,
         leaving_rings,
         ring_starts,
     )
@@ -108,6 +109,12 @@ def _discs() -> None:
     _, _, source, caps = clip_to_discs(square, rid, centre, radius, np.arange(4))
     cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
     carried_twins(np.full(4, -1, dtype=np.intp), rid, source)
+    terms = density.kernel_terms()
+    for twin in (None, np.full(4, -1, dtype=np.intp)):
+        cut_ring_moments(
+            square, rid, rid, 1, terms, centre, radius, edge=0.1, order=4, twin=twin,
+            maybe=np.ones(1, dtype=bool),
+        )  # fmt: skip
 
 
 Stage = Callable[[], None]
