@@ -103,6 +103,7 @@ def phases(
     limited: Any = importlib.import_module("terracover.partition.limited")
     compiled: Any = importlib.import_module("terracover.partition.compiled")
     clip, scan, inside = exact.clip_rings, limited.leaving_rings, compiled.discs_inside
+    cut = limited.Discs.ring_moments
     rings = {"against discs": 0, "leaving": 0}
 
     def counted(coords: Any, *args: Any, **kwargs: Any) -> Any:
@@ -111,21 +112,22 @@ def phases(
         vertices["clip out"] += len(out[0])
         return out
 
-    def count(leaving: Any) -> None:  # the scan of Discs.ring_moments, either way
-        rings["against discs"] += len(leaving)
-        rings["leaving"] += int(leaving.sum())
+    def against(discs: Any, coords: Any, rid: Any, owner: Any, *args: Any, **kwargs: Any) -> Any:
+        rings["against discs"] += len(owner)  # one owner per ring
+        return cut(discs, coords, rid, owner, *args, **kwargs)
 
-    def scanned(*args: Any, **kwargs: Any) -> Any:
+    def scanned(*args: Any, **kwargs: Any) -> Any:  # the rings leaving, laid out
         leaving = scan(*args, **kwargs)
-        count(leaving)
+        rings["leaving"] += int(leaving.sum())
         return leaving
 
-    def found(*args: Any) -> Any:
+    def found(*args: Any) -> Any:  # the rings leaving, in one pass
         got = inside(*args)
-        count(got[1])
+        rings["leaving"] += int(got[1].sum())
         return got
 
     exact.clip_rings, limited.leaving_rings, compiled.discs_inside = counted, scanned, found
+    limited.Discs.ring_moments = against
     walls = []
     try:
         for _ in range(steps):
@@ -135,6 +137,7 @@ def phases(
             p = p + dt * cmd.velocity
     finally:
         exact.clip_rings, limited.leaving_rings, compiled.discs_inside = clip, scan, inside
+        limited.Discs.ring_moments = cut
         for u in reversed(undo):
             u()
     return {
