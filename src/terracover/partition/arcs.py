@@ -20,18 +20,23 @@ number around ``x`` is unchanged. Hence the new curves wind exactly once around 
 shape (convex cells, cells clipped to terrain, with holes).
 
 **Integrating the arcs.** The moments are Green's theorem, ``∮ F_k dy`` with the density's
-x-primitives ``F_k`` (:mod:`terracover.partition.quadrature`). The cut polyline keeps, where
-an arc was, the chord from the arc's start to its end; that chord is tagged
+x-primitives ``F_k`` (:mod:`terracover.partition.quadrature`). The cut polyline keeps, where an
+arc was, the chord from the arc's start to its end; that chord is tagged
 :data:`~terracover.partition.quadrature.ARC_CHORD` and left out of the polyline's integral, and
 the arc is integrated instead (:func:`cap_moments`) on the same branch of the x-primitives as
 its polyline (the one of the polyline's first vertex, its *anchor*), so that the polyline and
-its arcs close up. There is no polygonal approximation of the circle. An arc is cut into
-sub-arcs no longer than the quadrature's ``max_edge`` nor ``pi / 8``, each with Gauss-Legendre
-of ``order`` points (the rule of the polygon edges; on ``pi / 8`` 4 points integrate ``cos``
-and ``sin`` to 1e-13), or, where that takes fewer points, into sub-arcs no longer than
-``max_edge`` nor ``pi / 2`` with twice the points (the error of 8 points on ``pi / 2`` is
-``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 3.7e-20 for ``cos``; on ``max_edge`` it is finer
-than 4 points).
+its arcs close up (any point would serve as the anchor: the branches differ by a function of
+``y`` alone, whose integral round a closed curve is zero). There is no polygonal approximation
+of the circle. For a Gaussian mixture, with the compiled kernels, the cut and the integrals are
+one pass (:func:`cut_ring_moments`): the cut polylines are not laid out; each ring is walked
+once, its edges whole in the disc summed as the uncut ring's are, the parts of the others
+inside the disc and the arcs as they come, all on the branch of the ring's own first vertex, in
+the disc or not. An arc is cut into sub-arcs no longer than the quadrature's ``max_edge`` nor
+``pi / 8``, each with Gauss-Legendre of ``order`` points (the rule of the polygon edges; on
+``pi / 8`` 4 points integrate ``cos`` and ``sin`` to 1e-13), or, where that takes fewer points,
+into sub-arcs no longer than ``max_edge`` nor ``pi / 2`` with twice the points (the error of 8
+points on ``pi / 2`` is ``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 3.7e-20 for ``cos``; on
+``max_edge`` it is finer than 4 points).
 
 **Whole circles** (a disc inside its region, the common case at small radii) take the
 periodic trapezoidal rule instead, which converges geometrically on analytic periodic

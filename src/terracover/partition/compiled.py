@@ -10,6 +10,8 @@ costing microseconds whatever its size, and the boundary quadrature evaluates ``
   :func:`terracover.partition.clip.clip_rings` does pass by pass);
 * :func:`clip_to_discs` and :func:`gaussian_cap_sums`: closed polylines cut to discs, and
   the circular caps' integrals (what :mod:`terracover.partition.arcs` does in numpy);
+  :func:`discs_inside` and :func:`gaussian_cut_sums`: the same cut integrated as the rings are
+  walked, with no cut polyline laid out (:func:`terracover.partition.arcs.cut_ring_moments`);
 * :func:`near`: a piece's boundary rings cut down to many boxes (what
   :meth:`terracover.partition.ringtree.RingTree.near` does level by level);
 * :func:`fans`: each site's triangles in order around it (what
@@ -52,8 +54,10 @@ __all__ = [
     "classify",
     "clip_rings",
     "clip_to_discs",
+    "discs_inside",
     "fans",
     "gaussian_cap_sums",
+    "gaussian_cut_sums",
     "gaussian_edge_sums",
     "gaussian_ring_sums",
     "jit",
