@@ -398,6 +398,28 @@ def test_the_rings_of_nothing_but_empty_geometries_are_none() -> None:
     assert xy.shape == (0, 2) and len(rid) == 0 and len(of) == 0
 
 
+@pytest.mark.parametrize("kernels", [True, False])
+def test_empty_fragments_cut_to_discs_have_no_moments(
+    kernels: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fragments with no rings at all (empty geometries) cut to finite discs weigh nothing,
+    with the kernels and without (the one pass once read the first vertex of no ring:
+    IndexError)."""
+    from terracover.partition import compiled
+    from terracover.partition.limited import Discs
+
+    monkeypatch.setattr(compiled, "ENABLED", kernels and compiled.ENABLED)
+    discs = Discs(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0.5, 0.2]))
+    density = tc.Gaussian([0.1, -0.2], [[0.3, 0.05], [0.05, 0.2]])
+    geoms = np.array([shapely.Polygon(), shapely.Polygon()], dtype=object)
+    got = discs.polygon_moments(geoms, density, max_edge=None, order=4)
+    assert got.mass.tolist() == [0.0, 0.0]
+    assert got.first.shape == (2, 2) and not got.first.any()
+    none = np.empty(0, dtype=np.intp)
+    got = discs.ring_moments(np.empty((0, 2)), none, none, 2, density)
+    assert got.mass.tolist() == [0.0, 0.0] and not got.second.any()
+
+
 @pytest.mark.parametrize(("seed", "radius"), [(0, 0.1), (5, 0.3)])
 def test_numpy_alone_cuts_as_the_kernels_do(
     seed: int, radius: float, monkeypatch: pytest.MonkeyPatch

@@ -573,6 +573,8 @@ def cut_ring_moments(
     ``twin`` as for ``oriented_ring_moments``; ``maybe`` (per ring): the rings that may leave
     their discs, if known. The same moments up to rounding.
     """
+    if len(coords) == 0:  # no ring at all: no first vertex to anchor or flag
+        return _moments_of(np.zeros((6, k)), k)
     args = ring_kernel_args(coords, rid, owner, terms, edge, order, tag, static, twin)
     first, ring_owner = args[1], args[2]
     flags = np.zeros(0, dtype=np.bool_) if maybe is None else maybe[rid[first[:-1]]]
