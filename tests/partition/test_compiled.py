@@ -186,6 +186,26 @@ def test_shared_edges_are_summed_once_to_the_same_moments(seed, n, keep):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-11, atol=1e-14)
 
 
+@pytest.mark.parametrize("chord", [1, 7])
+def test_a_shared_edge_left_out_of_one_ring_is_summed_in_the_other(chord: int) -> None:
+    """Two squares sharing the edge x = 1, that edge tagged ARC_CHORD (left out) in one of
+    them: the other still sums it, as without twins and as numpy does. (The twin that is not
+    a chord once deferred to the chord, which was skipped, or the chord summed it for both:
+    the rectangle's mass came out -4e-5 instead of 0.32, or 0.32 instead of -4e-5.)"""
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    wide = np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])
+    coords, rid = np.concatenate([sq, wide]), np.repeat([0, 1], 4)
+    twin = np.array([-1, 7, -1, -1, -1, -1, -1, 1])  # edge 1 is edge 7 run backwards
+    tag = np.full(8, -1)
+    tag[chord] = -2
+    owner = np.array([0, 1])
+    density = Gaussian([0.9, 0.4], [[0.3, 0.05], [0.05, 0.2]])
+    got = oriented_ring_moments(coords, rid, owner, 2, density, tag=tag, twin=twin)
+    want = oriented_ring_moments(coords, rid, owner, 2, density, tag=tag)
+    np.testing.assert_allclose(got.mass, want.mass, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got.first, want.first, rtol=1e-12, atol=1e-15)
+
+
 @pytest.mark.parametrize("definition", ["capable", "paper"])
 def test_a_controlled_run_is_the_same_either_way(definition, monkeypatch):
     """Twenty closed-loop steps of paper-exp2 with 120 robots (diagrams of more sites than

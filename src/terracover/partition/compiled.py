@@ -262,6 +262,7 @@ def gaussian_ring_sums(
     is the vertex whose edge is vertex ``i``'s edge run backwards (two Voronoi cells' common
     edge), in another ring. The first of the two sums it, per component, and the second ring
     takes the negative where it uses the same branch of the x-primitive (else it sums its own).
+    An edge whose twin is left out (a chord) sums its own.
 
     With ``inside`` (per vertex; empty: all), only the edges with both ends inside are summed
     (the rest of the rings cut to discs is :func:`gaussian_cut_sums`'), and twins only where
@@ -294,6 +295,8 @@ def gaussian_ring_sums(
             t = twin[i] if twins else -1
             if t >= 0 and cut and not _whole(inside, t, first, ring_of):
                 t = -1  # the twin comes out cut: each sums its own
+            if t >= 0 and tagged and tag[t] == -2:
+                t = -1  # the twin is left out (a chord): this edge sums its own
             if t >= 0:
                 if t < i:
                     continue  # summed with its twin, or below when the branches differ
