@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from terracover.partition import compiled
 from terracover.partition.arcs import Caps, cap_moments, clip_to_discs, cut_ring_moments
+from terracover.partition.limited import Discs
 from terracover.partition.quadrature import _edge_length, oriented_ring_moments, polygon_moments
 from terracover.world.density import Gaussian, Uniform
 
@@ -166,6 +167,31 @@ def test_one_pass_cuts_as_the_cut_rings_are_integrated(
     if circles or not arcs:  # all or nothing of the disc
         whole = polygon_moments([fine_disc(c, radius)], density).mass[0] * circles
         assert abs(got[0] - (-whole if clockwise else whole)) <= 1e-7 * max(whole, 1e-3)
+
+
+@pytest.mark.parametrize(("cx", "first"), [(0.75, 0), (0.8, 0), (0.85, 1), (0.8, 3)])
+def test_one_pass_keeps_a_disc_in_a_tail_accurate_whatever_vertex_comes_first(
+    cx: float, first: int
+) -> None:
+    # A long cell across a narrow Gaussian (sigma_x 0.1), cut to a disc on its top edge seven
+    # to eight sigmas out: the cut keeps 2e-12 to 2e-15 of the mass. Its ring starting at a
+    # corner on either side of the mean, the one pass gives the laid-out cut's moments
+    # relative to the disc's own mass. (It once took every part on the branch of the ring's
+    # first vertex: from the far corner the x-primitive is the whole marginal there, and the
+    # cut's mass came out 1.7e-5 and 1.9e-4 off at 0.75 and 0.8.)
+    ring = np.array([[-1.0, -0.3], [1.0, -0.3], [1.0, 0.3], [-1.0, 0.3]])
+    ring = np.roll(ring, -first, axis=0)
+    rid, c = np.zeros(4, dtype=np.intp), np.array([cx, 0.28])
+    density = Gaussian([0.0, 0.0], [[0.01, 0.0], [0.0, 0.04]])
+    got = one_pass_moments(ring, rid, c, 0.1, density)
+    if got is None:
+        pytest.skip("the kernels are off")
+    owner = np.zeros(1, dtype=np.intp)
+    laid = Discs(c[None, :], np.array([0.1])).cut_then_integrated(ring, rid, owner, 1, density)
+    mass = float(laid.mass[0])
+    assert 0.0 < mass < 3e-12
+    assert abs(got[0] - mass) <= 1e-12 * mass
+    assert np.abs(got[1] - laid.first[0]).max() <= 1e-12 * mass
 
 
 def test_a_disc_inside_the_polygon_is_one_whole_circle() -> None:

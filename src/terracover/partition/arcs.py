@@ -25,18 +25,21 @@ arc was, the chord from the arc's start to its end; that chord is tagged
 :data:`~terracover.partition.quadrature.ARC_CHORD` and left out of the polyline's integral, and
 the arc is integrated instead (:func:`cap_moments`) on the same branch of the x-primitives as
 its polyline (the one of the polyline's first vertex, its *anchor*), so that the polyline and
-its arcs close up (any point would serve as the anchor: the branches differ by a function of
-``y`` alone, whose integral round a closed curve is zero). There is no polygonal approximation
-of the circle. For a Gaussian mixture, with the compiled kernels, the cut and the integrals are
-one pass (:func:`cut_ring_moments`): the cut polylines are not laid out; each ring is walked
-once, its edges whole in the disc summed as the uncut ring's are, the parts of the others
-inside the disc and the arcs as they come, all on the branch of the ring's own first vertex, in
-the disc or not. An arc is cut into sub-arcs no longer than the quadrature's ``max_edge`` nor
-``pi / 8``, each with Gauss-Legendre of ``order`` points (the rule of the polygon edges; on
-``pi / 8`` 4 points integrate ``cos`` and ``sin`` to 1e-13), or, where that takes fewer points,
-into sub-arcs no longer than ``max_edge`` nor ``pi / 2`` with twice the points (the error of 8
-points on ``pi / 2`` is ``(pi/2)^17 (8!)^4 / (17 (16!)^3) |f^(16)|``, 3.7e-20 for ``cos``; on
-``max_edge`` it is finer than 4 points).
+its arcs close up (any point would serve as the anchor in exact arithmetic: the branches differ
+by a function of ``y`` alone, whose integral round a closed curve is zero; but the rounding of
+the sums is that of the primitives' size, so the anchor is a point where what is integrated
+lies). There is no polygonal approximation of the circle. For a Gaussian mixture, with the
+compiled kernels, the cut and the integrals are one pass (:func:`cut_ring_moments`): the cut
+polylines are not laid out; each ring is walked once, its edges whole in the disc summed as the
+uncut ring's are, the parts of the others inside the disc and the arcs as they come, all on the
+branch of the disc's centre for a ring that leaves its disc (the ring's first vertex may lie far
+outside, on the other side of a component's mean, where the primitives in the disc are the whole
+marginal and a disc in a tail lost its mass to rounding). An arc is cut into sub-arcs no longer
+than the quadrature's ``max_edge`` nor ``pi / 8``, each with Gauss-Legendre of ``order`` points
+(the rule of the polygon edges; on ``pi / 8`` 4 points integrate ``cos`` and ``sin`` to 1e-13),
+or, where that takes fewer points, into sub-arcs no longer than ``max_edge`` nor ``pi / 2`` with
+twice the points (the error of 8 points on ``pi / 2`` is ``(pi/2)^17 (8!)^4 / (17 (16!)^3)
+|f^(16)|``, 3.7e-20 for ``cos``; on ``max_edge`` it is finer than 4 points).
 
 **Whole circles** (a disc inside its region, the common case at small radii) take the
 periodic trapezoidal rule instead, which converges geometrically on analytic periodic
@@ -568,8 +571,9 @@ def cut_ring_moments(
     :func:`cap_moments`) give, for a Gaussian mixture of kernel terms ``terms``: ring ``r``
     (numbered in order) of row ``owner[r]`` of ``k`` is cut to ``B(centre[row], radius[row])``
     (``(k, 2)`` and ``(k,)``; ``inf``: no disc) and integrated as it is walked
-    (:func:`~terracover.partition.compiled.gaussian_disc_ring_sums`), each arc on its ring's
-    branch of the x-primitives; ``edge`` is the longest (sub-)edge, ``tag``, ``static`` and
+    (:func:`~terracover.partition.compiled.gaussian_cut_sums`), each arc on its ring's
+    branch of the x-primitives (a ring that leaves its disc: the centre's, in the disc as the
+    laid-out cut's anchor is); ``edge`` is the longest (sub-)edge, ``tag``, ``static`` and
     ``twin`` as for ``oriented_ring_moments``; ``maybe`` (per ring): the rings that may leave
     their discs, if known. The same moments up to rounding.
     """
@@ -581,7 +585,10 @@ def cut_ring_moments(
     c = np.ascontiguousarray(centre, dtype=np.float64)
     R = np.ascontiguousarray(radius, dtype=np.float64)
     inside, leaving = compiled.discs_inside(coords, first, ring_owner, c, R, flags)
-    sums = compiled.gaussian_ring_sums(*args[:3], k, *args[3:-1], inside)
+    # The rings that leave their discs take their disc's centre's branch (see gaussian_cut_sums).
+    anchor = np.ascontiguousarray(coords[first[:-1]], dtype=np.float64)
+    anchor[leaving] = c[ring_owner[leaving]]
+    sums = compiled.gaussian_ring_sums(*args[:3], k, *args[3:-2], inside, anchor)
     if leaving.any():
         nodes, weights, count = _rules(order)
         rules = np.array(

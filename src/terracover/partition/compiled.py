@@ -242,6 +242,7 @@ def gaussian_ring_sums(
     table: FloatArray,
     twin: IntArray,
     inside: NDArray[np.bool_],
+    anchor: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -266,7 +267,7 @@ def gaussian_ring_sums(
 
     With ``inside`` (per vertex; empty: all), only the edges with both ends inside are summed
     (the rest of the rings cut to discs is :func:`gaussian_cut_sums`'), and twins only where
-    both are.
+    both are. ``anchor`` (``(R, 2)``; empty: each ring's first vertex) picks each ring's branch.
     """
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
@@ -274,11 +275,12 @@ def gaussian_ring_sums(
     tagged = len(tag) > 0
     twins = len(twin) > 0
     cut = len(inside) > 0
+    anchored = len(anchor) > 0
     ring_of = _ring_of(first) if twins else np.empty(0, dtype=np.intp)
     one = np.zeros((6, 1))
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
-        ax, ay = coords[lo, 0], coords[lo, 1]
+        ax, ay = (anchor[r, 0], anchor[r, 1]) if anchored else (coords[lo, 0], coords[lo, 1])
         own = ring_owner[r]
         for i in range(lo, hi):
             if tagged and tag[i] == -2:
@@ -301,7 +303,9 @@ def gaussian_ring_sums(
                 if t < i:
                     continue  # summed with its twin, or below when the branches differ
                 tr = ring_of[t]
-                tx, ty = coords[first[tr], 0], coords[first[tr], 1]
+                tx, ty = anchor[tr, 0], anchor[tr, 1]
+                if not anchored:
+                    tx, ty = coords[first[tr], 0], coords[first[tr], 1]
                 for c in range(n_comp):
                     sign = _branch(comp, c, ax, ay)
                     for row in range(6):
@@ -1303,9 +1307,12 @@ def gaussian_cut_sums(
     each ring is walked once, the parts of its edges inside its disc summed as they come, and
     each arc where the ring enters the disc again, turning by the angle the ring turned outside
     (summed as :func:`clip_to_discs` sums it). Everything is on the ring's branch of the
-    x-primitives, its first vertex's, whether in the disc or not; a ring that never enters its
-    disc becomes whole circles, as often as it winds around it, each on its own branch (the
-    centre's).
+    x-primitives, its disc's centre's (the ``anchor`` of its whole edges in
+    :func:`gaussian_ring_sums`): all that is left of the ring lies in the disc, where the
+    primitives on that branch are as small as the disc's mass allows (on the branch of a first
+    vertex far outside they can be the whole marginal, and a disc in a tail lost its mass to
+    rounding). A ring that never enters its disc becomes whole circles, as often as it winds
+    around it, on the same branch.
 
     The arcs take the rules ``nodes``, ``weights``, ``count`` (lower and higher Gauss-Legendre,
     trapezoidal) of :func:`terracover.partition.arcs._rules`; ``rules`` is ``(longest sub-arc of
@@ -1318,9 +1325,9 @@ def gaussian_cut_sums(
         if not leaving[r]:
             continue
         lo, hi = first[r], first[r + 1]
-        ax, ay = coords[lo, 0], coords[lo, 1]
         own = ring_owner[r]
         cx, cy, R = centre[own, 0], centre[own, 1], radius[own]
+        ax, ay = cx, cy  # the ring's anchor: what is left of it lies in the disc
         R2 = R * R
         # The excursion under way (from where the ring left the disc, the angle turned since),
         # the turn before the first entry (when the ring starts outside), and whether it came.

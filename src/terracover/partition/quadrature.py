@@ -433,7 +433,8 @@ def ring_kernel_args(
 ) -> tuple[Any, ...]:
     """The arguments of :func:`~terracover.partition.compiled.gaussian_ring_sums` but ``k``
     (see :func:`oriented_ring_moments`): ``coords, first, ring_owner``, then ``max_edge, u,
-    wu, comp, tag, succ, table, twin, inside`` (every vertex inside: empty)."""
+    wu, comp, tag, succ, table, twin, inside, anchor`` (every vertex inside, every ring
+    anchored at its first vertex: empty)."""
     cut = np.flatnonzero(rid[1:] != rid[:-1])
     first = np.concatenate([[0], cut + 1, [len(coords)]])
     u, wu = _gauss_legendre01(order)
@@ -443,8 +444,9 @@ def ring_kernel_args(
     if static is not None and tag is not None and static.n:
         cache = (tag, static.successor, static.table(terms, edge_len, order))
     pairs = none if twin is None else np.ascontiguousarray(twin, dtype=np.intp)
-    inside = np.empty(0, dtype=np.bool_)
-    return (coords, first, owner[rid[first[:-1]]], edge_len, u, wu, terms, *cache, pairs, inside)
+    inside, anchor = np.empty(0, dtype=np.bool_), np.empty((0, 2))
+    ring_owner = owner[rid[first[:-1]]]
+    return (coords, first, ring_owner, edge_len, u, wu, terms, *cache, pairs, inside, anchor)
 
 
 def _moments_of(sums: FloatArray, k: int) -> Moments:
