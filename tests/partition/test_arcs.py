@@ -194,6 +194,47 @@ def test_one_pass_keeps_a_disc_in_a_tail_accurate_whatever_vertex_comes_first(
     assert np.abs(got[1] - laid.first[0]).max() <= 1e-12 * mass
 
 
+@pytest.mark.parametrize("shift", [0, 1, 2])
+@pytest.mark.parametrize("out", [0.0, 2.3e-16])
+@pytest.mark.parametrize("kernels", [True, False])
+def test_an_edge_through_the_disc_from_a_vertex_on_its_circle_is_cut(
+    shift: int, out: float, kernels: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A triangle with a vertex on the unit circle (or outside it by rounding) and an edge from
+    # it through the disc to a vertex outside: the part of that edge inside is kept. (A vertex
+    # on the circle counts as outside, and an edge between two outside vertices was taken
+    # through the disc only if its chord began after its start: from a vertex on the circle
+    # it begins at it, and the excursion ran through the disc, 0.68 or 0.60 for 0.33.)
+    tri = np.array([[1.0 + out, 0.0], [-3.0, 3.0], [-3.0, -0.5]])
+    tri = np.roll(tri, shift, axis=0)
+    rid, c = np.zeros(3, dtype=np.intp), np.zeros(2)
+    density = DENSITIES[1]
+    monkeypatch.setattr(compiled, "ENABLED", kernels and compiled.ENABLED)
+    ref = polygon_moments([shapely.intersection(shapely.Polygon(tri), fine_disc(c, 1.0))], density)
+    mass, first = cut_moments(tri, rid, c, 1.0, density)
+    assert abs(mass - ref.mass[0]) <= 1e-7 * ref.mass[0]
+    assert np.abs(first - ref.first[0]).max() <= 1e-7 * ref.mass[0]
+    assert_near(one_pass_moments(tri, rid, c, 1.0, density), mass, first, 1e-11)
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+def test_a_polygon_inscribed_in_the_circle_is_itself(
+    kernels: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Every vertex on the circle, every edge a chord through the disc: the cut is the polygon.
+    # (The edges were once taken as never entering the disc, and the polygon as the whole
+    # disc around which it winds: 0.68 for 0.51.)
+    diamond = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    rid, c = np.zeros(4, dtype=np.intp), np.zeros(2)
+    density = DENSITIES[1]
+    monkeypatch.setattr(compiled, "ENABLED", kernels and compiled.ENABLED)
+    ref = polygon_moments([shapely.Polygon(diamond)], density)
+    mass, first = cut_moments(diamond, rid, c, 1.0, density)
+    assert abs(mass - ref.mass[0]) <= 1e-12 * ref.mass[0]
+    assert np.abs(first - ref.first[0]).max() <= 1e-12 * ref.mass[0]
+    assert_near(one_pass_moments(diamond, rid, c, 1.0, density), mass, first, 1e-12)
+
+
 def test_a_disc_inside_the_polygon_is_one_whole_circle() -> None:
     sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     z = np.zeros(4, dtype=np.intp)

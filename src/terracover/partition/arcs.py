@@ -359,7 +359,10 @@ def clip_to_discs(
     t0, t1 = (-B - sq) / A2, (-B + sq) / A2
     ina = inside[work]
     inb = ina[nxt]
-    through = ~ina & ~inb & (A > 0.0) & (disc > 0.0) & (t0 > 0.0) & (t1 < 1.0) & (t0 < t1)
+    # Both ends outside (or on the circle): the chord lies wholly in the edge or wholly off it,
+    # and its midpoint says which (its ends may round to the edge's, from a vertex on the circle).
+    mid = -B / A2
+    through = ~ina & ~inb & (A > 0.0) & (disc > 0.0) & (mid > 0.0) & (mid < 1.0) & (t0 < t1)
     enter = (~ina & inb) | through
     leave = (ina & ~inb) | through
     t_enter = np.clip(t0, 0.0, 1.0)

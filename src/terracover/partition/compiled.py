@@ -1072,7 +1072,7 @@ def _clip_to_discs(
             A2 = 2.0 * A if A > 0.0 else 1.0
             t0, t1 = (-B - sq) / A2, (-B + sq) / A2
             through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
-            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            through = through and 0.0 < -B / A2 < 1.0 and t0 < t1  # the chord's midpoint
             bx[m], by[m], bk[m], bt[m] = xy[i, 0], xy[i, 1], 0 if ina else 1, tag[i]
             m += 1
             if ((not ina) and inb) or through:
@@ -1350,7 +1350,7 @@ def gaussian_cut_sums(
             A2 = 2.0 * A if A > 0.0 else 1.0
             t0, t1 = (-B - sq) / A2, (-B + sq) / A2
             through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
-            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            through = through and 0.0 < -B / A2 < 1.0 and t0 < t1  # the chord's midpoint
             enter = ((not ina) and inb) or through
             leave = (ina and not inb) or through
             ex, ey = coords[j, 0], coords[j, 1]  # the end of the step from vertex i
