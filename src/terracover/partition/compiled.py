@@ -242,6 +242,7 @@ def gaussian_ring_sums(
     table: FloatArray,
     twin: IntArray,
     inside: NDArray[np.bool_],
+    anchor: FloatArray,
 ) -> FloatArray:  # pragma: no cover - compiled
     """``(6, k)``: ``∮ F_j dy`` of closed polylines taken as they run, summed by owner.
 
@@ -262,10 +263,11 @@ def gaussian_ring_sums(
     is the vertex whose edge is vertex ``i``'s edge run backwards (two Voronoi cells' common
     edge), in another ring. The first of the two sums it, per component, and the second ring
     takes the negative where it uses the same branch of the x-primitive (else it sums its own).
+    An edge whose twin is left out (a chord) sums its own.
 
     With ``inside`` (per vertex; empty: all), only the edges with both ends inside are summed
     (the rest of the rings cut to discs is :func:`gaussian_cut_sums`'), and twins only where
-    both are.
+    both are. ``anchor`` (``(R, 2)``; empty: each ring's first vertex) picks each ring's branch.
     """
     out = np.zeros((6, k))
     n_comp = comp.shape[0]
@@ -273,11 +275,12 @@ def gaussian_ring_sums(
     tagged = len(tag) > 0
     twins = len(twin) > 0
     cut = len(inside) > 0
+    anchored = len(anchor) > 0
     ring_of = _ring_of(first) if twins else np.empty(0, dtype=np.intp)
     one = np.zeros((6, 1))
     for r in range(len(first) - 1):
         lo, hi = first[r], first[r + 1]
-        ax, ay = coords[lo, 0], coords[lo, 1]
+        ax, ay = (anchor[r, 0], anchor[r, 1]) if anchored else (coords[lo, 0], coords[lo, 1])
         own = ring_owner[r]
         for i in range(lo, hi):
             if tagged and tag[i] == -2:
@@ -294,11 +297,15 @@ def gaussian_ring_sums(
             t = twin[i] if twins else -1
             if t >= 0 and cut and not _whole(inside, t, first, ring_of):
                 t = -1  # the twin comes out cut: each sums its own
+            if t >= 0 and tagged and tag[t] == -2:
+                t = -1  # the twin is left out (a chord): this edge sums its own
             if t >= 0:
                 if t < i:
                     continue  # summed with its twin, or below when the branches differ
                 tr = ring_of[t]
-                tx, ty = coords[first[tr], 0], coords[first[tr], 1]
+                tx, ty = anchor[tr, 0], anchor[tr, 1]
+                if not anchored:
+                    tx, ty = coords[first[tr], 0], coords[first[tr], 1]
                 for c in range(n_comp):
                     sign = _branch(comp, c, ax, ay)
                     for row in range(6):
@@ -1065,7 +1072,7 @@ def _clip_to_discs(
             A2 = 2.0 * A if A > 0.0 else 1.0
             t0, t1 = (-B - sq) / A2, (-B + sq) / A2
             through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
-            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            through = through and 0.0 < -B / A2 < 1.0 and t0 < t1  # the chord's midpoint
             bx[m], by[m], bk[m], bt[m] = xy[i, 0], xy[i, 1], 0 if ina else 1, tag[i]
             m += 1
             if ((not ina) and inb) or through:
@@ -1300,9 +1307,12 @@ def gaussian_cut_sums(
     each ring is walked once, the parts of its edges inside its disc summed as they come, and
     each arc where the ring enters the disc again, turning by the angle the ring turned outside
     (summed as :func:`clip_to_discs` sums it). Everything is on the ring's branch of the
-    x-primitives, its first vertex's, whether in the disc or not; a ring that never enters its
-    disc becomes whole circles, as often as it winds around it, each on its own branch (the
-    centre's).
+    x-primitives, its disc's centre's (the ``anchor`` of its whole edges in
+    :func:`gaussian_ring_sums`): all that is left of the ring lies in the disc, where the
+    primitives on that branch are as small as the disc's mass allows (on the branch of a first
+    vertex far outside they can be the whole marginal, and a disc in a tail lost its mass to
+    rounding). A ring that never enters its disc becomes whole circles, as often as it winds
+    around it, on the same branch.
 
     The arcs take the rules ``nodes``, ``weights``, ``count`` (lower and higher Gauss-Legendre,
     trapezoidal) of :func:`terracover.partition.arcs._rules`; ``rules`` is ``(longest sub-arc of
@@ -1315,9 +1325,9 @@ def gaussian_cut_sums(
         if not leaving[r]:
             continue
         lo, hi = first[r], first[r + 1]
-        ax, ay = coords[lo, 0], coords[lo, 1]
         own = ring_owner[r]
         cx, cy, R = centre[own, 0], centre[own, 1], radius[own]
+        ax, ay = cx, cy  # the ring's anchor: what is left of it lies in the disc
         R2 = R * R
         # The excursion under way (from where the ring left the disc, the angle turned since),
         # the turn before the first entry (when the ring starts outside), and whether it came.
@@ -1340,7 +1350,7 @@ def gaussian_cut_sums(
             A2 = 2.0 * A if A > 0.0 else 1.0
             t0, t1 = (-B - sq) / A2, (-B + sq) / A2
             through = (not ina) and (not inb) and A > 0.0 and disc > 0.0
-            through = through and t0 > 0.0 and t1 < 1.0 and t0 < t1
+            through = through and 0.0 < -B / A2 < 1.0 and t0 < t1  # the chord's midpoint
             enter = ((not ina) and inb) or through
             leave = (ina and not inb) or through
             ex, ey = coords[j, 0], coords[j, 1]  # the end of the step from vertex i
