@@ -303,8 +303,9 @@ def gaussian_ring_sums(
                 if t < i:
                     continue  # summed with its twin, or below when the branches differ
                 tr = ring_of[t]
-                tx, ty = anchor[tr, 0], anchor[tr, 1]
-                if not anchored:
+                if anchored:
+                    tx, ty = anchor[tr, 0], anchor[tr, 1]
+                else:  # (anchor is empty: no read of it)
                     tx, ty = coords[first[tr], 0], coords[first[tr], 1]
                 for c in range(n_comp):
                     sign = _branch(comp, c, ax, ay)
