@@ -42,7 +42,8 @@ def cut_moments(
     centre, rad = np.tile(c, (k, 1)), np.full(k, radius)
     q, q_rid, q_tag, caps = clip_to_discs(coords, rid, centre, rad)
     owner = np.zeros(k, dtype=np.intp)
-    m = cap_moments(caps, centre, rad, owner, 1, density, 0.05, 4)  # type: ignore[arg-type]
+    edge = _edge_length(density, None)  # type: ignore[arg-type]  # the partition's, as the one pass
+    m = cap_moments(caps, centre, rad, owner, 1, density, edge, 4)  # type: ignore[arg-type]
     mass, first = m.mass[0], m.first[0]
     if len(q):
         poly = oriented_ring_moments(q, q_rid, owner, 1, density, tag=q_tag)  # type: ignore[arg-type]
