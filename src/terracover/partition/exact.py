@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property, partial
+from functools import cache, cached_property, partial
 
 import numpy as np
 import shapely
@@ -407,7 +407,7 @@ class ExactPartitioner(Partitioner):
             offset += c.k
         rows = _owner_rows(pieces)
         if half is not None and self._green:
-            batch.discs = Discs.of_fragments(positions, half, rows, offset)
+            batch.discs = cache(partial(Discs.of_fragments, positions, half, rows, offset))
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
@@ -581,7 +581,7 @@ class ExactPartitioner(Partitioner):
             offset += c.k
         rows = _owner_rows(pieces)
         if half is not None and self._green:
-            batch.discs = Discs.of_fragments(positions, half, rows, offset)
+            batch.discs = cache(partial(Discs.of_fragments, positions, half, rows, offset))
         mom = batch.integrate(
             offset, self.world.density, self.max_edge, self.order, self._green, self._static
         )
@@ -720,8 +720,9 @@ class _Batch:
     #: The cells to clip to their pieces and, for r-limited cells, which of their clipped rings
     #: may leave their discs (those of cells that do; ``None``: not known).
     clip: list[tuple[_PieceCells, NDArray[np.intp], _ClipJob, _Flags]] = field(default_factory=list)
-    #: Each fragment's disc, for r-limited cells: everything is cut to it.
-    discs: Discs | None = None
+    #: Each fragment's disc, for r-limited cells: everything is cut to it (made when first
+    #: needed, and kept: where no ring may leave its disc, never).
+    discs: Callable[[], Discs] | None = None
 
     def integrate(
         self,
@@ -742,10 +743,14 @@ class _Batch:
         discs = self.discs
         for piece, idx, m in self.known:
             at = piece.offset + idx
-            if discs is not None and np.isfinite(discs.radius[at]).any():
+            if discs is not None and np.isfinite(discs().radius[at]).any():
                 assert piece.mixed_geoms is not None  # a piece of one site: the whole piece
-                m = discs.subset(at).polygon_moments(
-                    piece.mixed_geoms[idx], density, max_edge=max_edge, order=order
+                m = (
+                    discs()
+                    .subset(at)
+                    .polygon_moments(
+                        piece.mixed_geoms[idx], density, max_edge=max_edge, order=order
+                    )
                 )
             put(at, m)
         # Closed polylines integrated as they run, in one call: the inside cells' rings
@@ -774,7 +779,7 @@ class _Batch:
         if self.cut:
             at = np.concatenate([p.offset + idx for p, idx, _ in self.cut])
             geoms = np.concatenate([g for _, _, g in self.cut])
-            cut = polygon_moments if discs is None else discs.subset(at).polygon_moments
+            cut = polygon_moments if discs is None else discs().subset(at).polygon_moments
             put(at, cut(geoms, density, max_edge=max_edge, order=order))
         if self.clip:
             parts: dict[str, list[NDArray[np.generic]]] = {
@@ -817,8 +822,9 @@ class _Batch:
                     if t is not None:
                         twin[b : b + len(t)] = np.where(t >= 0, t + b, -1)
             integrate: Callable[..., Moments] = oriented_ring_moments
-            if discs is not None:
-                integrate = partial(discs.ring_moments, maybe=_joined(flags))
+            maybe = _joined(flags)
+            if discs is not None and (maybe is None or maybe.any()):  # some ring may be cut
+                integrate = partial(discs().ring_moments, maybe=maybe)
             m = integrate(
                 coords,
                 np.concatenate([line[1] + b for line, b in zip(lines, ring_base, strict=True)]),
