@@ -44,27 +44,29 @@ smallest radius among them, as the ``grid`` backend does. Who hears whom, for fi
 counts, is :func:`communication_graph` (a k-d tree, never all pairs).
 
 **Cost.** The partition with a radius is the centralised one plus the cut of the rings that
-leave their discs. One compiled scan per piece finds them (at 10,000 robots on paper-exp2, per
-step, 2,588 of 10,262 rings at ``r = 0.05`` m, 24 at 0.1 m, none at 0.2 m: ``python -m
-benchmarks.phases --sizes 10000 --steps 10 --warmup 3 --radius R``); they alone are
-gathered, cut and integrated over their own fragments, while the rings that stay in their
-discs are integrated where they are, as in the centralised partition, with the edges two
-cells share summed once (also through the cut, where both copies come out whole:
-:func:`~terracover.partition.arcs.carried_twins`). Where no ring leaves, what is added is the
-scan and the discs' bookkeeping, about 1 ms at 10,000 robots; where many do, the cut's own
-work, which the centralised partition does not do: at ``r = 0.05`` m and 10,000 robots, per
-step, the arcs 1.8 ms, the compiled cut 0.9 ms, the carried twins 0.25 ms and the scans 0.2 ms
-(``python -m benchmarks.phases --sizes 10000 --steps 30 --warmup 3 --radius 0.05``).
-The earlier route, a separate per-(robot, atom) numpy pipeline with a k-d tree of each robot's
-nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots (profiled: the
-nearest-neighbour queries, the half-plane clipping of every robot's box and the per-job
-bookkeeping); the centralised pipeline already carries its Delaunay triangulations from step
-to step (:mod:`terracover.partition.kinetic`), so it is the one reused. Measured (``python -m
+leave their discs. One compiled scan per piece finds the rings that may (at 10,000 robots on
+paper-exp2, per step, 2,207 of 10,265 rings at ``r = 0.05`` m, 24 of 10,288 at 0.1 m, none at
+0.2 m: ``python -m benchmarks.phases --sizes 10000 --warmup 3 --radius R``, ``--steps 30`` at
+0.05 m, 10 at 0.1 and 0.2 m); where none may, the rings are integrated as in the centralised
+partition and the discs are not even made. Else, for a Gaussian mixture with the compiled
+kernels, the rings are cut and integrated in one pass
+(:func:`~terracover.partition.arcs.cut_ring_moments`): their edges whole in their discs as the
+centralised partition sums them (an edge two cells share once, wherever both copies are whole),
+then each leaving ring walked once for the parts of its other edges inside its disc and its
+arcs; other densities lay the cut rings out (:meth:`Discs.cut_then_integrated`). What the cut
+adds at ``r = 0.05`` m and 10,000 robots is that walk, 3.3 ms per step, against a centralised
+step of about 36 ms; the robots move less, so the carried-over triangulations cost 1.6 ms less
+(``python -m benchmarks.phases --sizes 10000 --steps 30 --warmup 3 [--radius 0.05]``). The
+earlier route, a separate per-(robot, atom) numpy pipeline with a k-d tree of each robot's
+nearest robots, cost 2.7-4.6 times the centralised step at 10,000 robots; the centralised
+pipeline already carries its Delaunay triangulations from step to step
+(:mod:`terracover.partition.kinetic`), so it is the one reused. Measured (``python -m
 benchmarks.communication --sizes 1000 10000 --radii 0.05 0.1 0.2 0.5 --repeats 5 --rounds 3``,
-load average 0.76 at the start and 0.98 at the end, all controllers side by side, ratios paired
-step by step): the step with a radius at 1.10 / 1.00 / 1.03 / 1.05 times the centralised step
-at 10,000 robots for r = 0.05 / 0.1 / 0.2 / 0.5 m, and 1.10 / 1.16 / 1.00 / 0.90 at 1,000; the
-partition alone at 1.29 / 1.07 / 1.04 / 1.04 and 1.30 / 1.37 / 1.19 / 1.04
+all controllers side by side, ratios paired step by step, load average 0.70-0.97): the step
+with a radius at 0.99 / 0.96 / 1.02 / 0.99 times the centralised step at 10,000 robots for r =
+0.05 / 0.1 / 0.2 / 0.5 m (the partition alone at 1.18 / 1.05 / 1.05 / 1.01), against 1.09 /
+0.98 / 1.01 / 1.01 before the one pass, read the same hour; later in the run (``--sizes
+10000 --radii 0.05 0.1 0.2 --warmup 30 --repeats 10 --rounds 2``) 1.03 / 0.95 / 1.01
 (``benchmarks/README.md``, "Limited communication").
 
 The cells' *polygons* (:attr:`Partition.cells`, for figures and ``owner``) are the fragments
