@@ -583,7 +583,7 @@ def cut_ring_moments(
     if len(coords) == 0:  # no ring at all: no first vertex to anchor or flag
         return _moments_of(np.zeros((6, k)), k)
     args = ring_kernel_args(coords, rid, owner, terms, edge, order, tag, static, twin)
-    first, ring_owner = args[1], args[2]
+    first, ring_owner = args.first, args.ring_owner
     flags = np.zeros(0, dtype=np.bool_) if maybe is None else maybe[rid[first[:-1]]]
     c = np.ascontiguousarray(centre, dtype=np.float64)
     R = np.ascontiguousarray(radius, dtype=np.float64)
@@ -591,14 +591,14 @@ def cut_ring_moments(
     # The rings that leave their discs take their disc's centre's branch (see gaussian_cut_sums).
     anchor = np.ascontiguousarray(coords[first[:-1]], dtype=np.float64)
     anchor[leaving] = c[ring_owner[leaving]]
-    sums = compiled.gaussian_ring_sums(*args[:3], k, *args[3:-2], inside, anchor)
+    sums = args.sums(k, inside, anchor)
     if leaving.any():
         nodes, weights, count = _rules(order)
         rules = np.array(
             [_MAX_ANGLE, _MAX_ANGLE_HIGH, _CIRCLE_DIGITS, _CIRCLE_MIN, _circle_scale(terms)]
         )
         sums += compiled.gaussian_cut_sums(
-            coords, first, ring_owner, k, edge, *args[4:8], inside, leaving, c, R,
-            nodes, weights, count, rules,
+            coords, first, ring_owner, k, edge, args.u, args.wu, terms, args.tag, inside, leaving,
+            c, R, nodes, weights, count, rules,
         )  # fmt: skip
     return _moments_of(sums, k)

@@ -358,11 +358,6 @@ class Discs:
         :meth:`cut_then_integrated`, which lays the cut rings out. The same moments up to
         rounding.
         """
-        if maybe is not None and not maybe.any():  # every ring known to stay in its disc
-            return oriented_ring_moments(
-                coords, rid, owner, k, density, max_edge=max_edge, order=order, tag=tag,
-                static=static, twin=twin,
-            )  # fmt: skip
         terms = density.kernel_terms() if compiled.ENABLED else None
         if terms is None:
             return self.cut_then_integrated(

@@ -32,7 +32,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache, partial
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import shapely
@@ -389,7 +389,7 @@ def oriented_ring_moments(
     terms = density.kernel_terms() if compiled.ENABLED else None
     if terms is not None:
         args = ring_kernel_args(coords, rid, owner, terms, edge_len, order, tag, static, twin)
-        return _moments_of(compiled.gaussian_ring_sums(*args[:3], k, *args[3:]), k)
+        return _moments_of(args.sums(k), k)
     n = len(coords)
     cut = np.flatnonzero(rid[1:] != rid[:-1])
     first = np.concatenate([[0], cut + 1])
@@ -420,6 +420,36 @@ def oriented_ring_moments(
     return _moments_of(sums, k)
 
 
+class RingKernelArgs(NamedTuple):
+    """What :func:`~terracover.partition.compiled.gaussian_ring_sums` is given of closed
+    polylines (see :func:`oriented_ring_moments`), but ``k``, ``inside`` and ``anchor``:
+    :meth:`sums` passes the last two empty (every vertex inside, every ring anchored at its
+    first vertex)."""
+
+    coords: FloatArray
+    first: IntArray
+    ring_owner: IntArray
+    max_edge: float
+    u: FloatArray
+    wu: FloatArray
+    comp: FloatArray
+    tag: IntArray
+    succ: IntArray
+    table: FloatArray
+    twin: IntArray
+
+    def sums(
+        self,
+        k: int,
+        inside: NDArray[np.bool_] | None = None,
+        anchor: FloatArray | None = None,
+    ) -> FloatArray:
+        """``(6, k)``: :func:`~terracover.partition.compiled.gaussian_ring_sums` of these."""
+        inside = np.empty(0, dtype=np.bool_) if inside is None else inside
+        anchor = np.empty((0, 2)) if anchor is None else anchor
+        return compiled.gaussian_ring_sums(*self[:3], k, *self[3:], inside, anchor)
+
+
 def ring_kernel_args(
     coords: FloatArray,
     rid: IntArray,
@@ -430,11 +460,9 @@ def ring_kernel_args(
     tag: IntArray | None,
     static: StaticEdges | None,
     twin: IntArray | None,
-) -> tuple[Any, ...]:
-    """The arguments of :func:`~terracover.partition.compiled.gaussian_ring_sums` but ``k``
-    (see :func:`oriented_ring_moments`): ``coords, first, ring_owner``, then ``max_edge, u,
-    wu, comp, tag, succ, table, twin, inside, anchor`` (every vertex inside, every ring
-    anchored at its first vertex: empty)."""
+) -> RingKernelArgs:
+    """The compiled quadrature's arguments for rings ``rid`` of ``owner`` (see
+    :func:`oriented_ring_moments`)."""
     cut = np.flatnonzero(rid[1:] != rid[:-1])
     first = np.concatenate([[0], cut + 1, [len(coords)]])
     u, wu = _gauss_legendre01(order)
@@ -444,9 +472,8 @@ def ring_kernel_args(
     if static is not None and tag is not None and static.n:
         cache = (tag, static.successor, static.table(terms, edge_len, order))
     pairs = none if twin is None else np.ascontiguousarray(twin, dtype=np.intp)
-    inside, anchor = np.empty(0, dtype=np.bool_), np.empty((0, 2))
     ring_owner = owner[rid[first[:-1]]]
-    return (coords, first, ring_owner, edge_len, u, wu, terms, *cache, pairs, inside, anchor)
+    return RingKernelArgs(coords, first, ring_owner, edge_len, u, wu, terms, *cache, pairs)
 
 
 def _moments_of(sums: FloatArray, k: int) -> Moments:

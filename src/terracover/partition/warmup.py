@@ -90,7 +90,6 @@ def _diagrams() -> None:
 
 def _discs() -> None:
     from terracover.partition.arcs import (
-        cap_moments,
         carried_twins,
         clip_to_discs,
         cut_ring_moments,
@@ -106,8 +105,8 @@ def _discs() -> None:
     rid = np.zeros(4, dtype=np.intp)
     leaving = leaving_rings(square, ring_starts(rid, 1), centre, radius, np.ones(1, dtype=bool))
     split_leaving(rid, leaving, np.full(4, -1, dtype=np.intp), np.full(4, -1, dtype=np.intp))
-    _, _, source, caps = clip_to_discs(square, rid, centre, radius, np.arange(4))
-    cap_moments(caps, centre, radius, np.zeros(1, dtype=np.intp), 1, density, 0.1, 4)
+    # (the laid-out cut, for densities the one pass does not serve: its caps' sums are numpy's)
+    _, _, source, _ = clip_to_discs(square, rid, centre, radius, np.arange(4))
     carried_twins(np.full(4, -1, dtype=np.intp), rid, source)
     terms = density.kernel_terms()
     for twin in (None, np.full(4, -1, dtype=np.intp)):
